@@ -1,0 +1,140 @@
+//! Device interfaces: one narrow trait per kind of device, the reading types
+//! they produce, and the `Robot` that bundles whichever devices exist.
+//!
+//! The controller only ever sees these traits (Player's proxies); a simulated
+//! world, serial drivers or a replayed log sit behind them. A device answers
+//! `Ok(None)` when it has nothing fresh, `Err` when it has failed; readings
+//! carry the mission time at which they were taken and whether the device
+//! itself considers them valid.
+
+mod readings;
+mod robot;
+
+pub use readings::*;
+pub use robot::{DeviceHealth, DeviceStatus, Robot, Sensors};
+
+use std::fmt;
+
+/// Mission time in seconds since the run started.
+pub type MissionTime = f64;
+
+/// What went wrong with a device; `kind()` lets callers branch without
+/// matching on message text (embedded-hal style).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{device}: {message}")]
+pub struct DeviceError {
+    pub device: String,
+    pub kind: DeviceErrorKind,
+    pub message: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceErrorKind {
+    /// The transport failed (port gone, I/O error).
+    Io,
+    /// Nothing arrived within the device's timeout.
+    Timeout,
+    /// Bytes arrived but did not make sense.
+    Protocol,
+    /// The device reported a fault of its own.
+    Fault,
+}
+
+impl DeviceError {
+    pub fn new(device: &str, kind: DeviceErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            device: device.to_string(),
+            kind,
+            message: message.into(),
+        }
+    }
+
+    pub fn kind(&self) -> DeviceErrorKind {
+        self.kind
+    }
+}
+
+/// The kinds of device a rover may have (Table 3-1's columns).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum DeviceKind {
+    Drive,
+    Gps,
+    Compass,
+    Beacon,
+    Blobfinder,
+    Sonar,
+    Arm,
+}
+
+impl DeviceKind {
+    pub const ALL: [DeviceKind; 7] = [
+        DeviceKind::Drive,
+        DeviceKind::Gps,
+        DeviceKind::Compass,
+        DeviceKind::Beacon,
+        DeviceKind::Blobfinder,
+        DeviceKind::Sonar,
+        DeviceKind::Arm,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceKind::Drive => "drive",
+            DeviceKind::Gps => "gps",
+            DeviceKind::Compass => "compass",
+            DeviceKind::Beacon => "beacon",
+            DeviceKind::Blobfinder => "blobfinder",
+            DeviceKind::Sonar => "sonar",
+            DeviceKind::Arm => "arm",
+        }
+    }
+}
+
+impl fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Drive motors: speed and turn, both normalised to [-1, 1].
+pub trait Drive: Send {
+    fn command(&mut self, cmd: DriveCommand, now: MissionTime) -> Result<(), DeviceError>;
+    /// Brings the motors to rest; drivers also do this on drop.
+    fn stop(&mut self, now: MissionTime) -> Result<(), DeviceError> {
+        self.command(DriveCommand::STOP, now)
+    }
+}
+
+/// The rover's own GPS receiver.
+pub trait Gps: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<GpsFix>>, DeviceError>;
+}
+
+/// Magnetic compass.
+pub trait Compass: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<CompassReading>>, DeviceError>;
+}
+
+/// The CanSat's radio: position reports relayed from its own GPS.
+pub trait Beacon: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<BeaconReport>>, DeviceError>;
+}
+
+/// Colour-blob detector (camera + vision, or a smart camera).
+pub trait Blobfinder: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<BlobFrame>>, DeviceError>;
+}
+
+/// Ultrasonic ranger array.
+pub trait Sonar: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<SonarScan>>, DeviceError>;
+}
+
+/// The one-degree-of-freedom pickup arm.
+pub trait Arm: Send {
+    fn command(&mut self, cmd: ArmCommand, now: MissionTime) -> Result<(), DeviceError>;
+    fn status(&mut self, now: MissionTime) -> Result<Option<Reading<ArmPosition>>, DeviceError>;
+}

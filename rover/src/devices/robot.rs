@@ -1,0 +1,222 @@
+//! `Robot`: the devices a rover actually has, read once per tick into
+//! `Sensors`, with each device's health tracked for telemetry and for the
+//! controller's degradation rules (thesis 3.2.3: a missing or failed device
+//! gives the behaviours nothing, never a panic).
+
+use super::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Everything sensed in one tick. A field is `None` when the device does not
+/// exist, failed this tick, or had nothing fresh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sensors {
+    pub now: MissionTime,
+    pub gps: Option<Reading<GpsFix>>,
+    pub compass: Option<Reading<CompassReading>>,
+    pub beacon: Option<Reading<BeaconReport>>,
+    pub blobs: Option<Reading<BlobFrame>>,
+    pub sonar: Option<Reading<SonarScan>>,
+    pub arm: Option<Reading<ArmPosition>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeviceStatus {
+    /// Answering, with data newer than its staleness limit.
+    Ok,
+    /// Answering but nothing fresh for longer than its staleness limit.
+    Stale,
+    /// Its last call returned an error.
+    Failed,
+    /// Not present on this rover.
+    Absent,
+}
+
+/// Health of one device, as shown in telemetry.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DeviceHealth {
+    pub name: String,
+    pub kind: DeviceKind,
+    pub status: DeviceStatus,
+    /// Seconds since its last reading (or last successful command), if any.
+    pub age_s: Option<f64>,
+    /// The last error, when failed.
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+struct HealthTracker {
+    name: String,
+    present: bool,
+    stale_after_s: f64,
+    last_ok: Option<MissionTime>,
+    last_error: Option<String>,
+}
+
+impl HealthTracker {
+    fn new(kind: DeviceKind, present: bool) -> Self {
+        Self {
+            name: kind.name().to_string(),
+            present,
+            stale_after_s: default_stale_after(kind),
+            last_ok: None,
+            last_error: None,
+        }
+    }
+
+    fn record<T>(&mut self, result: Result<Option<T>, DeviceError>, now: MissionTime) -> Option<T> {
+        match result {
+            Ok(Some(v)) => {
+                self.last_ok = Some(now);
+                self.last_error = None;
+                Some(v)
+            }
+            Ok(None) => {
+                self.last_error = None;
+                None
+            }
+            Err(e) => {
+                if self.last_error.as_deref() != Some(e.message.as_str()) {
+                    tracing::warn!(target: "robot", device = %self.name, error = %e, "device failed");
+                }
+                self.last_error = Some(e.message);
+                None
+            }
+        }
+    }
+
+    fn health(&self, kind: DeviceKind, now: MissionTime) -> DeviceHealth {
+        let age_s = self.last_ok.map(|t| now - t);
+        let status = if !self.present {
+            DeviceStatus::Absent
+        } else if self.last_error.is_some() {
+            DeviceStatus::Failed
+        } else if age_s.is_none_or(|a| a > self.stale_after_s) {
+            DeviceStatus::Stale
+        } else {
+            DeviceStatus::Ok
+        };
+        DeviceHealth {
+            name: self.name.clone(),
+            kind,
+            status,
+            age_s,
+            error: self.last_error.clone(),
+        }
+    }
+}
+
+/// How long a device may go without fresh data before it counts as stale.
+/// The beacon is slow and lossy by nature; the others report several times
+/// a second.
+fn default_stale_after(kind: DeviceKind) -> f64 {
+    match kind {
+        DeviceKind::Beacon => 10.0,
+        DeviceKind::Gps => 3.0,
+        _ => 2.0,
+    }
+}
+
+/// The devices one rover has. Any of them may be absent.
+#[derive(Default)]
+pub struct Robot {
+    pub drive: Option<Box<dyn Drive>>,
+    pub gps: Option<Box<dyn Gps>>,
+    pub compass: Option<Box<dyn Compass>>,
+    pub beacon: Option<Box<dyn Beacon>>,
+    pub blobfinder: Option<Box<dyn Blobfinder>>,
+    pub sonar: Option<Box<dyn Sonar>>,
+    pub arm: Option<Box<dyn Arm>>,
+    health: BTreeMap<DeviceKind, HealthTracker>,
+}
+
+impl fmt::Debug for Robot {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Robot")
+            .field("present", &self.present())
+            .finish()
+    }
+}
+
+impl Robot {
+    /// The kinds of device this robot has.
+    pub fn present(&self) -> Vec<DeviceKind> {
+        DeviceKind::ALL
+            .into_iter()
+            .filter(|k| self.has(*k))
+            .collect()
+    }
+
+    pub fn has(&self, kind: DeviceKind) -> bool {
+        match kind {
+            DeviceKind::Drive => self.drive.is_some(),
+            DeviceKind::Gps => self.gps.is_some(),
+            DeviceKind::Compass => self.compass.is_some(),
+            DeviceKind::Beacon => self.beacon.is_some(),
+            DeviceKind::Blobfinder => self.blobfinder.is_some(),
+            DeviceKind::Sonar => self.sonar.is_some(),
+            DeviceKind::Arm => self.arm.is_some(),
+        }
+    }
+
+    fn tracker(&mut self, kind: DeviceKind) -> &mut HealthTracker {
+        let present = self.has(kind);
+        self.health
+            .entry(kind)
+            .or_insert_with(|| HealthTracker::new(kind, present))
+    }
+
+    /// Reads every device once. Errors are recorded in the device's health
+    /// and turn into `None`: the tick goes on.
+    pub fn sense(&mut self, now: MissionTime) -> Sensors {
+        let gps = self.gps.as_mut().map(|d| d.read(now));
+        let compass = self.compass.as_mut().map(|d| d.read(now));
+        let beacon = self.beacon.as_mut().map(|d| d.read(now));
+        let blobs = self.blobfinder.as_mut().map(|d| d.read(now));
+        let sonar = self.sonar.as_mut().map(|d| d.read(now));
+        let arm = self.arm.as_mut().map(|d| d.status(now));
+        Sensors {
+            now,
+            gps: gps.and_then(|r| self.tracker(DeviceKind::Gps).record(r, now)),
+            compass: compass.and_then(|r| self.tracker(DeviceKind::Compass).record(r, now)),
+            beacon: beacon.and_then(|r| self.tracker(DeviceKind::Beacon).record(r, now)),
+            blobs: blobs.and_then(|r| self.tracker(DeviceKind::Blobfinder).record(r, now)),
+            sonar: sonar.and_then(|r| self.tracker(DeviceKind::Sonar).record(r, now)),
+            arm: arm.and_then(|r| self.tracker(DeviceKind::Arm).record(r, now)),
+        }
+    }
+
+    /// Sends the drive command. Returns false when there is no drive or it failed.
+    pub fn drive(&mut self, cmd: DriveCommand, now: MissionTime) -> bool {
+        let Some(drive) = self.drive.as_mut() else {
+            return false;
+        };
+        let result = drive.command(cmd, now).map(Some);
+        self.tracker(DeviceKind::Drive)
+            .record(result, now)
+            .is_some()
+    }
+
+    /// Sends an arm command. Returns false when there is no arm or it failed.
+    pub fn arm(&mut self, cmd: ArmCommand, now: MissionTime) -> bool {
+        let Some(arm) = self.arm.as_mut() else {
+            return false;
+        };
+        let result = arm.command(cmd, now).map(Some);
+        self.tracker(DeviceKind::Arm).record(result, now).is_some()
+    }
+
+    /// Health of every kind of device, present or not, in a fixed order.
+    pub fn health(&mut self, now: MissionTime) -> Vec<DeviceHealth> {
+        DeviceKind::ALL
+            .into_iter()
+            .map(|k| self.tracker(k).health(k, now))
+            .collect()
+    }
+
+    /// Whether a present device's last call failed.
+    pub fn has_failed(&mut self, kind: DeviceKind) -> bool {
+        self.has(kind) && self.tracker(kind).last_error.is_some()
+    }
+}

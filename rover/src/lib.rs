@@ -1,0 +1,8 @@
+//! Comeback's rover library: everything that runs on the robot except HTTP.
+//! Devices and the simulated world behind them, the thesis's primitive
+//! behaviours, the controller that fuses them, and the path planner.
+
+pub mod devices;
+pub mod geo;
+pub mod planner;
+pub mod sim;
