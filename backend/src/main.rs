@@ -1,1 +1,59 @@
-fn main() {}
+//! `comeback`: the rover controller, its simulator front-end and (later)
+//! its ground-station server. Glue over the `rover` library: parse the
+//! command line, run, print. Anything a script reads goes to stdout, one
+//! JSON object per line; messages for humans go to stderr.
+//!
+//! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
+
+mod plan_cmd;
+mod sim_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(name = "comeback", version, about = "Autonomous CanSat come-back rover: controller and simulator")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a simulated mission.
+    Sim(sim_cmd::SimArgs),
+    /// Plan a path on a map file or a Moving AI benchmark grid.
+    Plan(plan_cmd::PlanArgs),
+}
+
+/// Outcome of a subcommand, mapped to the exit code.
+#[derive(Debug)]
+pub enum Exit {
+    Success,
+    Failure,
+    BadInput(String),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let exit = match cli.command {
+        Some(Command::Sim(args)) => sim_cmd::run(args),
+        Some(Command::Plan(args)) => plan_cmd::run(args),
+        None => sim_cmd::run_default(),
+    };
+    match exit {
+        Exit::Success => ExitCode::SUCCESS,
+        Exit::Failure => ExitCode::from(1),
+        Exit::BadInput(msg) => {
+            eprintln!("comeback: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}

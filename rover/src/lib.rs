@@ -6,3 +6,7 @@ pub mod devices;
 pub mod geo;
 pub mod planner;
 pub mod sim;
+pub mod behaviors;
+pub mod controller;
+pub mod runlog;
+pub mod mission;

@@ -1,1 +1,6 @@
-mod smoke {}
+//! Cross-crate tests: whole simulated missions through `rover::mission`,
+//! and the shipped configuration, scenario and map files.
+
+mod configs;
+mod long_game;
+mod support;

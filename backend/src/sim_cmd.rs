@@ -1,0 +1,104 @@
+//! `comeback sim`: load a scenario and a rover configuration, run the
+//! mission in the simulated world, print the summary.
+
+use crate::Exit;
+use clap::Args;
+use rover::mission::{self, MissionError, SimOptions};
+use std::path::PathBuf;
+
+pub const DEFAULT_SCENARIO: &str = "scenarios/white_lake.toml";
+pub const DEFAULT_CONFIG: &str = "configs/gps_cmps_beacon.toml";
+/// The default demo runs this many times faster than real time so that a
+/// 20-minute mission is watchable in about two.
+pub const DEFAULT_DEMO_SPEED: f64 = 10.0;
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Run to the end as fast as the CPU allows, without the console.
+    #[arg(long)]
+    pub headless: bool,
+    #[arg(long, default_value = DEFAULT_SCENARIO)]
+    pub scenario: PathBuf,
+    #[arg(long, default_value = DEFAULT_CONFIG)]
+    pub config: PathBuf,
+    /// Overrides the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print the summary as one JSON line.
+    #[arg(long)]
+    pub json: bool,
+    /// Where runs/<run_id>/log.jsonl goes.
+    #[arg(long, default_value = "runs")]
+    pub runs_dir: PathBuf,
+    /// Times faster than real time (without --headless).
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Most detailed level in the run log: error, warn, info, debug, trace.
+    #[arg(long, default_value = "debug")]
+    pub log_level: tracing::Level,
+}
+
+/// `cargo run --release` with no arguments: the default mission, paced.
+pub fn run_default() -> Exit {
+    eprintln!("comeback: no command given: running the default simulated mission ({DEFAULT_SCENARIO}, {DEFAULT_CONFIG}) at {DEFAULT_DEMO_SPEED}x real time; `comeback --help` lists commands");
+    run(SimArgs {
+        headless: false,
+        scenario: DEFAULT_SCENARIO.into(),
+        config: DEFAULT_CONFIG.into(),
+        seed: None,
+        json: false,
+        runs_dir: "runs".into(),
+        speed: Some(DEFAULT_DEMO_SPEED),
+        log_level: tracing::Level::DEBUG,
+    })
+}
+
+pub fn run(args: SimArgs) -> Exit {
+    if let Some(speed) = args.speed {
+        if !(speed.is_finite() && speed > 0.0) {
+            return Exit::BadInput(format!("--speed {speed}: must be a positive number"));
+        }
+    }
+    let (scenario, config) = match mission::load_inputs(&args.scenario, &args.config) {
+        Ok(v) => v,
+        Err(e) => return Exit::BadInput(e.to_string()),
+    };
+    let pace = if args.headless { None } else { Some(args.speed.unwrap_or(1.0)) };
+    let opts = SimOptions {
+        seed: args.seed,
+        runs_dir: args.runs_dir,
+        log_level: args.log_level,
+        pace,
+        progress_every_s: (!args.headless).then_some(30.0),
+    };
+    let summary = match mission::run_sim(&scenario, &config, &opts) {
+        Ok(s) => s,
+        Err(MissionError::Input(msg)) => return Exit::BadInput(msg),
+        Err(e) => return Exit::BadInput(e.to_string()),
+    };
+    if args.json {
+        match serde_json::to_string(&summary) {
+            Ok(line) => println!("{line}"),
+            Err(e) => return Exit::BadInput(format!("summary: {e}")),
+        }
+    } else {
+        println!(
+            "run {}: {} ({:?}) after {:.0} s of mission time in {:.2} s; stopped {} from the flag; travelled {:.0} m; entered no-go: {}; log: {}/{}/log.jsonl",
+            summary.run_id,
+            summary.outcome,
+            summary.reason,
+            summary.mission_time_s,
+            summary.wall_time_s,
+            summary.stop_distance_to_flag_m.map_or("?".into(), |d| format!("{d:.1} m")),
+            summary.distance_travelled_m,
+            summary.entered_no_go,
+            opts.runs_dir.display(),
+            summary.run_id
+        );
+    }
+    if summary.outcome == "success" {
+        Exit::Success
+    } else {
+        Exit::Failure
+    }
+}

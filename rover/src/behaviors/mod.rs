@@ -1,0 +1,29 @@
+//! Primitive behaviours (the thesis's "agents", 3.2.2.1), one file each.
+//!
+//! Each is a plain struct updated once per tick from `Sensors` and values
+//! the controller relays (a pose, a goal); none reads a clock or a device
+//! itself. Behaviours that drive output a trajectory; the others output data
+//! (a state, an estimate, a route). A missing input gives a zero trajectory
+//! or an error data state, never a panic (thesis: the nil proxy policy).
+
+pub mod astar_search_map;
+pub mod pose_estimator;
+pub mod sonar_wander;
+pub mod waypoint_attract;
+pub mod waypoint_tracker;
+
+use crate::geo::Vector2;
+use serde::Serialize;
+
+/// What one primitive behaviour reported this tick, for fusion and telemetry.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BehaviorReport {
+    pub name: &'static str,
+    /// Whether it was part of the active abstract behaviour this tick.
+    pub active: bool,
+    pub trajectory: Vector2,
+    /// Its weight in the active abstract behaviour (0 when not part of it).
+    pub weight: f64,
+    /// Its own state, in its own words (tracking state, data state, ...).
+    pub state: String,
+}

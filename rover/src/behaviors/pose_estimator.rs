@@ -1,0 +1,225 @@
+//! pose_estimator: the rover's own position and heading from GPS and compass.
+//!
+//! The thesis's waypointAttract converted each GPS fix straight into UTM.
+//! A single fix is off by a few metres (σ ≥ 2.5 m), too much for stopping
+//! within 5 m of the flag, so this filter predicts the position from the
+//! commanded motion between fixes and blends each fix in (an alpha-beta
+//! filter whose beta term learns how far the commanded motion is off).
+//! Heading comes straight from the compass: it is the one source of truth
+//! for direction.
+
+use crate::devices::{DriveCommand, Sensors};
+use crate::geo::{bearing_deg_to_heading, Point, UtmZone};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PoseEstimatorConfig {
+    /// Share of each fix's innovation taken into the position (0..1].
+    pub alpha: f64,
+    /// Share taken into the velocity correction, per second of fix interval.
+    pub beta: f64,
+    /// Without a fix for this long the position is no longer trusted.
+    pub gps_timeout_s: f64,
+    /// Without a compass reading for this long the heading is no longer trusted.
+    pub compass_timeout_s: f64,
+    /// Drive speed at command 1.0, metres per second (for the prediction).
+    pub top_speed_mps: f64,
+}
+
+impl Default for PoseEstimatorConfig {
+    fn default() -> Self {
+        Self {
+            alpha: 0.25,
+            beta: 0.02,
+            gps_timeout_s: 3.0,
+            compass_timeout_s: 2.0,
+            top_speed_mps: 4.5,
+        }
+    }
+}
+
+/// Where the rover thinks it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Pose {
+    pub position: Point,
+    /// Radians, 0 = East, counter-clockwise.
+    pub heading: f64,
+    /// Estimated ground speed, m/s.
+    pub speed_mps: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct PoseEstimator {
+    cfg: PoseEstimatorConfig,
+    zone: UtmZone,
+    position: Option<Point>,
+    velocity_correction: (f64, f64),
+    heading: Option<f64>,
+    last_fix: Option<f64>,
+    last_compass: Option<f64>,
+    last_update: Option<f64>,
+    speed_mps: f64,
+}
+
+impl PoseEstimator {
+    pub fn new(cfg: PoseEstimatorConfig, zone: UtmZone) -> Self {
+        Self {
+            cfg,
+            zone,
+            position: None,
+            velocity_correction: (0.0, 0.0),
+            heading: None,
+            last_fix: None,
+            last_compass: None,
+            last_update: None,
+            speed_mps: 0.0,
+        }
+    }
+
+    /// Updates from this tick's sensors and the drive command that was in
+    /// force since the previous tick.
+    pub fn update(&mut self, sensors: &Sensors, last_command: DriveCommand) {
+        let now = sensors.now;
+        if let Some(c) = sensors.compass.as_ref().filter(|r| r.valid) {
+            if c.value.bearing_deg.is_finite() {
+                self.heading = Some(bearing_deg_to_heading(c.value.bearing_deg));
+                self.last_compass = Some(c.stamp);
+            }
+        }
+        let dt = self.last_update.map_or(0.0, |t| (now - t).max(0.0));
+        self.last_update = Some(now);
+        // Predict from the commanded motion along the compass heading.
+        if let (Some(p), Some(h)) = (self.position.as_mut(), self.heading) {
+            let v = last_command.speed * self.cfg.top_speed_mps;
+            let (cx, cy) = self.velocity_correction;
+            p.x += (v * h.cos() + cx) * dt;
+            p.y += (v * h.sin() + cy) * dt;
+            self.speed_mps = (v * h.cos() + cx).hypot(v * h.sin() + cy);
+        }
+        let Some(fix) = sensors.gps.as_ref().filter(|r| r.valid && r.value.quality > 0) else {
+            return;
+        };
+        let measured = match self.zone.to_point(fix.value.position) {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::warn!(target: "pose_estimator", error = %e, "GPS fix refused");
+                return;
+            }
+        };
+        let fix_dt = self.last_fix.map(|t| fix.stamp - t);
+        self.last_fix = Some(fix.stamp);
+        match (self.position.as_mut(), fix_dt) {
+            (Some(p), Some(fix_dt)) if fix_dt > 0.0 && fix_dt < self.cfg.gps_timeout_s => {
+                let (rx, ry) = (measured.x - p.x, measured.y - p.y);
+                p.x += self.cfg.alpha * rx;
+                p.y += self.cfg.alpha * ry;
+                let (cx, cy) = &mut self.velocity_correction;
+                *cx += self.cfg.beta * rx / fix_dt;
+                *cy += self.cfg.beta * ry / fix_dt;
+                // The correction stands for slip and calibration error, never
+                // for more than a fraction of top speed.
+                let limit = 0.3 * self.cfg.top_speed_mps;
+                *cx = cx.clamp(-limit, limit);
+                *cy = cy.clamp(-limit, limit);
+            }
+            _ => {
+                // First fix, or after an outage: start over from the fix.
+                tracing::info!(target: "pose_estimator", x = measured.x, y = measured.y, "position (re)initialised from GPS");
+                self.position = Some(measured);
+                self.velocity_correction = (0.0, 0.0);
+            }
+        }
+    }
+
+    /// The current pose, when both position and heading are fresh enough.
+    pub fn pose(&self, now: f64) -> Option<Pose> {
+        let fresh_fix = self.last_fix.is_some_and(|t| now - t <= self.cfg.gps_timeout_s);
+        let fresh_heading = self
+            .last_compass
+            .is_some_and(|t| now - t <= self.cfg.compass_timeout_s);
+        match (self.position, self.heading) {
+            (Some(position), Some(heading)) if fresh_fix && fresh_heading => Some(Pose {
+                position,
+                heading,
+                speed_mps: self.speed_mps,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Why there is no pose, for telemetry and logs.
+    pub fn state(&self, now: f64) -> &'static str {
+        if self.pose(now).is_some() {
+            "GOOD"
+        } else if self.position.is_none() || self.heading.is_none() {
+            "NONE"
+        } else {
+            "STALE"
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::devices::{CompassReading, GpsFix, Reading};
+    use crate::geo::LatLon;
+    use rand::{Rng, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+
+    const ZONE: UtmZone = UtmZone { number: 11, letter: 'S' };
+
+    fn sensors(now: f64, fix: Option<Point>, bearing: Option<f64>) -> Sensors {
+        Sensors {
+            now,
+            gps: fix.map(|p| {
+                let ll = ZONE.to_lat_lon(p).expect("in zone");
+                Reading::valid(
+                    GpsFix { position: ll, alt_m: 1200.0, quality: 1, sats: 8, hdop: 1.0 },
+                    now,
+                )
+            }),
+            compass: bearing.map(|b| Reading::valid(CompassReading { bearing_deg: b }, now)),
+            ..Sensors::default()
+        }
+    }
+
+    #[test]
+    fn no_pose_without_both_gps_and_compass() {
+        let mut est = PoseEstimator::new(PoseEstimatorConfig::default(), ZONE);
+        let origin = ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts");
+        est.update(&sensors(0.0, Some(origin), None), DriveCommand::STOP);
+        assert!(est.pose(0.0).is_none());
+        assert_eq!(est.state(0.0), "NONE");
+        est.update(&sensors(0.1, None, Some(0.0)), DriveCommand::STOP);
+        let pose = est.pose(0.1).expect("pose");
+        assert!((pose.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "north is pi/2");
+        // A GPS outage makes the pose stale.
+        est.update(&sensors(5.0, None, Some(0.0)), DriveCommand::STOP);
+        assert!(est.pose(5.0).is_none());
+        assert_eq!(est.state(5.0), "STALE");
+    }
+
+    #[test]
+    fn filtering_a_stationary_rover_beats_a_single_fix() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let noise = Normal::new(0.0, 2.5).expect("valid sigma");
+        let truth = ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts");
+        let mut est = PoseEstimator::new(PoseEstimatorConfig::default(), ZONE);
+        let mut errs = Vec::new();
+        for i in 0..600 {
+            let t = i as f64 * 0.1;
+            let fix = (i % 5 == 0).then(|| {
+                Point::new(truth.x + noise.sample(&mut rng), truth.y + noise.sample(&mut rng))
+            });
+            est.update(&sensors(t, fix, Some(rng.random_range(-1.0..1.0))), DriveCommand::STOP);
+            if t > 20.0 {
+                errs.push(est.pose(t).expect("pose").position.distance(truth));
+            }
+        }
+        let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+        // A single fix has an RMS radial error of 2.5 * sqrt(2) = 3.5 m.
+        assert!(rms < 2.0, "filtered rms {rms}");
+    }
+}

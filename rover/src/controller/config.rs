@@ -1,0 +1,263 @@
+//! The rover configuration file (TOML, one per row of thesis Table 3-1 in
+//! `configs/`): which devices to open with which driver, the tasks asked
+//! for (the thesis's arm command-line switch and A* compile option), each
+//! behaviour's parameters and each abstract behaviour's weights.
+
+use super::actuator::ActuatorConfig;
+use crate::behaviors::astar_search_map::AStarSearchMapConfig;
+use crate::behaviors::pose_estimator::PoseEstimatorConfig;
+use crate::behaviors::sonar_wander::SonarWanderConfig;
+use crate::behaviors::waypoint_attract::WaypointAttractConfig;
+use crate::behaviors::waypoint_tracker::WaypointTrackerConfig;
+use crate::devices::DeviceKind;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A problem with a configuration file, naming the file and the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct ConfigError {
+    pub file: String,
+    pub message: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RoverConfig {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Devices to open, by kind. A kind not listed is absent.
+    #[serde(default)]
+    pub devices: BTreeMap<DeviceKind, DeviceEntry>,
+    #[serde(default)]
+    pub tasks: TaskRequest,
+    #[serde(default)]
+    pub controller: ControllerParams,
+    #[serde(default)]
+    pub actuator: ActuatorConfig,
+    #[serde(default)]
+    pub pose_estimator: PoseEstimatorConfig,
+    #[serde(default)]
+    pub waypoint_attract: WaypointAttractConfig,
+    #[serde(default)]
+    pub waypoint_tracker: WaypointTrackerConfig,
+    #[serde(default)]
+    pub astar_search_map: AStarSearchMapConfig,
+    #[serde(default)]
+    pub sonar_wander: SonarWanderConfig,
+    /// Weights of the primitive behaviours in each abstract behaviour.
+    pub weights: Weights,
+}
+
+/// One device: the driver that provides it and the driver's settings.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DeviceEntry {
+    /// `sim` (the simulated world); hardware drivers come later.
+    pub driver: String,
+    /// Serial port path, for hardware drivers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub port: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baud: Option<u32>,
+}
+
+/// What the team asks the rover to do (the thesis's switches).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskRequest {
+    /// Use the arm to pick the CanSat up (thesis: a command-line option).
+    pub arm: bool,
+    /// Plan around no-go zones with A* (thesis: a compile-time option).
+    pub astar: bool,
+}
+
+impl Default for TaskRequest {
+    fn default() -> Self {
+        Self { arm: true, astar: true }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerParams {
+    /// Control loop rate on real hardware and in simulation, Hz.
+    pub tick_hz: f64,
+    /// The flag counts as reached within this distance (estimated position).
+    pub at_flag_m: f64,
+    /// Without a camera or arm: stop within this distance of the CanSat
+    /// estimate, wait `acquire_dwell_s`, and assume it acquired (thesis 3.2.3).
+    pub acquire_radius_m: f64,
+    pub acquire_dwell_s: f64,
+    /// Within this distance of the CanSat estimate the short game may start.
+    pub short_game_range_m: f64,
+    /// A device the active task needs that gives nothing for this long ends
+    /// the mission with `device_failure`.
+    pub device_failure_timeout_s: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            tick_hz: 10.0,
+            at_flag_m: 2.0,
+            acquire_radius_m: 5.0,
+            acquire_dwell_s: 5.0,
+            short_game_range_m: 25.0,
+            device_failure_timeout_s: 120.0,
+        }
+    }
+}
+
+/// Weights per abstract behaviour; a primitive not listed has weight 0.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Weights {
+    pub behavior_1: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub behavior_2: BTreeMap<String, f64>,
+    pub behavior_3: BTreeMap<String, f64>,
+}
+
+/// The primitive behaviours with a trajectory each abstract behaviour may use (thesis 3.2.2.2).
+pub const COMPOSITION_1: &[&str] = &["waypoint_attract", "sonar_wander"];
+pub const COMPOSITION_2: &[&str] = &["waypoint_attract", "camera_attract"];
+pub const COMPOSITION_3: &[&str] = &["waypoint_attract", "sonar_wander"];
+
+pub const KNOWN_DRIVERS: &[&str] = &["sim"];
+
+impl Weights {
+    pub fn weight(map: &BTreeMap<String, f64>, name: &str) -> f64 {
+        map.get(name).copied().unwrap_or(0.0)
+    }
+}
+
+impl RoverConfig {
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::from_toml(&text, &file)
+    }
+
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let err = |message: String| ConfigError { file: file.to_string(), message };
+        let cfg: RoverConfig = toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        cfg.validate().map_err(err)?;
+        Ok(cfg)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (kind, entry) in &self.devices {
+            if !KNOWN_DRIVERS.contains(&entry.driver.as_str()) {
+                return Err(format!(
+                    "devices.{kind}.driver: unknown driver {:?} (known: {})",
+                    entry.driver,
+                    KNOWN_DRIVERS.join(", ")
+                ));
+            }
+        }
+        for (section, map, allowed) in [
+            ("weights.behavior_1", &self.weights.behavior_1, COMPOSITION_1),
+            ("weights.behavior_2", &self.weights.behavior_2, COMPOSITION_2),
+            ("weights.behavior_3", &self.weights.behavior_3, COMPOSITION_3),
+        ] {
+            for (name, w) in map {
+                if !allowed.contains(&name.as_str()) {
+                    return Err(format!("{section}.{name}: not part of this abstract behaviour (allowed: {})", allowed.join(", ")));
+                }
+                if !w.is_finite() || *w < 0.0 || *w > 100.0 {
+                    return Err(format!("{section}.{name}: weight {w} must be between 0 and 100"));
+                }
+            }
+        }
+        let c = &self.controller;
+        let positive = [
+            ("controller.tick_hz", c.tick_hz, 0.5, 200.0),
+            ("controller.at_flag_m", c.at_flag_m, 0.1, 100.0),
+            ("controller.acquire_radius_m", c.acquire_radius_m, 0.1, 10.0),
+            ("controller.acquire_dwell_s", c.acquire_dwell_s, 0.0, 600.0),
+            ("controller.short_game_range_m", c.short_game_range_m, 1.0, 500.0),
+            ("controller.device_failure_timeout_s", c.device_failure_timeout_s, 1.0, 36_000.0),
+            ("actuator.max_speed", self.actuator.max_speed, 0.01, 1.0),
+            ("actuator.turn_full_scale_deg", self.actuator.turn_full_scale_deg, 1.0, 180.0),
+            ("actuator.speed_slew_per_s", self.actuator.speed_slew_per_s, 0.01, 100.0),
+            ("actuator.turn_slew_per_s", self.actuator.turn_slew_per_s, 0.01, 100.0),
+            ("pose_estimator.alpha", self.pose_estimator.alpha, 0.001, 1.0),
+            ("pose_estimator.beta", self.pose_estimator.beta, 0.0, 1.0),
+            ("pose_estimator.gps_timeout_s", self.pose_estimator.gps_timeout_s, 0.1, 600.0),
+            ("pose_estimator.compass_timeout_s", self.pose_estimator.compass_timeout_s, 0.1, 600.0),
+            ("pose_estimator.top_speed_mps", self.pose_estimator.top_speed_mps, 0.1, 50.0),
+            ("waypoint_attract.waypoint_reached_m", self.waypoint_attract.waypoint_reached_m, 0.1, 1000.0),
+            ("waypoint_attract.slowdown_m", self.waypoint_attract.slowdown_m, 0.1, 1000.0),
+            ("waypoint_attract.min_magnitude", self.waypoint_attract.min_magnitude, 0.0, 1.0),
+            ("waypoint_attract.arrived_m", self.waypoint_attract.arrived_m, 0.0, 100.0),
+            ("waypoint_tracker.good_alt_agl_m", self.waypoint_tracker.good_alt_agl_m, 0.0, 12_000.0),
+            ("waypoint_tracker.tentative_timeout_s", self.waypoint_tracker.tentative_timeout_s, 0.0, 36_000.0),
+            ("waypoint_tracker.stale_after_s", self.waypoint_tracker.stale_after_s, 0.1, 36_000.0),
+            ("waypoint_tracker.max_plausible_speed_mps", self.waypoint_tracker.max_plausible_speed_mps, 1.0, 1000.0),
+            ("sonar_wander.open_threshold_m", self.sonar_wander.open_threshold_m, 0.05, 100.0),
+            ("astar_search_map.replan_interval_s", self.astar_search_map.replan_interval_s, 0.1, 36_000.0),
+            ("astar_search_map.goal_change_m", self.astar_search_map.goal_change_m, 0.0, 100_000.0),
+        ];
+        for (field, value, lo, hi) in positive {
+            if !value.is_finite() || value < lo || value > hi {
+                return Err(format!("{field}: {value} is outside {lo}..={hi}"));
+            }
+        }
+        if self.astar_search_map.budget_nodes == 0 {
+            return Err("astar_search_map.budget_nodes: must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+[devices.gps]
+driver = "sim"
+[weights.behavior_1]
+waypoint_attract = 1.0
+[weights.behavior_3]
+waypoint_attract = 1.0
+"#;
+
+    #[test]
+    fn minimal_config_loads_with_defaults() {
+        let cfg = RoverConfig::from_toml(MINIMAL, "t.toml").expect("valid");
+        assert_eq!(cfg.devices.len(), 1);
+        assert!(cfg.tasks.astar);
+        assert_eq!(cfg.controller.tick_hz, 10.0);
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_field() {
+        let unknown_device = MINIMAL.replace("devices.gps", "devices.lidar");
+        let e = RoverConfig::from_toml(&unknown_device, "c.toml").expect_err("unknown kind");
+        assert!(e.to_string().starts_with("c.toml:") && e.to_string().contains("lidar"), "{e}");
+
+        let bad_driver = MINIMAL.replace("driver = \"sim\"", "driver = \"player\"");
+        let e = RoverConfig::from_toml(&bad_driver, "c.toml").expect_err("bad driver");
+        assert!(e.to_string().contains("devices.gps.driver"), "{e}");
+
+        let bad_weight = MINIMAL.replace("[weights.behavior_3]", "[weights.behavior_3]\ncamera_attract = 1.0");
+        let e = RoverConfig::from_toml(&bad_weight, "c.toml").expect_err("wrong composition");
+        assert!(e.to_string().contains("weights.behavior_3.camera_attract"), "{e}");
+
+        let bad_value = format!("{MINIMAL}\n[controller]\ntick_hz = -3\n");
+        let e = RoverConfig::from_toml(&bad_value, "c.toml").expect_err("negative rate");
+        assert!(e.to_string().contains("controller.tick_hz"), "{e}");
+
+        let typo = format!("{MINIMAL}\n[controller]\ntickhz = 3\n");
+        let e = RoverConfig::from_toml(&typo, "c.toml").expect_err("unknown field");
+        assert!(e.to_string().contains("tickhz") && e.to_string().contains("line"), "{e}");
+    }
+}

@@ -1,0 +1,537 @@
+//! The controller (thesis 3.2.1): each tick every primitive behaviour
+//! updates, preconditions are computed from their outputs, the first
+//! abstract behaviour whose preconditions hold fuses its behaviours'
+//! trajectories, and the command is adjusted for the actuator. It never
+//! knows whether the robot is simulated or real; time comes in as a value.
+
+pub mod abstract_behaviors;
+pub mod actuator;
+pub mod config;
+pub mod fusion;
+pub mod preconditions;
+pub mod self_config;
+pub mod telemetry;
+
+use crate::behaviors::astar_search_map::AStarSearchMap;
+use crate::behaviors::pose_estimator::{Pose, PoseEstimator};
+use crate::behaviors::sonar_wander::{SonarWander, WanderState};
+use crate::behaviors::waypoint_attract::{AttractState, WaypointAttract};
+use crate::behaviors::waypoint_tracker::{DataState, WaypointTracker};
+use crate::devices::{DeviceHealth, DeviceKind, DeviceStatus, DriveCommand, Sensors};
+use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
+use crate::planner::Map;
+use abstract_behaviors::{AbstractBehavior, Selection};
+use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
+use config::{ControllerParams, RoverConfig, Weights};
+use preconditions::Preconditions;
+use self_config::{Acquisition, Tasks};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use telemetry::*;
+
+/// What the team tells the rover about this mission.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    /// The one UTM zone of the mission (the map's).
+    pub zone: UtmZone,
+    pub flag: Option<Point>,
+    /// The field's elevation, metres above sea level.
+    pub ground_alt_m: f64,
+    pub map: Option<Arc<Map>>,
+    /// The run's seed: behaviours that choose at random draw from it.
+    pub seed: u64,
+}
+
+/// Why a mission ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Completed,
+    NoBehavior,
+    Timeout,
+    Estop,
+    Aborted,
+    DeviceFailure,
+}
+
+impl EndReason {
+    pub fn is_success(self) -> bool {
+        self == EndReason::Completed
+    }
+}
+
+/// A phase of the mission: an abstract behaviour and when it became active.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Phase {
+    pub behavior: u8,
+    pub start_s: f64,
+}
+
+/// What one tick decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    pub drive: DriveCommand,
+    pub end: Option<EndReason>,
+}
+
+/// Where the current route comes from (logged when it changes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RouteSource {
+    None,
+    Planner,
+    Direct,
+}
+
+pub struct Controller {
+    params: ControllerParams,
+    actuator: ActuatorConfig,
+    weights: Weights,
+    tasks: Tasks,
+    mission: Mission,
+    pose_estimator: PoseEstimator,
+    waypoint_attract: WaypointAttract,
+    waypoint_tracker: WaypointTracker,
+    astar: AStarSearchMap,
+    sonar_wander: SonarWander,
+    pose: Option<Pose>,
+    pre: Preconditions,
+    cansat_acquired: bool,
+    dwell_since: Option<f64>,
+    active: Option<AbstractBehavior>,
+    route_source: RouteSource,
+    goal: Option<Point>,
+    last_cmd: DriveCommand,
+    fused: Vector2,
+    reports: Vec<BehaviorTelemetry>,
+    last_tick: Option<f64>,
+    phases: Vec<Phase>,
+    needed_missing_since: Option<f64>,
+    estop: bool,
+    end: Option<EndReason>,
+    now: f64,
+}
+
+impl std::fmt::Debug for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Controller")
+            .field("active", &self.active)
+            .field("pre", &self.pre)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Controller {
+    pub fn new(cfg: &RoverConfig, tasks: Tasks, mission: Mission) -> Self {
+        let planner_map = if tasks.planner { mission.map.clone() } else { None };
+        let cansat_acquired = abstract_behaviors::acquisition_assumed_at_start(&tasks);
+        if cansat_acquired {
+            tracing::info!(target: "controller", "the CanSat is not part of this mission: cansat_acquired is set from the start");
+        }
+        Self {
+            params: cfg.controller.clone(),
+            actuator: cfg.actuator.clone(),
+            weights: cfg.weights.clone(),
+            pose_estimator: PoseEstimator::new(cfg.pose_estimator.clone(), mission.zone),
+            waypoint_attract: WaypointAttract::new(cfg.waypoint_attract.clone()),
+            waypoint_tracker: WaypointTracker::new(cfg.waypoint_tracker.clone(), mission.zone, mission.ground_alt_m),
+            astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
+            sonar_wander: SonarWander::new(cfg.sonar_wander.clone(), rng_for(mission.seed, "sonar_wander")),
+            tasks,
+            mission,
+            pose: None,
+            pre: Preconditions::default(),
+            cansat_acquired,
+            dwell_since: None,
+            active: None,
+            route_source: RouteSource::None,
+            goal: None,
+            last_cmd: DriveCommand::STOP,
+            fused: Vector2::ZERO,
+            reports: Vec::new(),
+            last_tick: None,
+            phases: Vec::new(),
+            needed_missing_since: None,
+            estop: false,
+            end: None,
+            now: 0.0,
+        }
+    }
+
+    pub fn tasks(&self) -> &Tasks {
+        &self.tasks
+    }
+
+    pub fn phases(&self) -> &[Phase] {
+        &self.phases
+    }
+
+    pub fn preconditions(&self) -> Preconditions {
+        self.pre
+    }
+
+    pub fn cansat_acquired(&self) -> bool {
+        self.cansat_acquired
+    }
+
+    pub fn pose(&self) -> Option<Pose> {
+        self.pose
+    }
+
+    pub fn tracker(&self) -> &WaypointTracker {
+        &self.waypoint_tracker
+    }
+
+    pub fn planner(&self) -> &AStarSearchMap {
+        &self.astar
+    }
+
+    /// Latches an emergency stop; the next tick ends the mission.
+    pub fn estop(&mut self) {
+        self.estop = true;
+    }
+
+    /// One control tick.
+    pub fn tick(&mut self, sensors: &Sensors, health: &[DeviceHealth]) -> TickOutput {
+        let now = sensors.now;
+        self.now = now;
+        let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
+        self.last_tick = Some(now);
+        if let Some(end) = self.end {
+            return TickOutput { drive: DriveCommand::STOP, end: Some(end) };
+        }
+
+        // Primitive behaviours that filter data.
+        self.pose_estimator.update(sensors, self.last_cmd);
+        self.pose = self.pose_estimator.pose(now);
+        self.waypoint_tracker.update(sensors);
+        self.update_preconditions(now);
+
+        // Degradation (thesis 3.2.3): if what the mission needs stays gone.
+        if let Some(reason) = self.check_devices(health, now) {
+            return self.finish(reason, now);
+        }
+        if self.estop {
+            return self.finish(EndReason::Estop, now);
+        }
+
+        let selection = abstract_behaviors::select(&self.pre, &self.tasks);
+        let behavior = match selection {
+            Selection::Finished => return self.finish(EndReason::Completed, now),
+            Selection::NoBehavior => {
+                tracing::error!(target: "controller", pre = ?self.pre, "no abstract behaviour's preconditions hold");
+                return self.finish(EndReason::NoBehavior, now);
+            }
+            Selection::Active(b) => b,
+        };
+        if self.active != Some(behavior) {
+            tracing::info!(target: "controller", from = self.active.map(|b| b.number()), to = behavior.number(), pre = ?self.pre, "abstract behaviour change");
+            self.phases.push(Phase { behavior: behavior.number(), start_s: now });
+            self.active = Some(behavior);
+            self.astar.reset();
+            self.waypoint_attract.clear_route();
+        }
+
+        let trajectory = match behavior {
+            AbstractBehavior::LongGameOut => {
+                let goal = self.waypoint_tracker.goal().map(|e| e.position);
+                self.long_game(behavior, goal, sensors, now)
+            }
+            AbstractBehavior::LongGameHome => self.long_game(behavior, self.mission.flag, sensors, now),
+            // The short game arrives with the camera (issue 3); until then a
+            // rover with only an arm has no driving to do.
+            AbstractBehavior::ShortGame => Vector2::ZERO,
+        };
+        self.fused = trajectory;
+        let wanted = trajectory_to_drive(trajectory, &self.actuator);
+        let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
+        tracing::debug!(
+            target: "controller",
+            behavior = behavior.number(),
+            fused_mag = trajectory.magnitude,
+            fused_dir_deg = trajectory.direction.to_degrees(),
+            speed = cmd.speed,
+            turn = cmd.turn,
+            "actuator command"
+        );
+        self.last_cmd = cmd;
+        TickOutput { drive: cmd, end: None }
+    }
+
+    fn finish(&mut self, reason: EndReason, now: f64) -> TickOutput {
+        if self.end.is_none() {
+            tracing::info!(target: "controller", reason = ?reason, t = now, "mission ends");
+        }
+        self.end = Some(reason);
+        self.active = None;
+        self.last_cmd = DriveCommand::STOP;
+        TickOutput { drive: DriveCommand::STOP, end: Some(reason) }
+    }
+
+    fn update_preconditions(&mut self, now: f64) {
+        let estimate = self.waypoint_tracker.goal();
+        let to_cansat = self.pose.zip(estimate).map(|(p, e)| p.position.distance(e.position));
+        let to_flag = self.pose.zip(self.mission.flag).map(|(p, f)| p.position.distance(f));
+        let at_cansat = to_cansat.is_some_and(|d| d <= self.params.acquire_radius_m);
+
+        // Acquisition without camera or arm (thesis 3.2.3): stop within range
+        // of the estimate, wait a few seconds, assume it is acquired.
+        if !self.cansat_acquired && self.tasks.acquisition == Acquisition::DwellAtEstimate {
+            match (at_cansat, self.dwell_since) {
+                (true, None) => {
+                    tracing::info!(target: "controller", distance_m = to_cansat, "at the CanSat estimate: stopping to wait");
+                    self.dwell_since = Some(now);
+                }
+                (true, Some(since)) if now - since >= self.params.acquire_dwell_s => {
+                    tracing::info!(target: "controller", waited_s = now - since, "no camera or arm: assuming the CanSat is acquired");
+                    self.cansat_acquired = true;
+                    self.dwell_since = None;
+                }
+                (false, Some(_)) => self.dwell_since = None,
+                _ => {}
+            }
+        }
+
+        let mut pre = Preconditions {
+            cansat_acquired: self.cansat_acquired,
+            beacon_good: self.waypoint_tracker.state() == DataState::Good,
+            near_cansat: to_cansat.is_some_and(|d| d <= self.params.short_game_range_m),
+            at_cansat,
+            at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
+            finished: false,
+        };
+        pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
+        if pre != self.pre {
+            tracing::info!(target: "controller", pre = ?pre, "preconditions changed");
+        }
+        self.pre = pre;
+    }
+
+    /// Ends the mission when a device its remaining task needs has given
+    /// nothing for longer than the configured timeout.
+    fn check_devices(&mut self, health: &[DeviceHealth], now: f64) -> Option<EndReason> {
+        let needs_pose = self.tasks.long_game_out || self.tasks.long_game_home;
+        let mut needed = vec![DeviceKind::Drive];
+        if needs_pose {
+            needed.extend([DeviceKind::Gps, DeviceKind::Compass]);
+        }
+        if self.tasks.long_game_out && !self.cansat_acquired && !self.pre.beacon_good {
+            // The beacon is silent by nature until the CanSat is in range;
+            // only a hard failure counts.
+            needed.push(DeviceKind::Beacon);
+        }
+        let missing: Vec<&str> = health
+            .iter()
+            .filter(|h| needed.contains(&h.kind))
+            .filter(|h| match h.kind {
+                DeviceKind::Beacon | DeviceKind::Drive => h.status == DeviceStatus::Failed,
+                _ => matches!(h.status, DeviceStatus::Failed | DeviceStatus::Stale),
+            })
+            .map(|h| h.name.as_str())
+            .collect();
+        if missing.is_empty() {
+            if self.needed_missing_since.take().is_some() {
+                tracing::info!(target: "controller", "needed devices are back");
+            }
+            return None;
+        }
+        let since = *self.needed_missing_since.get_or_insert_with(|| {
+            tracing::warn!(target: "controller", devices = ?missing, "needed devices failed or silent: holding still");
+            now
+        });
+        (now - since > self.params.device_failure_timeout_s).then(|| {
+            tracing::error!(target: "controller", devices = ?missing, "needed devices gone too long");
+            EndReason::DeviceFailure
+        })
+    }
+
+    /// Behaviours 1 and 3: plan to the goal, attract to the route, hold still
+    /// without a goal or while waiting at the CanSat.
+    fn long_game(&mut self, behavior: AbstractBehavior, goal: Option<Point>, sensors: &Sensors, now: f64) -> Vector2 {
+        self.goal = goal;
+        let wander = if self.tasks.sonar_avoidance {
+            self.sonar_wander.update(sensors)
+        } else {
+            Vector2::ZERO
+        };
+        let Some(goal) = goal else {
+            // Behaviour 1 before the beacon is GOOD: hold still.
+            self.waypoint_attract.clear_route();
+            self.set_route_source(RouteSource::None);
+            self.reports = self.behavior_reports(behavior, Vector2::ZERO, Vector2::ZERO);
+            return Vector2::ZERO;
+        };
+        if self.tasks.planner {
+            self.astar.update(self.pose, Some(goal), now);
+        }
+        match self.astar.route().filter(|_| self.tasks.planner) {
+            Some(route) => {
+                let route = route.to_vec();
+                self.set_route_source(RouteSource::Planner);
+                self.waypoint_attract.set_route(route);
+            }
+            None => {
+                self.set_route_source(RouteSource::Direct);
+                self.waypoint_attract.set_route(vec![goal]);
+            }
+        }
+        let attract = self.waypoint_attract.update(self.pose);
+        let waiting = behavior == AbstractBehavior::LongGameOut && self.dwell_since.is_some();
+        if waiting {
+            self.reports = self.behavior_reports(behavior, Vector2::ZERO, Vector2::ZERO);
+            return Vector2::ZERO;
+        }
+        self.reports = self.behavior_reports(behavior, attract, wander);
+        let fused = abstract_fuse(&[("waypoint_attract", attract), ("sonar_wander", wander)], self.weights_for(behavior));
+        // The approach speed limit is data, applied after fusion.
+        Vector2::new(fused.magnitude.min(self.waypoint_attract.speed_limit()), fused.direction)
+    }
+
+    fn weights_for(&self, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
+        match behavior {
+            AbstractBehavior::LongGameOut => &self.weights.behavior_1,
+            AbstractBehavior::ShortGame => &self.weights.behavior_2,
+            AbstractBehavior::LongGameHome => &self.weights.behavior_3,
+        }
+    }
+
+    fn set_route_source(&mut self, source: RouteSource) {
+        if source == self.route_source {
+            return;
+        }
+        match source {
+            RouteSource::Direct if self.tasks.planner => tracing::warn!(
+                target: "controller",
+                planner = self.astar.status().name(),
+                "planner has no path: goal goes straight to waypoint_attract"
+            ),
+            RouteSource::Direct => tracing::info!(target: "controller", "no planner: goal goes straight to waypoint_attract"),
+            RouteSource::Planner => tracing::info!(target: "controller", "following the planner's route"),
+            RouteSource::None => tracing::info!(target: "controller", "no goal: holding still"),
+        }
+        self.route_source = source;
+    }
+
+    fn behavior_reports(&self, behavior: AbstractBehavior, attract: Vector2, wander: Vector2) -> Vec<BehaviorTelemetry> {
+        let weights = self.weights_for(behavior);
+        let attract_state = match self.waypoint_attract.state() {
+            AttractState::None => "NONE",
+            AttractState::Tracking => "TRACKING",
+            AttractState::Arrived => "ARRIVED",
+        };
+        vec![
+            BehaviorTelemetry {
+                name: "waypoint_attract",
+                active: true,
+                magnitude: attract.magnitude,
+                direction_deg: attract.direction.to_degrees(),
+                weight: Weights::weight(weights, "waypoint_attract"),
+                state: attract_state.to_string(),
+            },
+            BehaviorTelemetry {
+                name: "sonar_wander",
+                active: self.tasks.sonar_avoidance,
+                magnitude: wander.magnitude,
+                direction_deg: wander.direction.to_degrees(),
+                weight: Weights::weight(weights, "sonar_wander"),
+                state: match self.sonar_wander.state() {
+                    WanderState::NoData => "NO_DATA",
+                    WanderState::Error => "ERROR",
+                    WanderState::Clear => "CLEAR",
+                    WanderState::Blocked => "BLOCKED",
+                    WanderState::Avoiding => "AVOIDING",
+                }
+                .to_string(),
+            },
+            BehaviorTelemetry {
+                name: "waypoint_tracker",
+                active: true,
+                magnitude: 0.0,
+                direction_deg: 0.0,
+                weight: 0.0,
+                state: self.waypoint_tracker.state().name().to_string(),
+            },
+            BehaviorTelemetry {
+                name: "astar_search_map",
+                active: self.tasks.planner,
+                magnitude: 0.0,
+                direction_deg: 0.0,
+                weight: 0.0,
+                state: self.astar.status().name().to_string(),
+            },
+        ]
+    }
+
+    /// The snapshot of this tick.
+    pub fn telemetry(&self, devices: Vec<DeviceHealth>) -> Telemetry {
+        let zone = self.mission.zone;
+        let latlon = |p: Point| zone.to_lat_lon(p).ok().map(|ll| [ll.lat, ll.lon]);
+        let rover = self.pose.map(|p| {
+            let ll = zone.to_lat_lon(p.position).ok();
+            RoverTelemetry {
+                lat: ll.map_or(f64::NAN, |l| l.lat),
+                lon: ll.map_or(f64::NAN, |l| l.lon),
+                easting: p.position.x,
+                northing: p.position.y,
+                bearing_deg: heading_to_bearing_deg(p.heading),
+                speed_mps: p.speed_mps,
+            }
+        });
+        let last = self.waypoint_tracker.last_known();
+        let beacon_ll = last.and_then(|e| latlon(e.position));
+        let estimate = self.waypoint_tracker.goal();
+        Telemetry {
+            t: self.now,
+            mission_state: match self.end {
+                None => "running".into(),
+                Some(EndReason::Completed) => "completed".into(),
+                Some(r) => format!("ended:{}", serde_json::to_value(r).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()),
+            },
+            active_behavior: self.active.map(|b| b.number()),
+            preconditions: self.pre.named().into_iter().collect(),
+            rover,
+            beacon: BeaconTelemetry {
+                state: self.waypoint_tracker.state().name().into(),
+                lat: beacon_ll.map(|l| l[0]),
+                lon: beacon_ll.map(|l| l[1]),
+                alt_m: last.map(|e| e.alt_agl_m + self.mission.ground_alt_m),
+                age_s: last.map(|e| self.now - e.stamp),
+            },
+            planner: PlannerTelemetry {
+                path: self.waypoint_attract.route().iter().filter_map(|p| latlon(*p)).collect(),
+                status: self.astar.status().name().into(),
+                age_s: self.astar.planned_at().map(|t| self.now - t),
+            },
+            behaviors: self.reports.clone(),
+            fused: FusedTelemetry {
+                magnitude: self.fused.magnitude,
+                direction_deg: self.fused.direction.to_degrees(),
+            },
+            actuator: self.last_cmd,
+            devices,
+            distances: Distances {
+                to_cansat_m: self.pose.zip(estimate).map(|(p, e)| p.position.distance(e.position)),
+                to_flag_m: self.pose.zip(self.mission.flag).map(|(p, f)| p.position.distance(f)),
+            },
+            estop: self.estop,
+            map: self.mission.map.as_ref().map(|m| MapTelemetry { name: m.name.clone(), version: m.version }),
+        }
+    }
+}
+
+/// A random stream for one component, derived from the run's seed so that
+/// adding a component never changes another's draws.
+fn rng_for(seed: u64, component: &str) -> rand_chacha::ChaCha8Rng {
+    use rand::SeedableRng;
+    let salt = component.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ salt)
+}
+
+/// Fuses named trajectories with an abstract behaviour's weights.
+fn abstract_fuse(outputs: &[(&str, Vector2)], weights: &BTreeMap<String, f64>) -> Vector2 {
+    let weighted: Vec<(Vector2, f64)> = outputs
+        .iter()
+        .map(|(name, v)| (*v, Weights::weight(weights, name)))
+        .collect();
+    fusion::fuse(&weighted)
+}

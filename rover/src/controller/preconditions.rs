@@ -1,0 +1,35 @@
+//! Preconditions (thesis 3.2.4): the facts, computed from behaviour outputs
+//! each tick, that decide which abstract behaviour runs. Sequencing comes
+//! from these alone, never from a hard-coded order.
+
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Preconditions {
+    /// The controller believes it holds the CanSat.
+    pub cansat_acquired: bool,
+    /// waypoint_tracker's data state is GOOD.
+    pub beacon_good: bool,
+    /// The CanSat estimate is within short-game range.
+    pub near_cansat: bool,
+    /// The CanSat estimate is within acquisition range.
+    pub at_cansat: bool,
+    /// The flag is within its arrival distance.
+    pub at_flag: bool,
+    /// The mission's task is complete.
+    pub finished: bool,
+}
+
+impl Preconditions {
+    /// Name -> value, in a fixed order, for telemetry.
+    pub fn named(&self) -> [(&'static str, bool); 6] {
+        [
+            ("cansat_acquired", self.cansat_acquired),
+            ("beacon_good", self.beacon_good),
+            ("near_cansat", self.near_cansat),
+            ("at_cansat", self.at_cansat),
+            ("at_flag", self.at_flag),
+            ("finished", self.finished),
+        ]
+    }
+}

@@ -1,0 +1,87 @@
+//! The controller's snapshot of everything it knows and decides, published
+//! once per tick (to the run's end summary now, the ground station later).
+//! Field names and units are the ones the ground-station API documents.
+
+use crate::devices::{DeviceHealth, DriveCommand};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Telemetry {
+    /// Mission clock, seconds.
+    pub t: f64,
+    pub mission_state: String,
+    /// 1, 2, 3 or null.
+    pub active_behavior: Option<u8>,
+    pub preconditions: BTreeMap<&'static str, bool>,
+    pub rover: Option<RoverTelemetry>,
+    pub beacon: BeaconTelemetry,
+    pub planner: PlannerTelemetry,
+    pub behaviors: Vec<BehaviorTelemetry>,
+    pub fused: FusedTelemetry,
+    /// The drive command sent.
+    pub actuator: DriveCommand,
+    pub devices: Vec<DeviceHealth>,
+    pub distances: Distances,
+    pub estop: bool,
+    pub map: Option<MapTelemetry>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RoverTelemetry {
+    pub lat: f64,
+    pub lon: f64,
+    pub easting: f64,
+    pub northing: f64,
+    /// Compass convention: 0 = north, clockwise, degrees.
+    pub bearing_deg: f64,
+    pub speed_mps: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct BeaconTelemetry {
+    /// NONE, TENTATIVE or GOOD.
+    pub state: String,
+    pub lat: Option<f64>,
+    pub lon: Option<f64>,
+    pub alt_m: Option<f64>,
+    pub age_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct PlannerTelemetry {
+    /// [[lat, lon], ...] of the current route.
+    pub path: Vec<[f64; 2]>,
+    pub status: String,
+    pub age_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BehaviorTelemetry {
+    pub name: &'static str,
+    pub active: bool,
+    pub magnitude: f64,
+    pub direction_deg: f64,
+    pub weight: f64,
+    pub state: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct FusedTelemetry {
+    pub magnitude: f64,
+    /// Relative to the rover's heading, left positive, degrees.
+    pub direction_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Distances {
+    /// From the estimated position to the CanSat estimate, metres.
+    pub to_cansat_m: Option<f64>,
+    pub to_flag_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MapTelemetry {
+    pub name: String,
+    pub version: u64,
+}

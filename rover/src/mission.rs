@@ -1,0 +1,259 @@
+//! Running a whole simulated mission: the simulated world behind a `Robot`
+//! built from a rover configuration, self-configuration, the control loop
+//! on a stepped clock, the run log, and the summary a script reads.
+//!
+//! Headless runs go as fast as the CPU allows; `pace` makes the loop keep
+//! to a multiple of real time for watching.
+
+use crate::controller::config::{DeviceEntry, RoverConfig};
+use crate::controller::self_config::{self, Resources, Tasks};
+use crate::controller::{Controller, EndReason, Mission, Phase};
+use crate::devices::{DeviceKind, Robot};
+use crate::geo::{LatLon, Point, UtmZone};
+use crate::planner::Map;
+use crate::runlog::{new_run_dir, MissionClock, RunLogLayer};
+use crate::sim::{Scenario, SimWorld};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tracing_subscriber::layer::SubscriberExt;
+
+/// Bad input to a mission: names the file and what is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    #[error("{0}")]
+    Input(String),
+    #[error("run directory {path}: {source}")]
+    RunDir { path: String, source: std::io::Error },
+}
+
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// Overrides the scenario's seed.
+    pub seed: Option<u64>,
+    pub runs_dir: PathBuf,
+    /// Most detailed level written to the run log.
+    pub log_level: tracing::Level,
+    /// Keep to `pace` times real time (None: as fast as possible).
+    pub pace: Option<f64>,
+    /// Print a progress line to stderr every this many mission seconds.
+    pub progress_every_s: Option<f64>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            seed: None,
+            runs_dir: PathBuf::from("runs"),
+            log_level: tracing::Level::DEBUG,
+            pace: None,
+            progress_every_s: None,
+        }
+    }
+}
+
+/// The one-line result of a run (`comeback sim --headless --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub run_id: String,
+    pub seed: u64,
+    /// `success` or `failure`.
+    pub outcome: &'static str,
+    pub reason: EndReason,
+    pub mission_time_s: f64,
+    pub wall_time_s: f64,
+    /// True distance from the rover's final position to the flag.
+    pub stop_distance_to_flag_m: Option<f64>,
+    pub distance_travelled_m: f64,
+    /// The rover's true path, segment by segment, touched a blocked cell.
+    pub entered_no_go: bool,
+    /// The controller's belief.
+    pub cansat_acquired: bool,
+    pub phases: Vec<Phase>,
+    pub ticks: u64,
+}
+
+/// Loads a scenario's map, when it names one.
+pub fn load_scenario_map(scenario: &Scenario) -> Result<Option<Arc<Map>>, MissionError> {
+    match &scenario.map {
+        None => Ok(None),
+        Some(path) => Map::load(path)
+            .map(|m| Some(Arc::new(m)))
+            .map_err(|e| MissionError::Input(e.to_string())),
+    }
+}
+
+/// Opens the configured devices in the simulated world. A device whose
+/// driver cannot provide it is reported and left out.
+fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>) {
+    let mut robot = Robot::default();
+    let mut problems = Vec::new();
+    for (kind, DeviceEntry { driver, .. }) in &config.devices {
+        if driver != "sim" {
+            problems.push(format!("{kind}: driver {driver:?} is not available in simulation"));
+            continue;
+        }
+        match kind {
+            DeviceKind::Drive => robot.drive = Some(world.open_drive()),
+            DeviceKind::Gps => robot.gps = Some(world.open_gps()),
+            DeviceKind::Compass => robot.compass = Some(world.open_compass()),
+            DeviceKind::Beacon => robot.beacon = Some(world.open_beacon()),
+            DeviceKind::Sonar => robot.sonar = Some(world.open_sonar()),
+            DeviceKind::Arm => robot.arm = Some(world.open_arm()),
+            DeviceKind::Blobfinder => {
+                problems.push("blobfinder: the simulated camera is not part of this build yet".into());
+            }
+        }
+    }
+    for p in &problems {
+        tracing::warn!(target: "robot", problem = %p, "device not opened");
+    }
+    (robot, problems)
+}
+
+/// Everything a control loop needs, built from scenario + config.
+pub struct SimSetup {
+    pub world: SimWorld,
+    pub robot: Robot,
+    pub controller: Controller,
+    pub map: Option<Arc<Map>>,
+    pub zone: UtmZone,
+    pub seed: u64,
+    pub open_problems: Vec<String>,
+}
+
+impl std::fmt::Debug for SimSetup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimSetup").field("seed", &self.seed).finish_non_exhaustive()
+    }
+}
+
+pub fn setup_sim(scenario: &Scenario, config: &RoverConfig, seed: u64) -> Result<SimSetup, MissionError> {
+    let map = load_scenario_map(scenario)?;
+    let start = LatLon::new(scenario.start.lat, scenario.start.lon);
+    let zone = match &map {
+        Some(m) => m.zone,
+        None => UtmZone::of(start).map_err(|e| MissionError::Input(format!("scenario start: {e}")))?,
+    };
+    let flag = zone
+        .to_point(LatLon::new(scenario.flag.lat, scenario.flag.lon))
+        .map_err(|e| MissionError::Input(format!("scenario flag: {e}")))?;
+    let world = SimWorld::new(scenario, seed, zone);
+    let (robot, open_problems) = open_sim_robot(&world, config);
+    let tasks: Tasks = self_config::infer(&Resources {
+        devices: robot.present().into_iter().collect(),
+        requested: config.tasks.clone(),
+        map_loaded: map.is_some(),
+        flag_known: true,
+    });
+    let controller = Controller::new(
+        config,
+        tasks,
+        Mission { zone, flag: Some(flag), ground_alt_m: scenario.ground_alt_m, map: map.clone(), seed },
+    );
+    Ok(SimSetup { world, robot, controller, map, zone, seed, open_problems })
+}
+
+/// Runs a simulated mission to its end, writing `runs/<run_id>/log.jsonl`.
+pub fn run_sim(scenario: &Scenario, config: &RoverConfig, opts: &SimOptions) -> Result<Summary, MissionError> {
+    let seed = opts.seed.unwrap_or(scenario.seed);
+    let (run_id, dir) = new_run_dir(&opts.runs_dir, &scenario.name, seed)
+        .map_err(|source| MissionError::RunDir { path: opts.runs_dir.display().to_string(), source })?;
+    let clock = MissionClock::default();
+    let log_path = dir.join("log.jsonl");
+    let layer = RunLogLayer::create(&log_path, clock.clone(), opts.log_level)
+        .map_err(|source| MissionError::RunDir { path: log_path.display().to_string(), source })?;
+    let subscriber = tracing_subscriber::registry().with(layer.clone());
+    let result = tracing::subscriber::with_default(subscriber, || {
+        tracing::info!(target: "mission", run_id = %run_id, seed, scenario = %scenario.name, config = %config.name, "run starts");
+        let setup = setup_sim(scenario, config, seed)?;
+        Ok(run_loop(setup, scenario, config, opts, &clock, run_id.clone()))
+    });
+    layer.flush();
+    if let Ok(summary) = &result {
+        if let Ok(text) = serde_json::to_string_pretty(summary) {
+            let _ = std::fs::write(dir.join("summary.json"), text + "\n");
+        }
+    }
+    result
+}
+
+fn run_loop(mut s: SimSetup, scenario: &Scenario, config: &RoverConfig, opts: &SimOptions, clock: &MissionClock, run_id: String) -> Summary {
+    let wall_start = Instant::now();
+    let dt = 1.0 / config.controller.tick_hz;
+    let mut ticks: u64 = 0;
+    let mut next_progress = opts.progress_every_s.unwrap_or(f64::INFINITY);
+    let reason = loop {
+        let now = ticks as f64 * dt;
+        clock.set(now);
+        if let Some(pace) = opts.pace {
+            let due = Duration::from_secs_f64(now / pace);
+            if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        s.world.step_to(now);
+        let sensors = s.robot.sense(now);
+        let health = s.robot.health(now);
+        let out = s.controller.tick(&sensors, &health);
+        s.robot.drive(out.drive, now);
+        ticks += 1;
+        if now >= next_progress {
+            next_progress += opts.progress_every_s.unwrap_or(f64::INFINITY);
+            let t = s.controller.telemetry(Vec::new());
+            eprintln!(
+                "t={:>6.0}s behaviour {:?} beacon {} to_cansat {:?} to_flag {:?}",
+                now,
+                t.active_behavior,
+                t.beacon.state,
+                t.distances.to_cansat_m.map(|d| d.round()),
+                t.distances.to_flag_m.map(|d| d.round())
+            );
+        }
+        if let Some(reason) = out.end {
+            break reason;
+        }
+        if now >= scenario.time_limit_s {
+            tracing::warn!(target: "mission", limit_s = scenario.time_limit_s, "time limit reached");
+            break EndReason::Timeout;
+        }
+    };
+    let mission_time_s = ticks.saturating_sub(1) as f64 * dt;
+    // Let the rover come to rest under the stop command before measuring.
+    for k in 1..=30 {
+        let t = mission_time_s + k as f64 * 0.1;
+        s.world.step_to(t);
+        s.robot.drive(crate::devices::DriveCommand::STOP, t);
+    }
+    let truth = s.world.truth();
+    let entered_no_go = s.map.as_ref().is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
+    let summary = Summary {
+        run_id,
+        seed: s.seed,
+        outcome: if reason.is_success() { "success" } else { "failure" },
+        reason,
+        mission_time_s,
+        wall_time_s: wall_start.elapsed().as_secs_f64(),
+        stop_distance_to_flag_m: Some(truth.rover.distance(truth.flag)),
+        distance_travelled_m: truth.distance_m,
+        entered_no_go,
+        cansat_acquired: s.controller.cansat_acquired(),
+        phases: s.controller.phases().to_vec(),
+        ticks,
+    };
+    tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
+    summary
+}
+
+/// Whether a path, checked segment by segment, touches a blocked cell.
+pub fn path_enters_no_go(map: &Map, path: &[Point]) -> bool {
+    path.windows(2).any(|w| map.segment_crosses_blocked(w[0], w[1]))
+}
+
+/// Loads scenario and config, naming the file in any error.
+pub fn load_inputs(scenario: &Path, config: &Path) -> Result<(Scenario, RoverConfig), MissionError> {
+    let sc = Scenario::load(scenario).map_err(|e| MissionError::Input(e.to_string()))?;
+    let cfg = RoverConfig::load(config).map_err(|e| MissionError::Input(e.to_string()))?;
+    Ok((sc, cfg))
+}

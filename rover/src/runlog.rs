@@ -1,0 +1,214 @@
+//! The run log: `runs/<run_id>/log.jsonl`, one JSON object per tracing
+//! record with `t` (mission clock, s), `wall` (RFC 3339), `level`,
+//! `component` (the record's target: controller, waypoint_attract, ...),
+//! `msg` and the record's fields. Flushed at least once a second of wall
+//! time and when the log is dropped, so a download while the run goes on
+//! sees recent records and a crash loses at most a second.
+
+use serde_json::{Map, Value};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime};
+use tracing::field::{Field, Visit};
+use tracing::{Event, Level, Subscriber};
+use tracing_subscriber::layer::Context;
+use tracing_subscriber::Layer;
+
+/// The mission clock as the log sees it, set by the control loop each tick.
+#[derive(Debug, Clone, Default)]
+pub struct MissionClock(Arc<AtomicU64>);
+
+impl MissionClock {
+    pub fn set(&self, t: f64) {
+        self.0.store(t.to_bits(), Ordering::Relaxed);
+    }
+
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(Ordering::Relaxed))
+    }
+}
+
+struct Sink {
+    out: BufWriter<File>,
+    last_flush: Instant,
+    line: Vec<u8>,
+}
+
+/// A tracing layer that writes the run log.
+#[derive(Clone)]
+pub struct RunLogLayer {
+    sink: Arc<Mutex<Sink>>,
+    clock: MissionClock,
+    max_level: Level,
+}
+
+impl std::fmt::Debug for RunLogLayer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunLogLayer").field("max_level", &self.max_level).finish()
+    }
+}
+
+impl RunLogLayer {
+    /// Creates (truncating) the log file at `path`.
+    pub fn create(path: &Path, clock: MissionClock, max_level: Level) -> std::io::Result<Self> {
+        let file = File::create(path)?;
+        Ok(Self {
+            sink: Arc::new(Mutex::new(Sink {
+                out: BufWriter::with_capacity(1 << 16, file),
+                last_flush: Instant::now(),
+                line: Vec::with_capacity(512),
+            })),
+            clock,
+            max_level,
+        })
+    }
+
+    pub fn flush(&self) {
+        if let Ok(mut sink) = self.sink.lock() {
+            let _ = sink.out.flush();
+            sink.last_flush = Instant::now();
+        }
+    }
+}
+
+impl Drop for Sink {
+    fn drop(&mut self) {
+        let _ = self.out.flush();
+    }
+}
+
+struct JsonFields<'a> {
+    map: &'a mut Map<String, Value>,
+    msg: Option<String>,
+}
+
+impl Visit for JsonFields<'_> {
+    fn record_f64(&mut self, field: &Field, value: f64) {
+        let v = serde_json::Number::from_f64(value).map_or(Value::Null, Value::Number);
+        self.map.insert(field.name().to_string(), v);
+    }
+    fn record_i64(&mut self, field: &Field, value: i64) {
+        self.map.insert(field.name().to_string(), value.into());
+    }
+    fn record_u64(&mut self, field: &Field, value: u64) {
+        self.map.insert(field.name().to_string(), value.into());
+    }
+    fn record_bool(&mut self, field: &Field, value: bool) {
+        self.map.insert(field.name().to_string(), value.into());
+    }
+    fn record_str(&mut self, field: &Field, value: &str) {
+        if field.name() == "message" {
+            self.msg = Some(value.to_string());
+        } else {
+            self.map.insert(field.name().to_string(), value.into());
+        }
+    }
+    fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        let text = format!("{value:?}");
+        if field.name() == "message" {
+            self.msg = Some(text);
+        } else {
+            self.map.insert(field.name().to_string(), text.into());
+        }
+    }
+}
+
+impl<S: Subscriber> Layer<S> for RunLogLayer {
+    fn enabled(&self, metadata: &tracing::Metadata<'_>, _: Context<'_, S>) -> bool {
+        *metadata.level() <= self.max_level
+    }
+
+    fn on_event(&self, event: &Event<'_>, _ctx: Context<'_, S>) {
+        let meta = event.metadata();
+        if *meta.level() > self.max_level {
+            return;
+        }
+        let mut map = Map::new();
+        let t = self.clock.get();
+        map.insert("t".into(), serde_json::Number::from_f64((t * 1000.0).round() / 1000.0).map_or(Value::Null, Value::Number));
+        map.insert("wall".into(), humantime::format_rfc3339_millis(SystemTime::now()).to_string().into());
+        map.insert("level".into(), meta.level().as_str().to_ascii_lowercase().into());
+        map.insert("component".into(), meta.target().into());
+        map.insert("msg".into(), Value::Null);
+        let mut fields = JsonFields { map: &mut map, msg: None };
+        event.record(&mut fields);
+        let msg = fields.msg.take().unwrap_or_default();
+        map.insert("msg".into(), msg.into());
+        let Ok(mut sink) = self.sink.lock() else {
+            return;
+        };
+        let sink = &mut *sink;
+        sink.line.clear();
+        if serde_json::to_writer(&mut sink.line, &Value::Object(map)).is_ok() {
+            sink.line.push(b'\n');
+            let _ = sink.out.write_all(&sink.line);
+        }
+        if sink.last_flush.elapsed() >= Duration::from_millis(500) {
+            let _ = sink.out.flush();
+            sink.last_flush = Instant::now();
+        }
+    }
+}
+
+/// Makes a run id: `<label>-<seed>-<unix seconds>`, suffixed to be unique
+/// under `runs_dir`, matching `[A-Za-z0-9_-]{1,64}`.
+pub fn new_run_dir(runs_dir: &Path, label: &str, seed: u64) -> std::io::Result<(String, std::path::PathBuf)> {
+    let clean: String = label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
+        .take(24)
+        .collect();
+    let secs = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    std::fs::create_dir_all(runs_dir)?;
+    for n in 0..10_000u32 {
+        let id = if n == 0 { format!("{clean}-s{seed}-{secs}") } else { format!("{clean}-s{seed}-{secs}-{n}") };
+        let dir = runs_dir.join(&id);
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok((id, dir)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Err(std::io::Error::other("no free run id"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tracing_subscriber::layer::SubscriberExt;
+
+    #[test]
+    fn records_carry_mission_time_component_and_fields() {
+        let dir = std::env::temp_dir().join(format!("comeback-runlog-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("log.jsonl");
+        let clock = MissionClock::default();
+        let layer = RunLogLayer::create(&path, clock.clone(), Level::DEBUG).expect("create");
+        let subscriber = tracing_subscriber::registry().with(layer.clone());
+        tracing::subscriber::with_default(subscriber, || {
+            clock.set(12.5);
+            tracing::info!(target: "controller", speed = 0.5, behavior = 1u64, "hello");
+            tracing::trace!(target: "controller", "not recorded");
+        });
+        layer.flush();
+        let text = std::fs::read_to_string(&path).expect("read");
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 1, "{text}");
+        let v: Value = serde_json::from_str(lines[0]).expect("json");
+        assert_eq!(v["t"], 12.5);
+        assert_eq!(v["component"], "controller");
+        assert_eq!(v["msg"], "hello");
+        assert_eq!(v["level"], "info");
+        assert_eq!(v["speed"], 0.5);
+        assert!(humantime::parse_rfc3339(v["wall"].as_str().expect("wall")).is_ok());
+        let (id, run_dir) = new_run_dir(&dir, "white lake", 3).expect("run dir");
+        assert!(id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') && id.len() <= 64);
+        let (id2, _) = new_run_dir(&dir, "white lake", 3).expect("second");
+        assert_ne!(id, id2);
+        assert!(run_dir.is_dir());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
