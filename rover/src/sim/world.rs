@@ -1,0 +1,236 @@
+//! The world's state and its fixed-step clock: rover, CanSat, wind, arm and
+//! every sensor model, advanced together in 0.02 s steps. Sensors sample on
+//! their own schedules inside the step, so what a device reports depends on
+//! the simulated time only, never on how often (or whether) it is read.
+
+use super::arm::{ArmEvent, ArmModel};
+use super::beacon::{BeaconModel, Link};
+use super::cansat::Cansat;
+use super::compass::CompassModel;
+use super::faults::FaultSchedule;
+use super::gps::GpsModel;
+use super::rng::{stream, Stream};
+use super::rover_dynamics::{Circle, RoverDynamics};
+use super::scenario::{FaultDevice, Scenario};
+use super::sonar::SonarModel;
+use super::wind::Wind;
+use crate::devices::Reading;
+use crate::geo::{bearing_deg_to_heading, LatLon, Point, UtmZone};
+
+/// Physics step. Small enough for the arm's 1.5 s stroke and a 50 Hz sensor.
+pub const DT: f64 = 0.02;
+
+/// The rover's path is recorded at least this often...
+const PATH_EVERY_S: f64 = 0.5;
+/// ...and at least every this many metres.
+const PATH_EVERY_M: f64 = 1.0;
+
+/// A sensor's latest sample and when it was taken.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sampled<T> {
+    pub stamp: f64,
+    pub value: T,
+}
+
+impl<T: Clone> Sampled<T> {
+    /// The latest sample as a reading if this reader has not had it yet.
+    pub fn fresh(latest: &Option<Sampled<T>>, last_stamp: &mut Option<f64>) -> Option<Reading<T>> {
+        let s = latest.as_ref()?;
+        if last_stamp.is_some_and(|l| s.stamp <= l) {
+            return None;
+        }
+        *last_stamp = Some(s.stamp);
+        Some(Reading::valid(s.value.clone(), s.stamp))
+    }
+}
+
+/// A fixed-rate sampling schedule: sample k is due at k / rate seconds.
+/// Counting samples (not adding periods) keeps long runs from drifting.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    rate_hz: f64,
+    next: u64,
+}
+
+impl Schedule {
+    pub fn new(rate_hz: f64) -> Self {
+        Self { rate_hz, next: 0 }
+    }
+
+    /// Whether a sample is due at `t`; if so, counts it as taken.
+    pub fn take(&mut self, t: f64) -> bool {
+        if t + 1e-9 >= self.next as f64 / self.rate_hz {
+            // Catch up without a burst if a rate exceeds the step rate.
+            self.next = ((t + 1e-9) * self.rate_hz).floor() as u64 + 1;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct WorldState {
+    pub zone: UtmZone,
+    pub ground_alt_m: f64,
+    steps: u64,
+    pub wind: Wind,
+    pub rover: RoverDynamics,
+    pub cansat: Cansat,
+    pub arm: ArmModel,
+    pub gps: GpsModel,
+    pub compass: CompassModel,
+    pub beacon: BeaconModel,
+    pub sonar: SonarModel,
+    pub faults: FaultSchedule,
+    pub obstacles: Vec<Circle>,
+    pub flag: Point,
+    pub path: Vec<Point>,
+    last_path_t: f64,
+}
+
+/// Lat/lon -> the mission frame. Scenario validation already refused
+/// coordinates UTM cannot take, so a failure here is a bug worth logging,
+/// not a reason to refuse the run.
+pub fn project(zone: UtmZone, p: LatLon) -> Point {
+    zone.to_point(p).unwrap_or_else(|e| {
+        tracing::error!(target: "sim", error = %e, "cannot project scenario point");
+        Point::default()
+    })
+}
+
+impl WorldState {
+    pub fn new(s: &Scenario, seed: u64, zone: UtmZone) -> Self {
+        let start = project(zone, s.start_lat_lon());
+        let release = project(zone, s.release_lat_lon());
+        let obstacles = s
+            .obstacles
+            .iter()
+            .map(|o| Circle {
+                centre: project(zone, LatLon::new(o.lat, o.lon)),
+                radius: o.radius_m,
+            })
+            .collect();
+        let mut state = Self {
+            zone,
+            ground_alt_m: s.ground_alt_m,
+            steps: 0,
+            wind: Wind::new(&s.wind, stream(seed, Stream::Wind)),
+            rover: RoverDynamics::new(s.rover, start, bearing_deg_to_heading(s.start.bearing_deg)),
+            cansat: Cansat::new(&s.cansat, release, stream(seed, Stream::Cansat)),
+            arm: ArmModel::new(s.arm),
+            gps: GpsModel::new(s.gps, stream(seed, Stream::Gps)),
+            compass: CompassModel::new(s.compass, stream(seed, Stream::Compass)),
+            beacon: BeaconModel::new(s.beacon, stream(seed, Stream::Beacon)),
+            sonar: SonarModel::new(s.sonar, stream(seed, Stream::Sonar)),
+            faults: FaultSchedule::new(&s.faults),
+            obstacles,
+            flag: project(zone, s.flag_lat_lon()),
+            path: vec![start],
+            last_path_t: 0.0,
+        };
+        // Sensors have something to say from the first tick on.
+        state.sample_sensors(0.0);
+        state
+    }
+
+    /// Current mission time.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * DT
+    }
+
+    /// Steps until mission time `t` (rounded down to the step grid). Time
+    /// never goes back: an earlier `t` is a no-op.
+    pub fn advance_to(&mut self, t: f64) {
+        let target = ((t + 1e-9) / DT).floor();
+        if !target.is_finite() || target <= self.steps as f64 {
+            return;
+        }
+        let target = target as u64;
+        while self.steps < target {
+            self.step();
+        }
+    }
+
+    fn step(&mut self) {
+        self.steps += 1;
+        let t = self.time();
+        self.wind.step(DT);
+        self.rover.step(DT, t, &self.obstacles);
+        self.step_arm();
+        let held = self.cansat.carried || self.arm.gripping;
+        if held {
+            self.cansat.position = self.rover.position;
+        }
+        self.cansat
+            .step(DT, t, self.wind.velocity(), self.rover.position);
+        self.sample_sensors(t);
+        self.record_path(t);
+    }
+
+    fn step_arm(&mut self) {
+        let (pos, heading) = (self.rover.position, self.rover.heading);
+        match self.arm.step(DT) {
+            ArmEvent::None => {}
+            ArmEvent::ReachedDown => {
+                if self.cansat.carried || self.arm.gripping {
+                    // Going down with the CanSat in the gripper sets it down.
+                    self.arm.gripping = false;
+                    let at = self.arm.drop_point(pos, heading);
+                    self.cansat.drop_at(at);
+                    tracing::info!(target: "sim", x = at.x, y = at.y, "arm put the cansat down");
+                } else if self.cansat.landed
+                    && self.arm.can_reach(pos, heading, self.cansat.position)
+                {
+                    self.arm.gripping = true;
+                    tracing::info!(target: "sim", "arm closed on the cansat");
+                }
+            }
+            ArmEvent::ReachedUp => {
+                if self.arm.gripping {
+                    self.arm.gripping = false;
+                    self.cansat.carried = true;
+                    tracing::info!(target: "sim", "cansat picked up");
+                }
+            }
+        }
+    }
+
+    fn sample_sensors(&mut self, t: f64) {
+        let rover = self.rover.position;
+        let heading = self.rover.heading;
+        if self.gps.schedule.take(t) {
+            let stuck = self.faults.stuck(FaultDevice::Gps, t);
+            self.gps
+                .sample(t, rover, self.ground_alt_m, self.zone, stuck);
+        }
+        if self.compass.schedule.take(t) {
+            let bias = self.faults.bias_deg(FaultDevice::Compass, t);
+            let stuck = self.faults.stuck(FaultDevice::Compass, t);
+            self.compass.sample(t, heading, bias, stuck);
+        }
+        if self.cansat.released(t) && self.beacon.schedule.take(t) {
+            let link = Link {
+                cansat: self.cansat.position,
+                alt_agl_m: self.cansat.alt_agl_m,
+                rover,
+            };
+            self.beacon.transmit(t, link, self.ground_alt_m, self.zone);
+        }
+        if self.sonar.schedule.take(t) {
+            self.sonar.sample(t, rover, heading, &self.obstacles);
+        }
+    }
+
+    fn record_path(&mut self, t: f64) {
+        let pos = self.rover.position;
+        let moved = self
+            .path
+            .last()
+            .is_none_or(|last| last.distance(pos) >= PATH_EVERY_M);
+        if moved || t - self.last_path_t >= PATH_EVERY_S - 1e-9 {
+            self.path.push(pos);
+            self.last_path_t = t;
+        }
+    }
+}
