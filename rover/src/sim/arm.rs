@@ -122,3 +122,72 @@ impl Arm for SimArm {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::devices::{Arm, ArmCommand, ArmPosition};
+    use crate::geo::Point;
+    use crate::sim::test_support::world;
+    use crate::sim::SimWorld;
+
+    /// Down, wait, up, wait: the thesis's armPickup sequence. Returns the
+    /// time after the cycle.
+    fn cycle(arm: &mut dyn Arm, w: &SimWorld, from: f64) -> f64 {
+        arm.command(ArmCommand::Down, from).expect("arm ok");
+        let mid = arm.status(from + 0.5).expect("ok").expect("status");
+        assert_eq!(mid.value, ArmPosition::Moving);
+        w.step_to(from + 2.0);
+        assert_eq!(
+            arm.status(from + 2.0).expect("ok").map(|r| r.value),
+            Some(ArmPosition::Down)
+        );
+        arm.command(ArmCommand::Up, from + 2.0).expect("arm ok");
+        w.step_to(from + 4.0);
+        assert_eq!(
+            arm.status(from + 4.0).expect("ok").map(|r| r.value),
+            Some(ArmPosition::Up)
+        );
+        from + 4.0
+    }
+
+    fn placed(offset: (f64, f64)) -> (SimWorld, Box<dyn Arm>) {
+        let w = world(1);
+        let t = w.truth();
+        // The white_lake rover starts facing North.
+        w.place_cansat(Point::new(t.rover.x + offset.0, t.rover.y + offset.1));
+        let arm = w.open_arm();
+        (w, arm)
+    }
+
+    #[test]
+    fn picks_up_a_cansat_in_front_and_within_reach() {
+        let (w, mut arm) = placed((0.1, 0.6));
+        assert_eq!(
+            arm.status(0.0).expect("ok").map(|r| r.value),
+            Some(ArmPosition::Up)
+        );
+        cycle(arm.as_mut(), &w, 1.0);
+        assert!(w.truth().cansat_carried);
+        // It rides along and is set down by the next stroke.
+        let t = cycle(arm.as_mut(), &w, 10.0);
+        let truth = w.truth();
+        assert!(!truth.cansat_carried && truth.cansat_landed, "{t}");
+    }
+
+    #[test]
+    fn misses_a_cansat_out_of_reach_or_behind() {
+        for offset in [(0.0, 1.2), (0.0, -0.5), (0.6, 0.2)] {
+            let (w, mut arm) = placed(offset);
+            cycle(arm.as_mut(), &w, 1.0);
+            assert!(!w.truth().cansat_carried, "picked up at {offset:?}");
+        }
+    }
+
+    #[test]
+    fn does_not_catch_a_cansat_still_in_the_air() {
+        let w = world(1);
+        let mut arm = w.open_arm();
+        cycle(arm.as_mut(), &w, 1.0);
+        assert!(!w.truth().cansat_carried);
+    }
+}

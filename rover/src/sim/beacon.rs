@@ -108,3 +108,72 @@ impl Beacon for SimBeacon {
         Ok(Sampled::fresh(&state.beacon.latest, &mut self.last_stamp))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::sim::test_support::{white_lake, world, zone};
+    use crate::sim::SimWorld;
+
+    #[test]
+    fn heard_from_high_up_at_long_range() {
+        let w = world(1);
+        let mut beacon = w.open_beacon();
+        let mut heard = 0;
+        for k in 0..=1200 {
+            let now = k as f64 * 0.1;
+            if let Some(r) = beacon.read(now).expect("beacon ok") {
+                heard += 1;
+                // Still high: MSL altitude is ground + AGL.
+                assert!(r.value.alt_m > 1230.0 + 2000.0, "{:?}", r.value);
+            }
+        }
+        let t = w.truth();
+        let dist = t.rover.distance(t.cansat);
+        // Twice the ground range: only altitude makes this link work.
+        assert!(dist > 600.0, "cansat only {dist:.0} m away");
+        assert!((70..=110).contains(&heard), "heard {heard} of 121");
+    }
+
+    #[test]
+    fn on_the_ground_only_within_a_few_hundred_metres() {
+        let w = world(1);
+        let mut beacon = w.open_beacon();
+        let start = w.truth().rover;
+        // The packet sent from the sky at t = 0 is not the point here.
+        beacon.read(0.0).expect("ok");
+        w.place_cansat(start.offset(0.3, 350.0));
+        let heard = (1..=300)
+            .filter(|k| beacon.read(*k as f64).expect("ok").is_some())
+            .count();
+        assert_eq!(heard, 0, "heard a grounded cansat 350 m away");
+        w.place_cansat(start.offset(0.3, 250.0));
+        let heard = (301..=600)
+            .filter(|k| beacon.read(*k as f64).expect("ok").is_some())
+            .count();
+        assert!(heard > 150, "heard only {heard} of 300 at 250 m");
+    }
+
+    #[test]
+    fn loses_about_the_configured_fraction_of_packets() {
+        let mut s = white_lake();
+        s.beacon.loss = 0.3;
+        let w = SimWorld::new(&s, 4, zone());
+        let start = w.truth().rover;
+        w.place_cansat(start.offset(1.0, 50.0));
+        let mut beacon = w.open_beacon();
+        let mut packets = Vec::new();
+        for k in 0..4000 {
+            if let Some(r) = beacon.read(k as f64).expect("ok") {
+                packets.push(r.value.packet.expect("counter"));
+            }
+        }
+        let loss = 1.0 - packets.len() as f64 / 4000.0;
+        println!("beacon loss {loss:.3}");
+        assert!((0.27..0.33).contains(&loss), "loss {loss}");
+        // Counters show the gaps to the receiver.
+        assert!(packets.windows(2).all(|p| p[1] > p[0]));
+        let t = w.truth();
+        assert_eq!(t.beacon_packets_received as usize, packets.len());
+        assert_eq!(t.beacon_packets_sent, 4000);
+    }
+}

@@ -77,3 +77,39 @@ impl Compass for SimCompass {
         Ok(Sampled::fresh(&state.compass.latest, &mut self.last_stamp))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::geo::wrap_angle;
+    use crate::sim::test_support::{white_lake, world, zone};
+    use crate::sim::SimWorld;
+
+    fn bearing_errors(w: &SimWorld, secs: usize) -> Vec<f64> {
+        let mut compass = w.open_compass();
+        let truth = crate::geo::heading_to_bearing_deg(w.truth().heading);
+        (0..secs * 10)
+            .filter_map(|k| compass.read(k as f64 * 0.1).expect("compass ok"))
+            .map(|r| wrap_angle((r.value.bearing_deg - truth).to_radians()).to_degrees())
+            .collect()
+    }
+
+    #[test]
+    fn reads_the_start_bearing_with_about_two_degrees_of_noise() {
+        let e = bearing_errors(&world(2), 200);
+        assert_eq!(e.len(), 2000);
+        let n = e.len() as f64;
+        let mean = e.iter().sum::<f64>() / n;
+        let sd = (e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!(mean.abs() < 0.3, "mean {mean}");
+        assert!((1.8..2.2).contains(&sd), "sd {sd}");
+    }
+
+    #[test]
+    fn a_fixed_bias_offsets_every_reading() {
+        let mut s = white_lake();
+        s.compass.bias_deg = 15.0;
+        s.compass.noise_sigma_deg = 0.0;
+        let e = bearing_errors(&SimWorld::new(&s, 1, zone()), 5);
+        assert!(e.iter().all(|x| (x - 15.0).abs() < 1e-9), "{e:?}");
+    }
+}

@@ -33,3 +33,38 @@ impl Drive for SimDrive {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::devices::DriveCommand;
+    use crate::sim::test_support::world;
+
+    #[test]
+    fn drives_at_top_speed_and_the_watchdog_stops_it() {
+        let w = world(1);
+        let mut drive = w.open_drive();
+        for k in 0..100 {
+            drive
+                .command(
+                    DriveCommand {
+                        speed: 1.0,
+                        turn: 0.0,
+                    },
+                    k as f64 * 0.1,
+                )
+                .expect("drive ok");
+        }
+        w.step_to(10.0);
+        let t = w.truth();
+        assert!((t.speed_mps - 4.5).abs() < 1e-9, "speed {}", t.speed_mps);
+        assert!(!t.watchdog_stopped);
+        // Last command at 9.9 s: stopped by 9.9 + 1 + 4.5 / 1.5 s.
+        w.step_to(14.0);
+        let t = w.truth();
+        assert!(t.watchdog_stopped);
+        assert_eq!(t.speed_mps, 0.0);
+        // North at the start: it went north, not east.
+        let start = w.rover_path()[0];
+        assert!(t.rover.y - start.y > 30.0 && (t.rover.x - start.x).abs() < 1e-6);
+    }
+}

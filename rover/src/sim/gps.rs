@@ -103,3 +103,61 @@ impl Gps for SimGps {
         Ok(Sampled::fresh(&state.gps.latest, &mut self.last_stamp))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::sim::test_support::{white_lake, world, zone};
+    use crate::sim::SimWorld;
+
+    #[test]
+    fn fixes_come_at_the_rate_with_at_least_the_configured_noise() {
+        let w = world(5);
+        let mut gps = w.open_gps();
+        let truth = w.truth().rover;
+        let mut errors = Vec::new();
+        let mut last_stamp = -1.0;
+        // Long enough for the bias (tau 300 s) to show its full spread.
+        for k in 0..=60_000 {
+            let now = k as f64 * 0.1;
+            if let Some(fix) = gps.read(now).expect("gps ok") {
+                assert!(fix.stamp > last_stamp && fix.stamp <= now + 1e-9);
+                last_stamp = fix.stamp;
+                let p = zone().to_point(fix.value.position).expect("converts");
+                errors.push((p.x - truth.x, p.y - truth.y));
+                assert!((fix.value.alt_m - 1230.0).abs() < 20.0);
+            }
+        }
+        // 2 Hz over 6000 s, the first fix at t = 0.
+        assert_eq!(errors.len(), 12_001);
+        let n = errors.len() as f64;
+        let sd = |f: &dyn Fn(&(f64, f64)) -> f64| {
+            let mean = errors.iter().map(f).sum::<f64>() / n;
+            (errors.iter().map(|e| (f(e) - mean).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        let (sd_x, sd_y) = (sd(&|e| e.0), sd(&|e| e.1));
+        // Successive fixes share the bias: their difference is white noise only.
+        let white = (errors
+            .windows(2)
+            .map(|p| (p[1].0 - p[0].0).powi(2) + (p[1].1 - p[0].1).powi(2))
+            .sum::<f64>()
+            / (4.0 * (n - 1.0)))
+            .sqrt();
+        println!("gps error sd: x {sd_x:.2} m, y {sd_y:.2} m; white part {white:.2} m");
+        for sd in [sd_x, sd_y] {
+            assert!((2.5..3.5).contains(&sd), "sd {sd}");
+        }
+        assert!((2.4..2.6).contains(&white), "white noise sd {white}");
+    }
+
+    #[test]
+    fn rate_is_configurable() {
+        let mut s = white_lake();
+        s.gps.rate_hz = 5.0;
+        let w = SimWorld::new(&s, 1, zone());
+        let mut gps = w.open_gps();
+        let count = (0..1000)
+            .filter(|k| gps.read(*k as f64 * 0.1).expect("ok").is_some())
+            .count();
+        assert_eq!(count, 500);
+    }
+}
