@@ -185,6 +185,9 @@ impl SimWorld {
             s.cansat.position = at;
             s.cansat.alt_agl_m = 0.0;
             s.cansat.landed = true;
+            if s.cansat.landed_at_s.is_none() {
+                s.cansat.landed_at_s = Some(s.time());
+            }
         } else if s.cansat.carried {
             let at = s.arm.drop_point(s.rover.position, s.rover.heading);
             s.cansat.drop_at(at);

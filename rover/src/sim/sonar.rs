@@ -165,4 +165,32 @@ mod tests {
             assert_eq!(r[i], 6.0, "beam {i} should hear nothing: {r:?}");
         }
     }
+
+    #[test]
+    fn world_sonar_sees_a_scenario_rock_ahead_and_fails_on_a_fault() {
+        use crate::sim::scenario::{Fault, FaultDevice, FaultKind, Obstacle};
+        use crate::sim::test_support::{white_lake, zone};
+        use crate::sim::SimWorld;
+        let mut s = white_lake();
+        // A rock 4 m north of the start; the rover starts facing North.
+        s.obstacles = vec![Obstacle {
+            lat: s.start.lat + 4.0 / 111_000.0,
+            lon: s.start.lon,
+            radius_m: 0.5,
+        }];
+        s.faults = vec![Fault {
+            device: FaultDevice::Sonar,
+            at_s: 5.0,
+            duration_s: None,
+            kind: FaultKind::Error,
+            value_deg: None,
+        }];
+        let w = SimWorld::new(&s, 1, zone());
+        let mut sonar = w.open_sonar();
+        let scan = sonar.read(0.5).expect("ok").expect("a scan").value;
+        let ahead = scan.ranges[3].expect("ok").min(scan.ranges[4].expect("ok"));
+        assert!((ahead - 3.5).abs() < 0.15, "{:?}", scan.ranges);
+        assert_eq!(scan.ranges[0], Some(6.0));
+        assert!(sonar.read(5.0).is_err());
+    }
 }
