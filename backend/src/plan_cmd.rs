@@ -71,10 +71,10 @@ fn plan_on_map(path: &std::path::Path, from: &str, to: &str) -> Exit {
         }
         Err(e) => {
             let kind = match &e {
-                RouteError::NoPath { .. } => "no_path",
+                RouteError::NoPath { .. } | RouteError::NoFreeCell => "no_path",
                 RouteError::BudgetExhausted { .. } => "budget_exhausted",
-                RouteError::StartOffMap { .. } => "start_off_map",
-                RouteError::GoalOffMap { .. } => "goal_off_map",
+                RouteError::StartOffMap(_) => "start_off_map",
+                RouteError::GoalOffMap(_) => "goal_off_map",
             };
             println!("{}", json!({ "error": kind, "message": e.to_string() }));
             Exit::Failure

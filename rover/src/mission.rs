@@ -227,6 +227,14 @@ fn run_loop(mut s: SimSetup, scenario: &Scenario, config: &RoverConfig, opts: &S
         s.robot.drive(crate::devices::DriveCommand::STOP, t);
     }
     let truth = s.world.truth();
+    if let Some(pose) = s.controller.pose() {
+        tracing::info!(
+            target: "mission",
+            localization_error_m = pose.position.distance(truth.rover),
+            estimated_to_flag_m = pose.position.distance(truth.flag),
+            "final position: estimate vs truth"
+        );
+    }
     let entered_no_go = s.map.as_ref().is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
     let summary = Summary {
         run_id,

@@ -2,5 +2,6 @@
 //! and the shipped configuration, scenario and map files.
 
 mod configs;
+mod degradation;
 mod long_game;
 mod support;

@@ -178,9 +178,9 @@ impl AStarSearchMap {
             }
             Err(e) => {
                 let status = match &e {
-                    RouteError::StartOffMap { .. } => PlanStatus::StartOffMap,
-                    RouteError::GoalOffMap { .. } => PlanStatus::GoalOffMap,
-                    RouteError::NoPath { .. } => PlanStatus::NoPath,
+                    RouteError::StartOffMap(_) => PlanStatus::StartOffMap,
+                    RouteError::GoalOffMap(_) => PlanStatus::GoalOffMap,
+                    RouteError::NoPath { .. } | RouteError::NoFreeCell => PlanStatus::NoPath,
                     RouteError::BudgetExhausted { .. } => PlanStatus::BudgetExhausted,
                 };
                 self.set_status(status, &e.to_string());

@@ -90,12 +90,17 @@ impl PoseEstimator {
         let dt = self.last_update.map_or(0.0, |t| (now - t).max(0.0));
         self.last_update = Some(now);
         // Predict from the commanded motion along the compass heading.
+        // The learned correction stands for slip and calibration error, which
+        // exist only while the wheels turn: it scales with the command, so a
+        // stopped rover's estimate does not drift.
+        let moving = last_command.speed.abs().min(1.0);
         if let (Some(p), Some(h)) = (self.position.as_mut(), self.heading) {
             let v = last_command.speed * self.cfg.top_speed_mps;
             let (cx, cy) = self.velocity_correction;
-            p.x += (v * h.cos() + cx) * dt;
-            p.y += (v * h.sin() + cy) * dt;
-            self.speed_mps = (v * h.cos() + cx).hypot(v * h.sin() + cy);
+            let (vx, vy) = (v * h.cos() + cx * moving, v * h.sin() + cy * moving);
+            p.x += vx * dt;
+            p.y += vy * dt;
+            self.speed_mps = vx.hypot(vy);
         }
         let Some(fix) = sensors.gps.as_ref().filter(|r| r.valid && r.value.quality > 0) else {
             return;
@@ -112,11 +117,14 @@ impl PoseEstimator {
         match (self.position.as_mut(), fix_dt) {
             (Some(p), Some(fix_dt)) if fix_dt > 0.0 && fix_dt < self.cfg.gps_timeout_s => {
                 let (rx, ry) = (measured.x - p.x, measured.y - p.y);
-                p.x += self.cfg.alpha * rx;
-                p.y += self.cfg.alpha * ry;
+                // Nearly stopped, the prediction is near perfect: average
+                // fixes over a longer window.
+                let alpha = if moving < 0.2 { self.cfg.alpha * 0.4 } else { self.cfg.alpha };
+                p.x += alpha * rx;
+                p.y += alpha * ry;
                 let (cx, cy) = &mut self.velocity_correction;
-                *cx += self.cfg.beta * rx / fix_dt;
-                *cy += self.cfg.beta * ry / fix_dt;
+                *cx += self.cfg.beta * moving * rx / fix_dt;
+                *cy += self.cfg.beta * moving * ry / fix_dt;
                 // The correction stands for slip and calibration error, never
                 // for more than a fraction of top speed.
                 let limit = 0.3 * self.cfg.top_speed_mps;

@@ -176,7 +176,7 @@ mod tests {
         assert!((v.direction - FRAC_PI_2).abs() < 1e-9);
         assert_eq!(v.magnitude, 1.0);
         // Facing north-west, it is 45 degrees to the right.
-        let v = wa.update(pose(0.0, 0.0, 3.0 * FRAC_PI_2 / 1.5));
+        let v = wa.update(pose(0.0, 0.0, 1.5 * FRAC_PI_2));
         assert!((v.direction + FRAC_PI_2 / 2.0).abs() < 1e-9, "{}", v.direction);
         assert!((wa.dist_to_goal().expect("dist") - 100.0).abs() < 1e-9);
     }

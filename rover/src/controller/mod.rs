@@ -535,3 +535,140 @@ fn abstract_fuse(outputs: &[(&str, Vector2)], weights: &BTreeMap<String, f64>) -
         .collect();
     fusion::fuse(&weighted)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::config::RoverConfig;
+    use super::self_config::{infer, Resources};
+    use super::*;
+    use crate::devices::{BeaconReport, CompassReading, GpsFix, Reading};
+    use crate::geo::LatLon;
+
+    const ZONE: UtmZone = UtmZone { number: 11, letter: 'S' };
+    const GROUND: f64 = 1230.0;
+
+    fn config() -> RoverConfig {
+        let text = include_str!("../../../configs/gps_cmps_beacon.toml");
+        RoverConfig::from_toml(text, "gps_cmps_beacon.toml").expect("shipped config")
+    }
+
+    fn controller(flag: Point) -> Controller {
+        let cfg = config();
+        let tasks = infer(&Resources {
+            devices: [DeviceKind::Drive, DeviceKind::Gps, DeviceKind::Compass, DeviceKind::Beacon].into_iter().collect(),
+            requested: cfg.tasks.clone(),
+            map_loaded: false,
+            flag_known: true,
+        });
+        Controller::new(&cfg, tasks, Mission { zone: ZONE, flag: Some(flag), ground_alt_m: GROUND, map: None, seed: 1 })
+    }
+
+    fn sensors(now: f64, at: Point, bearing_deg: f64, beacon: Option<(Point, f64)>) -> Sensors {
+        let ll = ZONE.to_lat_lon(at).expect("in zone");
+        Sensors {
+            now,
+            gps: Some(Reading::valid(GpsFix { position: ll, alt_m: GROUND, quality: 1, sats: 9, hdop: 0.9 }, now)),
+            compass: Some(Reading::valid(CompassReading { bearing_deg }, now)),
+            beacon: beacon.map(|(p, agl)| {
+                Reading::valid(
+                    BeaconReport { position: ZONE.to_lat_lon(p).expect("in zone"), alt_m: GROUND + agl, packet: None },
+                    now,
+                )
+            }),
+            ..Sensors::default()
+        }
+    }
+
+    fn origin() -> Point {
+        ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts")
+    }
+
+    #[test]
+    fn behaviour_1_holds_still_until_the_beacon_is_good() {
+        let o = origin();
+        let mut c = controller(o);
+        let cansat = Point::new(o.x + 500.0, o.y + 500.0);
+        for i in 0..100 {
+            let out = c.tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 2500.0))), &[]);
+            assert_eq!(out.drive, DriveCommand::STOP, "tick {i}");
+            assert_eq!(out.end, None);
+        }
+        assert_eq!(c.tracker().state(), DataState::Tentative);
+        assert_eq!(c.phases(), &[Phase { behavior: 1, start_s: 0.0 }]);
+        // The CanSat comes down below the threshold: the rover sets off,
+        // turning right (negative) toward the north-east from facing north.
+        let mut last = DriveCommand::STOP;
+        for i in 100..130 {
+            last = c.tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 100.0))), &[]).drive;
+        }
+        assert!(c.preconditions().beacon_good);
+        assert!(last.speed > 0.0 && last.turn < 0.0, "{last:?}");
+        let t = c.telemetry(Vec::new());
+        assert_eq!(t.active_behavior, Some(1));
+        assert_eq!(t.beacon.state, "GOOD");
+        assert_eq!(t.planner.status, "idle", "no map: the planner never ran");
+        assert_eq!(t.planner.path.len(), 1, "the goal goes straight to waypoint_attract");
+    }
+
+    #[test]
+    fn dwell_at_the_estimate_then_home_then_finished() {
+        let o = origin();
+        let mut c = controller(o);
+        let cansat = Point::new(o.x + 3.0, o.y);
+        let mut t = 0.0;
+        let mut tick = |c: &mut Controller, at: Point, beacon: Option<(Point, f64)>| {
+            t += 0.1;
+            c.tick(&sensors(t, at, 90.0, beacon), &[])
+        };
+        tick(&mut c, o, Some((cansat, 0.0)));
+        assert!(c.preconditions().beacon_good && c.preconditions().at_cansat);
+        for _ in 0..49 {
+            let out = tick(&mut c, o, None);
+            assert_eq!(out.drive, DriveCommand::STOP, "waiting at the CanSat holds still");
+        }
+        assert!(!c.cansat_acquired());
+        tick(&mut c, o, None);
+        tick(&mut c, o, None);
+        assert!(c.cansat_acquired(), "assumed after the dwell");
+        // The rover is at the flag already: the next tick finishes.
+        let out = tick(&mut c, o, None);
+        assert_eq!(out.end, Some(EndReason::Completed));
+        assert_eq!(c.phases().iter().map(|p| p.behavior).collect::<Vec<_>>(), vec![1]);
+    }
+
+    #[test]
+    fn a_needed_device_gone_too_long_ends_with_device_failure() {
+        let o = origin();
+        let mut c = controller(o);
+        let failed = vec![DeviceHealth {
+            name: "compass".into(),
+            kind: DeviceKind::Compass,
+            status: DeviceStatus::Failed,
+            age_s: None,
+            error: Some("port gone".into()),
+        }];
+        let mut end = None;
+        for i in 0..1300 {
+            let out = c.tick(&sensors(i as f64 * 0.1, o, 0.0, None), &failed);
+            assert_eq!(out.drive, DriveCommand::STOP);
+            if out.end.is_some() {
+                end = Some((i, out.end));
+                break;
+            }
+        }
+        let (i, reason) = end.expect("ends");
+        assert_eq!(reason, Some(EndReason::DeviceFailure));
+        assert!((1200..=1202).contains(&i), "after the 120 s timeout: tick {i}");
+    }
+
+    #[test]
+    fn estop_ends_the_mission_at_once() {
+        let o = origin();
+        let mut c = controller(o);
+        c.tick(&sensors(0.0, o, 0.0, None), &[]);
+        c.estop();
+        let out = c.tick(&sensors(0.1, o, 0.0, None), &[]);
+        assert_eq!(out, TickOutput { drive: DriveCommand::STOP, end: Some(EndReason::Estop) });
+        assert!(c.telemetry(Vec::new()).estop);
+    }
+}
