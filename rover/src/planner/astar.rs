@@ -7,7 +7,7 @@
 //! keeps everything in flat arrays indexed by the grid's padded cell index
 //! (the grid's blocked border removes bounds checks), reuses those arrays
 //! between searches through a generation stamp instead of clearing them, and
-//! never allocates per node. Costs are fixed-point integers (1 = 10⁹), so
+//! never allocates per node. Costs are fixed-point integers (see [`STRAIGHT`]), so
 //! priority ties are exact and can be broken towards the larger `g` — which
 //! on open ground walks straight down the optimal line instead of flooding
 //! the plateau of equal-`f` cells. The reported cost is recomputed in `f64`
@@ -15,14 +15,31 @@
 //! so a plan is reproducible on any machine.
 
 use super::grid::{Cell, Grid};
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
-/// Fixed-point cost of a straight move.
-const STRAIGHT: u64 = 1_000_000_000;
-/// Fixed-point cost of a diagonal move: round(sqrt(2) × 10⁹). Its relative
-/// error (2.6e-10) cannot reorder paths that differ by more than ~1e-5 cells.
-const DIAGONAL: u64 = 1_414_213_562;
+/// Fixed-point cost of a straight move. 195025/275807 is a continued-fraction
+/// convergent of sqrt(2): the best rational approximation of its size, off
+/// by 9e-12 relative, so integer-optimal paths are also real-optimal to far
+/// better than the 1e-4 the benchmarks publish.
+const STRAIGHT: u64 = 195_025;
+/// Fixed-point cost of a diagonal move (≈ sqrt(2) × [`STRAIGHT`]).
+const DIAGONAL: u64 = 275_807;
+/// Low bits of the heap priority that hold the tie-break.
+const TIE_BITS: u32 = 20;
+const TIE_MAX: u64 = (1 << TIE_BITS) - 1;
+/// `g` is coarsened by this shift for the tie-break (1/48 of a cell).
+const TIE_SHIFT: u32 = 12;
+/// Largest `f` that fits above the tie bits (≈ 9e7 cells of path cost —
+/// far beyond any grid a u32 index can hold in practice; saturating there
+/// would only cost optimality, never completeness).
+const F_MAX: u64 = (1 << (64 - TIE_BITS)) - 1;
+
+/// Heap priority: `f` in the high bits, then (inverted) `g`, so that one
+/// integer comparison orders by smaller `f`, then larger `g`. The tie-break
+/// may saturate on very long paths; any tie order is still optimal.
+#[inline(always)]
+fn priority(f: u64, g: u64) -> u64 {
+    (f.min(F_MAX) << TIE_BITS) | (TIE_MAX - (g >> TIE_SHIFT).min(TIE_MAX))
+}
 
 /// Why a search produced no path. Start/goal problems are reported, not
 /// fixed: the caller decides whether to move a point to a free cell.
@@ -53,24 +70,96 @@ pub struct GridPath {
     pub expanded: usize,
 }
 
-/// Open-list entry. `BinaryHeap` is a max-heap, so "greater" means "pop
-/// first": smaller `f`, then larger `g` (deeper nodes first on ties).
+/// Open-list entry: the smaller [`priority`] pops first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Entry {
-    f: u64,
-    g: u64,
+    priority: u64,
     index: u32,
 }
 
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.f.cmp(&self.f).then(self.g.cmp(&other.g))
-    }
+/// An indexed 4-ary min-heap of [`Entry`]. Profiling showed the open list is
+/// almost all of the search's time. Four children per node halves the depth;
+/// picking the smallest child is written so the compiler can use conditional
+/// moves; and `pos` (heap slot of every open cell) gives a real decrease-key,
+/// so a cell whose cost improves is moved up instead of pushed again — on the
+/// wall benchmark that removes more than half of all pops.
+#[derive(Debug, Default)]
+struct OpenList {
+    v: Vec<Entry>,
+    /// Heap slot per padded cell index; valid only for cells open in the
+    /// current search (the workspace's stamp says which).
+    pos: Vec<u32>,
 }
 
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+impl OpenList {
+    fn reset(&mut self, n: usize) {
+        self.v.clear();
+        if self.pos.len() < n {
+            self.pos.resize(n, 0);
+        }
+    }
+
+    /// Inserts a new entry (`open == false`) or lowers the priority of the
+    /// cell's existing entry (`open == true`).
+    #[inline(always)]
+    fn push_or_decrease(&mut self, e: Entry, open: bool) {
+        let v = &mut self.v;
+        let pos = &mut self.pos;
+        let mut hole = if open {
+            pos[e.index as usize] as usize
+        } else {
+            v.push(e);
+            v.len() - 1
+        };
+        while hole > 0 {
+            let parent = (hole - 1) / 4;
+            let pe = v[parent];
+            if pe.priority <= e.priority {
+                break;
+            }
+            v[hole] = pe;
+            pos[pe.index as usize] = hole as u32;
+            hole = parent;
+        }
+        v[hole] = e;
+        pos[e.index as usize] = hole as u32;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        let v = &mut self.v;
+        let pos = &mut self.pos;
+        let last = v.pop()?;
+        if v.is_empty() {
+            return Some(last);
+        }
+        let top = v[0];
+        let len = v.len();
+        let mut hole = 0;
+        loop {
+            let c = 4 * hole + 1;
+            if c >= len {
+                break;
+            }
+            let end = (c + 4).min(len);
+            let mut m = c;
+            let mut mp = v[c].priority;
+            for (k, e) in v.iter().enumerate().take(end).skip(c + 1) {
+                let less = e.priority < mp;
+                m = if less { k } else { m };
+                mp = if less { e.priority } else { mp };
+            }
+            if mp >= last.priority {
+                break;
+            }
+            let me = v[m];
+            v[hole] = me;
+            pos[me.index as usize] = hole as u32;
+            hole = m;
+        }
+        v[hole] = last;
+        pos[last.index as usize] = hole as u32;
+        Some(top)
     }
 }
 
@@ -86,7 +175,7 @@ pub struct SearchWorkspace {
     stamp: Vec<u32>,
     /// Index into [`OFFSETS`] of the move that reached the cell.
     parent: Vec<u8>,
-    heap: BinaryHeap<Entry>,
+    heap: OpenList,
     search: u32,
 }
 
@@ -162,25 +251,23 @@ impl SearchWorkspace {
         let heap = &mut self.heap;
         g[s] = 0;
         stamp[s] = open;
-        heap.push(Entry {
-            f: heuristic(start.x as i64, start.y as i64),
-            g: 0,
-            index: s as u32,
-        });
+        heap.push_or_decrease(
+            Entry {
+                priority: priority(heuristic(start.x as i64, start.y as i64), 0),
+                index: s as u32,
+            },
+            false,
+        );
 
         let mut expanded = 0usize;
-        while let Some(Entry { g: ge, index, .. }) = heap.pop() {
+        while let Some(Entry { index, .. }) = heap.pop() {
             let i = index as usize;
-            // Lazy deletion: a cell may sit in the heap several times; only
-            // its first (cheapest) pop counts.
-            if stamp[i] == closed {
-                continue;
-            }
             if expanded == budget {
                 return Err(PlanError::BudgetExhausted { expanded });
             }
             stamp[i] = closed;
             expanded += 1;
+            let ge = g[i];
             if i == t {
                 return Ok(reconstruct(grid, parent, s, t, &off, expanded));
             }
@@ -205,11 +292,13 @@ impl SearchWorkspace {
                 stamp[j] = open;
                 parent[j] = k as u8;
                 let (dx, dy) = OFFSETS[k];
-                heap.push(Entry {
-                    f: ng + heuristic(x + dx, y + dy),
-                    g: ng,
-                    index: j as u32,
-                });
+                heap.push_or_decrease(
+                    Entry {
+                        priority: priority(ng + heuristic(x + dx, y + dy), ng),
+                        index: j as u32,
+                    },
+                    sj == open,
+                );
             }
             // Diagonals (k = 4..8): both orthogonal cells beside the move
             // must be free — no corner cutting.
@@ -232,11 +321,13 @@ impl SearchWorkspace {
                 stamp[j] = open;
                 parent[j] = k as u8;
                 let (dx, dy) = OFFSETS[k];
-                heap.push(Entry {
-                    f: ng + heuristic(x + dx, y + dy),
-                    g: ng,
-                    index: j as u32,
-                });
+                heap.push_or_decrease(
+                    Entry {
+                        priority: priority(ng + heuristic(x + dx, y + dy), ng),
+                        index: j as u32,
+                    },
+                    sj == open,
+                );
             }
         }
         Err(PlanError::NoPath { expanded })
@@ -250,7 +341,7 @@ impl SearchWorkspace {
             self.stamp.resize(n, 0);
             self.parent.resize(n, 0);
         }
-        self.heap.clear();
+        self.heap.reset(n);
         if self.search >= u32::MAX / 2 - 1 {
             // Stamps would wrap: forget everything once every 2³¹ searches.
             self.stamp.fill(0);
