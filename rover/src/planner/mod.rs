@@ -1,12 +1,28 @@
 //! The path planner (thesis 3.2.2.3, `aStarSearchMap`): a grid map of no-go
-//! cells, rasterised from the zones drawn in the Map Tool, searched with an
+//! cells rasterised from the zones drawn in the Map Tool, searched with an
 //! optimal 8-connected A*, then smoothed into the few waypoints that
 //! `waypoint_attract` steers to.
+//!
+//! - [`grid`]: the occupancy grid and its packed bitset
+//! - [`astar`]: the search
+//! - [`smooth`]: line-of-sight smoothing and the segment/cell test
+//! - [`map_file`]: the map file format v1 and the validated [`Map`]
+//! - [`rasterize`]: zones -> blocked cells, [`Map::build`]
+//! - [`route`]: planning on a map in UTM metres
+//! - [`movingai`]: the Moving AI benchmark reader (conformance tests)
 
 pub mod astar;
 pub mod grid;
+pub mod map_file;
 pub mod movingai;
+pub mod rasterize;
+pub mod route;
+pub mod smooth;
 
 pub use astar::{astar, path_cost, GridPath, PlanError, SearchWorkspace};
 pub use grid::{Cell, Grid, GridError};
+pub use map_file::{Bounds, Map, MapError, MapFile, Origin, Zone, ZoneShape};
 pub use movingai::{MovingAiError, Scenario};
+pub use rasterize::rasterize_zone;
+pub use route::{plan, plan_with, Route, RouteError};
+pub use smooth::{segment_clear, smooth_path, CellPoint};
