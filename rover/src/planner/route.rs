@@ -232,4 +232,32 @@ mod tests {
         assert_eq!(r.waypoints, vec![b]);
         assert!((r.cost_m - a.distance(b)).abs() < 1e-9);
     }
+
+    #[test]
+    fn white_lake_map_is_valid_reproducible_and_routes_round_the_line() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/white_lake.json");
+        let m = Map::load(path).expect("white_lake.json");
+        // Re-rasterising its zones gives the stored bits.
+        let rebuilt = Map::build(&m.name, m.zones.clone(), m.bounds, m.cell_m).expect("build");
+        assert_eq!(rebuilt.grid, m.grid);
+        assert_eq!(rebuilt.origin, m.origin);
+        let start = m.to_point(LatLon::new(39.7905, -119.9730)).expect("start");
+        let landing = m
+            .to_point(LatLon::new(39.7975, -119.9660))
+            .expect("landing");
+        assert!(
+            m.segment_crosses_blocked(start, landing),
+            "the line must bisect the direct path"
+        );
+        for (a, b) in [(start, landing), (landing, start)] {
+            let r = plan(&m, a, b, 100_000).expect("route");
+            assert_eq!(*r.waypoints.last().expect("some"), b);
+            let mut prev = a;
+            for &w in &r.waypoints {
+                assert!(!m.segment_crosses_blocked(prev, w));
+                prev = w;
+            }
+            assert!(r.waypoints.len() >= 2);
+        }
+    }
 }
