@@ -12,7 +12,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
-#[command(name = "comeback", version, about = "Autonomous CanSat come-back rover: controller and simulator")]
+#[command(
+    name = "comeback",
+    version,
+    about = "Autonomous CanSat come-back rover: controller and simulator"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

@@ -85,7 +85,10 @@ fn plan_on_map(path: &std::path::Path, from: &str, to: &str) -> Exit {
 fn parse_cell(flag: &str, text: &str) -> Result<Cell, String> {
     let bad = || format!("--{flag} {text:?}: expected X,Y cell coordinates");
     let (x, y) = text.split_once(',').ok_or_else(bad)?;
-    Ok(Cell::new(x.trim().parse().map_err(|_| bad())?, y.trim().parse().map_err(|_| bad())?))
+    Ok(Cell::new(
+        x.trim().parse().map_err(|_| bad())?,
+        y.trim().parse().map_err(|_| bad())?,
+    ))
 }
 
 fn plan_on_grid(path: &std::path::Path, from: &str, to: &str) -> Exit {
@@ -100,10 +103,15 @@ fn plan_on_grid(path: &std::path::Path, from: &str, to: &str) -> Exit {
     match planner::astar(&grid, a, b, CLI_BUDGET_NODES) {
         Ok(path) => {
             let cells: Vec<[u32; 2]> = path.cells.iter().map(|c| [c.x, c.y]).collect();
-            println!("{}", json!({ "cost": path.cost, "path": cells, "expanded": path.expanded }));
+            println!(
+                "{}",
+                json!({ "cost": path.cost, "path": cells, "expanded": path.expanded })
+            );
             Exit::Success
         }
-        Err(e @ (PlanError::StartOffMap { .. } | PlanError::GoalOffMap { .. })) => Exit::BadInput(e.to_string()),
+        Err(e @ (PlanError::StartOffMap { .. } | PlanError::GoalOffMap { .. })) => {
+            Exit::BadInput(e.to_string())
+        }
         Err(e) => {
             let kind = match &e {
                 PlanError::StartBlocked(_) => "start_blocked",
@@ -111,7 +119,10 @@ fn plan_on_grid(path: &std::path::Path, from: &str, to: &str) -> Exit {
                 PlanError::BudgetExhausted { .. } => "budget_exhausted",
                 _ => "no_path",
             };
-            println!("{}", json!({ "error": kind, "message": e.to_string(), "cost": null, "path": [] }));
+            println!(
+                "{}",
+                json!({ "error": kind, "message": e.to_string(), "cost": null, "path": [] })
+            );
             Exit::Failure
         }
     }

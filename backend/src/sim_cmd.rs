@@ -63,7 +63,11 @@ pub fn run(args: SimArgs) -> Exit {
         Ok(v) => v,
         Err(e) => return Exit::BadInput(e.to_string()),
     };
-    let pace = if args.headless { None } else { Some(args.speed.unwrap_or(1.0)) };
+    let pace = if args.headless {
+        None
+    } else {
+        Some(args.speed.unwrap_or(1.0))
+    };
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir,

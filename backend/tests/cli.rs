@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(path)
 }
 
 fn comeback(args: &[&str]) -> Output {
@@ -32,12 +34,35 @@ fn stdout_json(out: &Output) -> serde_json::Value {
 #[test]
 fn headless_sim_prints_one_summary_line() {
     let runs = scratch("sim");
-    let out = comeback(&["sim", "--headless", "--json", "--seed", "4", "--runs-dir", runs.to_str().expect("utf8")]);
-    assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let out = comeback(&[
+        "sim",
+        "--headless",
+        "--json",
+        "--seed",
+        "4",
+        "--runs-dir",
+        runs.to_str().expect("utf8"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = stdout_json(&out);
     for key in [
-        "run_id", "seed", "outcome", "reason", "mission_time_s", "wall_time_s", "stop_distance_to_flag_m",
-        "distance_travelled_m", "entered_no_go", "cansat_acquired", "phases", "ticks",
+        "run_id",
+        "seed",
+        "outcome",
+        "reason",
+        "mission_time_s",
+        "wall_time_s",
+        "stop_distance_to_flag_m",
+        "distance_travelled_m",
+        "entered_no_go",
+        "cansat_acquired",
+        "phases",
+        "ticks",
     ] {
         assert!(v.get(key).is_some(), "summary lacks {key}: {v}");
     }
@@ -45,16 +70,28 @@ fn headless_sim_prints_one_summary_line() {
     assert_eq!(v["outcome"], "success");
     assert_eq!(v["reason"], "completed");
     assert_eq!(v["phases"][0]["behavior"], 1);
-    let ratio = v["mission_time_s"].as_f64().expect("number") / v["wall_time_s"].as_f64().expect("number");
+    let ratio =
+        v["mission_time_s"].as_f64().expect("number") / v["wall_time_s"].as_f64().expect("number");
     eprintln!("simulation speed: {ratio:.0}x real time");
-    let log = runs.join(v["run_id"].as_str().expect("id")).join("log.jsonl");
+    let log = runs
+        .join(v["run_id"].as_str().expect("id"))
+        .join("log.jsonl");
     assert!(std::fs::metadata(&log).expect("log exists").len() > 0);
     let _ = std::fs::remove_dir_all(&runs);
 }
 
 fn assert_bad_input(out: &Output, names: &[&str]) {
-    assert_eq!(out.status.code(), Some(2), "stderr: {}", String::from_utf8_lossy(&out.stderr));
-    assert!(out.stdout.is_empty(), "nothing on stdout: {}", String::from_utf8_lossy(&out.stdout));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "nothing on stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     for n in names {
         assert!(err.contains(n), "stderr should name {n:?}: {err}");
@@ -70,24 +107,64 @@ fn bad_scenario_config_and_map_files_exit_2_naming_file_and_field() {
     let scenario = std::fs::read_to_string(repo("scenarios/white_lake.toml")).expect("scenario");
     let bad = dir.join("bad_scenario.toml");
     std::fs::write(&bad, scenario.replacen("[start]", "[start]\nwobble = 3", 1)).expect("write");
-    let out = comeback(&["sim", "--headless", "--json", "--scenario", bad.to_str().expect("utf8"), "--runs-dir", runs]);
+    let out = comeback(&[
+        "sim",
+        "--headless",
+        "--json",
+        "--scenario",
+        bad.to_str().expect("utf8"),
+        "--runs-dir",
+        runs,
+    ]);
     assert_bad_input(&out, &["bad_scenario.toml", "wobble"]);
 
     let config = std::fs::read_to_string(repo("configs/gps_cmps_beacon.toml")).expect("config");
     let bad = dir.join("bad_config.toml");
     std::fs::write(&bad, config.replace("tick_hz = 10", "tick_hz = -1")).expect("write");
-    let out = comeback(&["sim", "--headless", "--json", "--config", bad.to_str().expect("utf8"), "--runs-dir", runs]);
+    let out = comeback(&[
+        "sim",
+        "--headless",
+        "--json",
+        "--config",
+        bad.to_str().expect("utf8"),
+        "--runs-dir",
+        runs,
+    ]);
     assert_bad_input(&out, &["bad_config.toml", "controller.tick_hz"]);
 
     let bad = dir.join("bad_map.json");
     std::fs::write(&bad, "{\"format_version\": 1, ").expect("write");
-    let out = comeback(&["plan", "--map", bad.to_str().expect("utf8"), "--from", "39.79,-119.97", "--to", "39.80,-119.96", "--json"]);
+    let out = comeback(&[
+        "plan",
+        "--map",
+        bad.to_str().expect("utf8"),
+        "--from",
+        "39.79,-119.97",
+        "--to",
+        "39.80,-119.96",
+        "--json",
+    ]);
     assert_bad_input(&out, &["bad_map.json"]);
 
-    let out = comeback(&["sim", "--headless", "--scenario", "no/such/file.toml", "--runs-dir", runs]);
+    let out = comeback(&[
+        "sim",
+        "--headless",
+        "--scenario",
+        "no/such/file.toml",
+        "--runs-dir",
+        runs,
+    ]);
     assert_bad_input(&out, &["no/such/file.toml"]);
 
-    let out = comeback(&["plan", "--map", "maps/white_lake.json", "--from", "95,0", "--to", "39.8,-119.96"]);
+    let out = comeback(&[
+        "plan",
+        "--map",
+        "maps/white_lake.json",
+        "--from",
+        "95,0",
+        "--to",
+        "39.8,-119.96",
+    ]);
     assert_bad_input(&out, &["--from"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -95,41 +172,104 @@ fn bad_scenario_config_and_map_files_exit_2_naming_file_and_field() {
 #[test]
 fn plan_on_the_moving_ai_grid_matches_the_benchmark() {
     // First case of arena.map.scen with an optimal length of more than 30.
-    let scen = std::fs::read_to_string(repo("../shared/testdata/movingai/arena.map.scen")).expect("scen");
+    let scen =
+        std::fs::read_to_string(repo("../shared/testdata/movingai/arena.map.scen")).expect("scen");
     let line = scen
         .lines()
         .skip(1)
         .map(|l| l.split('\t').collect::<Vec<_>>())
         .find(|f| f.len() == 9 && f[8].parse::<f64>().is_ok_and(|c| c > 30.0))
         .expect("a long case");
-    let (from, to) = (format!("{},{}", line[4], line[5]), format!("{},{}", line[6], line[7]));
-    let out = comeback(&["plan", "--grid", "../shared/testdata/movingai/arena.map", "--from", &from, "--to", &to, "--json"]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let (from, to) = (
+        format!("{},{}", line[4], line[5]),
+        format!("{},{}", line[6], line[7]),
+    );
+    let out = comeback(&[
+        "plan",
+        "--grid",
+        "../shared/testdata/movingai/arena.map",
+        "--from",
+        &from,
+        "--to",
+        &to,
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = stdout_json(&out);
     let expected: f64 = line[8].parse().expect("number");
-    assert!((v["cost"].as_f64().expect("cost") - expected).abs() < 1e-4, "{v}");
+    assert!(
+        (v["cost"].as_f64().expect("cost") - expected).abs() < 1e-4,
+        "{v}"
+    );
     let path = v["path"].as_array().expect("path");
-    assert_eq!(path.first().expect("start"), &serde_json::json!([line[4].parse::<u32>().expect("x"), line[5].parse::<u32>().expect("y")]));
+    assert_eq!(
+        path.first().expect("start"),
+        &serde_json::json!([
+            line[4].parse::<u32>().expect("x"),
+            line[5].parse::<u32>().expect("y")
+        ])
+    );
 }
 
 #[test]
 fn plan_on_the_white_lake_map_goes_around_the_line() {
-    let out = comeback(&["plan", "--map", "maps/white_lake.json", "--from", "39.7905,-119.9730", "--to", "39.7975,-119.9660", "--json"]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = comeback(&[
+        "plan",
+        "--map",
+        "maps/white_lake.json",
+        "--from",
+        "39.7905,-119.9730",
+        "--to",
+        "39.7975,-119.9660",
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = stdout_json(&out);
     let cost = v["cost_m"].as_f64().expect("cost_m");
     let grid = v["grid_cost_m"].as_f64().expect("grid_cost_m");
-    assert!(cost <= grid + 1e-6, "smoothing never lengthens: {cost} vs {grid}");
-    assert!(cost > 1000.0, "the direct line is about 980 m; going around the line is longer: {cost}");
-    assert!(v["waypoints"].as_array().expect("waypoints").len() >= 2, "{v}");
+    assert!(
+        cost <= grid + 1e-6,
+        "smoothing never lengthens: {cost} vs {grid}"
+    );
+    assert!(
+        cost > 1000.0,
+        "the direct line is about 980 m; going around the line is longer: {cost}"
+    );
+    assert!(
+        v["waypoints"].as_array().expect("waypoints").len() >= 2,
+        "{v}"
+    );
 }
 
 #[test]
 fn plan_with_no_path_exits_1_with_an_error_object() {
     let dir = scratch("nopath");
     let grid = dir.join("walled.map");
-    std::fs::write(&grid, "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n").expect("write");
-    let out = comeback(&["plan", "--grid", grid.to_str().expect("utf8"), "--from", "0,0", "--to", "4,2", "--json"]);
+    std::fs::write(
+        &grid,
+        "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n",
+    )
+    .expect("write");
+    let out = comeback(&[
+        "plan",
+        "--grid",
+        grid.to_str().expect("utf8"),
+        "--from",
+        "0,0",
+        "--to",
+        "4,2",
+        "--json",
+    ]);
     assert_eq!(out.status.code(), Some(1));
     let v = stdout_json(&out);
     assert_eq!(v["error"], "no_path");

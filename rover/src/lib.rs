@@ -2,11 +2,11 @@
 //! Devices and the simulated world behind them, the thesis's primitive
 //! behaviours, the controller that fuses them, and the path planner.
 
-pub mod devices;
-pub mod geo;
-pub mod planner;
-pub mod sim;
 pub mod behaviors;
 pub mod controller;
-pub mod runlog;
+pub mod devices;
+pub mod geo;
 pub mod mission;
+pub mod planner;
+pub mod runlog;
+pub mod sim;

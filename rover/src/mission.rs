@@ -25,7 +25,10 @@ pub enum MissionError {
     #[error("{0}")]
     Input(String),
     #[error("run directory {path}: {source}")]
-    RunDir { path: String, source: std::io::Error },
+    RunDir {
+        path: String,
+        source: std::io::Error,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -91,7 +94,9 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
     let mut problems = Vec::new();
     for (kind, DeviceEntry { driver, .. }) in &config.devices {
         if driver != "sim" {
-            problems.push(format!("{kind}: driver {driver:?} is not available in simulation"));
+            problems.push(format!(
+                "{kind}: driver {driver:?} is not available in simulation"
+            ));
             continue;
         }
         match kind {
@@ -102,7 +107,8 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
             DeviceKind::Sonar => robot.sonar = Some(world.open_sonar()),
             DeviceKind::Arm => robot.arm = Some(world.open_arm()),
             DeviceKind::Blobfinder => {
-                problems.push("blobfinder: the simulated camera is not part of this build yet".into());
+                problems
+                    .push("blobfinder: the simulated camera is not part of this build yet".into());
             }
         }
     }
@@ -125,16 +131,24 @@ pub struct SimSetup {
 
 impl std::fmt::Debug for SimSetup {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimSetup").field("seed", &self.seed).finish_non_exhaustive()
+        f.debug_struct("SimSetup")
+            .field("seed", &self.seed)
+            .finish_non_exhaustive()
     }
 }
 
-pub fn setup_sim(scenario: &Scenario, config: &RoverConfig, seed: u64) -> Result<SimSetup, MissionError> {
+pub fn setup_sim(
+    scenario: &Scenario,
+    config: &RoverConfig,
+    seed: u64,
+) -> Result<SimSetup, MissionError> {
     let map = load_scenario_map(scenario)?;
     let start = LatLon::new(scenario.start.lat, scenario.start.lon);
     let zone = match &map {
         Some(m) => m.zone,
-        None => UtmZone::of(start).map_err(|e| MissionError::Input(format!("scenario start: {e}")))?,
+        None => {
+            UtmZone::of(start).map_err(|e| MissionError::Input(format!("scenario start: {e}")))?
+        }
     };
     let flag = zone
         .to_point(LatLon::new(scenario.flag.lat, scenario.flag.lon))
@@ -150,25 +164,59 @@ pub fn setup_sim(scenario: &Scenario, config: &RoverConfig, seed: u64) -> Result
     let controller = Controller::new(
         config,
         tasks,
-        Mission { zone, flag: Some(flag), ground_alt_m: scenario.ground_alt_m, map: map.clone(), seed },
+        Mission {
+            zone,
+            flag: Some(flag),
+            ground_alt_m: scenario.ground_alt_m,
+            map: map.clone(),
+            seed,
+        },
     );
-    Ok(SimSetup { world, robot, controller, map, zone, seed, open_problems })
+    Ok(SimSetup {
+        world,
+        robot,
+        controller,
+        map,
+        zone,
+        seed,
+        open_problems,
+    })
 }
 
 /// Runs a simulated mission to its end, writing `runs/<run_id>/log.jsonl`.
-pub fn run_sim(scenario: &Scenario, config: &RoverConfig, opts: &SimOptions) -> Result<Summary, MissionError> {
+pub fn run_sim(
+    scenario: &Scenario,
+    config: &RoverConfig,
+    opts: &SimOptions,
+) -> Result<Summary, MissionError> {
     let seed = opts.seed.unwrap_or(scenario.seed);
-    let (run_id, dir) = new_run_dir(&opts.runs_dir, &scenario.name, seed)
-        .map_err(|source| MissionError::RunDir { path: opts.runs_dir.display().to_string(), source })?;
+    let (run_id, dir) = new_run_dir(&opts.runs_dir, &scenario.name, seed).map_err(|source| {
+        MissionError::RunDir {
+            path: opts.runs_dir.display().to_string(),
+            source,
+        }
+    })?;
     let clock = MissionClock::default();
     let log_path = dir.join("log.jsonl");
-    let layer = RunLogLayer::create(&log_path, clock.clone(), opts.log_level)
-        .map_err(|source| MissionError::RunDir { path: log_path.display().to_string(), source })?;
+    let layer =
+        RunLogLayer::create(&log_path, clock.clone(), opts.log_level).map_err(|source| {
+            MissionError::RunDir {
+                path: log_path.display().to_string(),
+                source,
+            }
+        })?;
     let subscriber = tracing_subscriber::registry().with(layer.clone());
     let result = tracing::subscriber::with_default(subscriber, || {
         tracing::info!(target: "mission", run_id = %run_id, seed, scenario = %scenario.name, config = %config.name, "run starts");
         let setup = setup_sim(scenario, config, seed)?;
-        Ok(run_loop(setup, scenario, config, opts, &clock, run_id.clone()))
+        Ok(run_loop(
+            setup,
+            scenario,
+            config,
+            opts,
+            &clock,
+            run_id.clone(),
+        ))
     });
     layer.flush();
     if let Ok(summary) = &result {
@@ -179,7 +227,14 @@ pub fn run_sim(scenario: &Scenario, config: &RoverConfig, opts: &SimOptions) -> 
     result
 }
 
-fn run_loop(mut s: SimSetup, scenario: &Scenario, config: &RoverConfig, opts: &SimOptions, clock: &MissionClock, run_id: String) -> Summary {
+fn run_loop(
+    mut s: SimSetup,
+    scenario: &Scenario,
+    config: &RoverConfig,
+    opts: &SimOptions,
+    clock: &MissionClock,
+    run_id: String,
+) -> Summary {
     let wall_start = Instant::now();
     let dt = 1.0 / config.controller.tick_hz;
     let mut ticks: u64 = 0;
@@ -235,11 +290,18 @@ fn run_loop(mut s: SimSetup, scenario: &Scenario, config: &RoverConfig, opts: &S
             "final position: estimate vs truth"
         );
     }
-    let entered_no_go = s.map.as_ref().is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
+    let entered_no_go = s
+        .map
+        .as_ref()
+        .is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
     let summary = Summary {
         run_id,
         seed: s.seed,
-        outcome: if reason.is_success() { "success" } else { "failure" },
+        outcome: if reason.is_success() {
+            "success"
+        } else {
+            "failure"
+        },
         reason,
         mission_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
@@ -256,11 +318,15 @@ fn run_loop(mut s: SimSetup, scenario: &Scenario, config: &RoverConfig, opts: &S
 
 /// Whether a path, checked segment by segment, touches a blocked cell.
 pub fn path_enters_no_go(map: &Map, path: &[Point]) -> bool {
-    path.windows(2).any(|w| map.segment_crosses_blocked(w[0], w[1]))
+    path.windows(2)
+        .any(|w| map.segment_crosses_blocked(w[0], w[1]))
 }
 
 /// Loads scenario and config, naming the file in any error.
-pub fn load_inputs(scenario: &Path, config: &Path) -> Result<(Scenario, RoverConfig), MissionError> {
+pub fn load_inputs(
+    scenario: &Path,
+    config: &Path,
+) -> Result<(Scenario, RoverConfig), MissionError> {
     let sc = Scenario::load(scenario).map_err(|e| MissionError::Input(e.to_string()))?;
     let cfg = RoverConfig::load(config).map_err(|e| MissionError::Input(e.to_string()))?;
     Ok((sc, cfg))

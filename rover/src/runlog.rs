@@ -47,7 +47,9 @@ pub struct RunLogLayer {
 
 impl std::fmt::Debug for RunLogLayer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RunLogLayer").field("max_level", &self.max_level).finish()
+        f.debug_struct("RunLogLayer")
+            .field("max_level", &self.max_level)
+            .finish()
     }
 }
 
@@ -128,12 +130,27 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
         }
         let mut map = Map::new();
         let t = self.clock.get();
-        map.insert("t".into(), serde_json::Number::from_f64((t * 1000.0).round() / 1000.0).map_or(Value::Null, Value::Number));
-        map.insert("wall".into(), humantime::format_rfc3339_millis(SystemTime::now()).to_string().into());
-        map.insert("level".into(), meta.level().as_str().to_ascii_lowercase().into());
+        map.insert(
+            "t".into(),
+            serde_json::Number::from_f64((t * 1000.0).round() / 1000.0)
+                .map_or(Value::Null, Value::Number),
+        );
+        map.insert(
+            "wall".into(),
+            humantime::format_rfc3339_millis(SystemTime::now())
+                .to_string()
+                .into(),
+        );
+        map.insert(
+            "level".into(),
+            meta.level().as_str().to_ascii_lowercase().into(),
+        );
         map.insert("component".into(), meta.target().into());
         map.insert("msg".into(), Value::Null);
-        let mut fields = JsonFields { map: &mut map, msg: None };
+        let mut fields = JsonFields {
+            map: &mut map,
+            msg: None,
+        };
         event.record(&mut fields);
         let msg = fields.msg.take().unwrap_or_default();
         map.insert("msg".into(), msg.into());
@@ -155,16 +172,32 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
 
 /// Makes a run id: `<label>-<seed>-<unix seconds>`, suffixed to be unique
 /// under `runs_dir`, matching `[A-Za-z0-9_-]{1,64}`.
-pub fn new_run_dir(runs_dir: &Path, label: &str, seed: u64) -> std::io::Result<(String, std::path::PathBuf)> {
+pub fn new_run_dir(
+    runs_dir: &Path,
+    label: &str,
+    seed: u64,
+) -> std::io::Result<(String, std::path::PathBuf)> {
     let clean: String = label
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
         .take(24)
         .collect();
-    let secs = SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let secs = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     std::fs::create_dir_all(runs_dir)?;
     for n in 0..10_000u32 {
-        let id = if n == 0 { format!("{clean}-s{seed}-{secs}") } else { format!("{clean}-s{seed}-{secs}-{n}") };
+        let id = if n == 0 {
+            format!("{clean}-s{seed}-{secs}")
+        } else {
+            format!("{clean}-s{seed}-{secs}-{n}")
+        };
         let dir = runs_dir.join(&id);
         match std::fs::create_dir(&dir) {
             Ok(()) => return Ok((id, dir)),
@@ -205,7 +238,11 @@ mod tests {
         assert_eq!(v["speed"], 0.5);
         assert!(humantime::parse_rfc3339(v["wall"].as_str().expect("wall")).is_ok());
         let (id, run_dir) = new_run_dir(&dir, "white lake", 3).expect("run dir");
-        assert!(id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') && id.len() <= 64);
+        assert!(
+            id.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+                && id.len() <= 64
+        );
         let (id2, _) = new_run_dir(&dir, "white lake", 3).expect("second");
         assert_ne!(id, id2);
         assert!(run_dir.is_dir());

@@ -9,13 +9,24 @@ use rover::mission::setup_sim;
 #[test]
 fn every_table_3_1_row_ships_and_self_configures() {
     let scenario = scenario("white_lake");
-    for name in ["stage", "stage_beacon", "gps_cmps", "gps_cmps_beacon", "blob", "opencv_blob", "all"] {
+    for name in [
+        "stage",
+        "stage_beacon",
+        "gps_cmps",
+        "gps_cmps_beacon",
+        "blob",
+        "opencv_blob",
+        "all",
+    ] {
         let cfg = config(name);
         let setup = setup_sim(&scenario, &cfg, 1).unwrap_or_else(|e| panic!("{name}: {e}"));
         let t = setup.controller.tasks();
         match name {
             "gps_cmps_beacon" => {
-                assert!(t.long_game_out && t.long_game_home && t.planner, "{name}: {t:?}");
+                assert!(
+                    t.long_game_out && t.long_game_home && t.planner,
+                    "{name}: {t:?}"
+                );
                 assert_eq!(t.acquisition, Acquisition::DwellAtEstimate, "{name}");
             }
             "gps_cmps" => {
@@ -23,7 +34,10 @@ fn every_table_3_1_row_ships_and_self_configures() {
                 assert_eq!(t.acquisition, Acquisition::NotPart, "{name}");
             }
             "stage_beacon" | "all" => assert!(t.long_game_out && t.long_game_home, "{name}: {t:?}"),
-            "stage" => assert!(!t.long_game_out && t.long_game_home && t.sonar_avoidance, "{name}: {t:?}"),
+            "stage" => assert!(
+                !t.long_game_out && t.long_game_home && t.sonar_avoidance,
+                "{name}: {t:?}"
+            ),
             _ => {}
         }
         assert!(!t.decisions.is_empty(), "{name}: decisions are recorded");

@@ -8,38 +8,52 @@ use rover::sim::Scenario;
 fn white_lake_with(extra: &str) -> Scenario {
     let text = std::fs::read_to_string(repo("scenarios/white_lake.toml")).expect("scenario");
     let path = repo("scenarios/white_lake.toml");
-    Scenario::from_toml(&format!("{text}\n{extra}\n"), &path.display().to_string()).expect("valid scenario")
+    Scenario::from_toml(&format!("{text}\n{extra}\n"), &path.display().to_string())
+        .expect("valid scenario")
 }
 
 #[test]
 fn a_gps_outage_mid_drive_is_ridden_out() {
     // The GPS line drops for 30 s while the rover drives out (about t = 600 s).
-    let scenario = white_lake_with("[[faults]]\ndevice = \"gps\"\nat_s = 620\nduration_s = 30\nkind = \"error\"\n");
+    let scenario = white_lake_with(
+        "[[faults]]\ndevice = \"gps\"\nat_s = 620\nduration_s = 30\nkind = \"error\"\n",
+    );
     let runs = TempRuns::new("gps-outage");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
     assert_eq!(s.reason, EndReason::Completed, "{s:?}");
     assert!(!s.entered_no_go, "{s:?}");
     let log = std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log");
-    assert!(log.contains("needed devices failed or silent: holding still"), "the outage is logged");
+    assert!(
+        log.contains("needed devices failed or silent: holding still"),
+        "the outage is logged"
+    );
     assert!(log.contains("needed devices are back"), "and the recovery");
 }
 
 #[test]
 fn a_compass_that_never_returns_ends_the_mission_with_device_failure() {
-    let scenario = white_lake_with("[[faults]]\ndevice = \"compass\"\nat_s = 650\nkind = \"error\"\n");
+    let scenario =
+        white_lake_with("[[faults]]\ndevice = \"compass\"\nat_s = 650\nkind = \"error\"\n");
     let runs = TempRuns::new("compass-gone");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
     assert_eq!(s.reason, EndReason::DeviceFailure, "{s:?}");
     assert_eq!(s.outcome, "failure");
     // It held still rather than driving blind: the timeout is 120 s.
-    assert!(s.mission_time_s > 650.0 + 120.0 && s.mission_time_s < 650.0 + 125.0, "{s:?}");
+    assert!(
+        s.mission_time_s > 650.0 + 120.0 && s.mission_time_s < 650.0 + 125.0,
+        "{s:?}"
+    );
 }
 
 #[test]
 fn the_time_limit_ends_a_run_as_timeout() {
     let text = std::fs::read_to_string(repo("scenarios/white_lake.toml")).expect("scenario");
     let text = text.replace("time_limit_s = 3600", "time_limit_s = 300");
-    let scenario = Scenario::from_toml(&text, &repo("scenarios/white_lake.toml").display().to_string()).expect("valid");
+    let scenario = Scenario::from_toml(
+        &text,
+        &repo("scenarios/white_lake.toml").display().to_string(),
+    )
+    .expect("valid");
     let runs = TempRuns::new("timeout");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
     assert_eq!(s.reason, EndReason::Timeout, "{s:?}");

@@ -27,7 +27,12 @@ fn long_game_succeeds_for_seeds_1_to_20_without_entering_a_zone() {
                     if !ok {
                         failures.lock().expect("lock").push(format!(
                             "seed {seed}: {} {:?}, stop {:?} m, no-go {}, acquired {}, phases {:?}",
-                            s.outcome, s.reason, s.stop_distance_to_flag_m, s.entered_no_go, s.cansat_acquired, s.phases
+                            s.outcome,
+                            s.reason,
+                            s.stop_distance_to_flag_m,
+                            s.entered_no_go,
+                            s.cansat_acquired,
+                            s.phases
                         ));
                     }
                 }
@@ -62,15 +67,21 @@ fn the_run_log_records_the_decisions() {
     let config = config("gps_cmps_beacon");
     let runs = TempRuns::new("runlog");
     let s = run(&scenario, &config, 2, &runs);
-    let text = std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log written");
+    let text =
+        std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log written");
     let records: Vec<serde_json::Value> = text
         .lines()
         .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad log line {l:?}: {e}")))
         .collect();
     let has = |component: &str, msg: &str| {
-        records.iter().any(|r| r["component"] == component && r["msg"].as_str().is_some_and(|m| m.contains(msg)))
+        records.iter().any(|r| {
+            r["component"] == component && r["msg"].as_str().is_some_and(|m| m.contains(msg))
+        })
     };
-    assert!(has("self_config", "decision"), "self-configuration decisions are logged");
+    assert!(
+        has("self_config", "decision"),
+        "self-configuration decisions are logged"
+    );
     assert!(has("waypoint_tracker", "TENTATIVE -> GOOD"));
     assert!(has("astar_search_map", "planned"));
     assert!(has("controller", "abstract behaviour change"));

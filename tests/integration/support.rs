@@ -6,7 +6,9 @@ use rover::sim::Scenario;
 use std::path::PathBuf;
 
 pub fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(path)
 }
 
 pub fn scenario(name: &str) -> Scenario {
@@ -22,7 +24,8 @@ pub struct TempRuns(pub PathBuf);
 
 impl TempRuns {
     pub fn new(label: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("comeback-test-{label}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("comeback-test-{label}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("temp runs dir");
         Self(dir)
@@ -36,6 +39,11 @@ impl Drop for TempRuns {
 }
 
 pub fn run(scenario: &Scenario, config: &RoverConfig, seed: u64, runs: &TempRuns) -> Summary {
-    let opts = SimOptions { seed: Some(seed), runs_dir: runs.0.clone(), ..SimOptions::default() };
-    run_sim(scenario, config, &opts).unwrap_or_else(|e| panic!("seed {seed}: run failed to start: {e}"))
+    let opts = SimOptions {
+        seed: Some(seed),
+        runs_dir: runs.0.clone(),
+        ..SimOptions::default()
+    };
+    run_sim(scenario, config, &opts)
+        .unwrap_or_else(|e| panic!("seed {seed}: run failed to start: {e}"))
 }

@@ -10,7 +10,7 @@
 
 use super::pose_estimator::Pose;
 use crate::geo::Point;
-use crate::planner::{self, Map, RouteError};
+use crate::planner::{route, Map, RouteError, SearchWorkspace};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -23,6 +23,8 @@ pub struct AStarSearchMapConfig {
     pub goal_change_m: f64,
     /// Search budget in expanded nodes (deterministic, unlike wall time).
     pub budget_nodes: usize,
+    /// Smoothed legs keep this far from blocked cells, metres.
+    pub clearance_m: f64,
 }
 
 impl Default for AStarSearchMapConfig {
@@ -31,6 +33,7 @@ impl Default for AStarSearchMapConfig {
             replan_interval_s: 20.0,
             goal_change_m: 25.0,
             budget_nodes: 250_000,
+            clearance_m: route::DEFAULT_CLEARANCE_M,
         }
     }
 }
@@ -64,9 +67,10 @@ impl PlanStatus {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct AStarSearchMap {
     cfg: AStarSearchMapConfig,
+    workspace: SearchWorkspace,
     map: Option<Arc<Map>>,
     status: PlanStatus,
     route: Vec<Point>,
@@ -80,6 +84,7 @@ impl AStarSearchMap {
     pub fn new(cfg: AStarSearchMapConfig, map: Option<Arc<Map>>) -> Self {
         Self {
             cfg,
+            workspace: SearchWorkspace::new(),
             map,
             status: PlanStatus::Idle,
             route: Vec::new(),
@@ -155,7 +160,14 @@ impl AStarSearchMap {
             self.set_status(PlanStatus::NoPose, "no position to plan from");
             return true;
         };
-        match planner::plan(&map, pose.position, goal, self.cfg.budget_nodes) {
+        match route::plan_with(
+            &mut self.workspace,
+            &map,
+            pose.position,
+            goal,
+            self.cfg.budget_nodes,
+            self.cfg.clearance_m,
+        ) {
             Ok(route) => {
                 if let Some(cell) = route.start_moved {
                     tracing::info!(target: "astar_search_map", x = cell.x, y = cell.y, "start is in a blocked cell: planning from the nearest free cell");

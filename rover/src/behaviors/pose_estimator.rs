@@ -102,7 +102,11 @@ impl PoseEstimator {
             p.y += vy * dt;
             self.speed_mps = vx.hypot(vy);
         }
-        let Some(fix) = sensors.gps.as_ref().filter(|r| r.valid && r.value.quality > 0) else {
+        let Some(fix) = sensors
+            .gps
+            .as_ref()
+            .filter(|r| r.valid && r.value.quality > 0)
+        else {
             return;
         };
         let measured = match self.zone.to_point(fix.value.position) {
@@ -119,7 +123,11 @@ impl PoseEstimator {
                 let (rx, ry) = (measured.x - p.x, measured.y - p.y);
                 // Nearly stopped, the prediction is near perfect: average
                 // fixes over a longer window.
-                let alpha = if moving < 0.2 { self.cfg.alpha * 0.4 } else { self.cfg.alpha };
+                let alpha = if moving < 0.2 {
+                    self.cfg.alpha * 0.4
+                } else {
+                    self.cfg.alpha
+                };
                 p.x += alpha * rx;
                 p.y += alpha * ry;
                 let (cx, cy) = &mut self.velocity_correction;
@@ -142,7 +150,9 @@ impl PoseEstimator {
 
     /// The current pose, when both position and heading are fresh enough.
     pub fn pose(&self, now: f64) -> Option<Pose> {
-        let fresh_fix = self.last_fix.is_some_and(|t| now - t <= self.cfg.gps_timeout_s);
+        let fresh_fix = self
+            .last_fix
+            .is_some_and(|t| now - t <= self.cfg.gps_timeout_s);
         let fresh_heading = self
             .last_compass
             .is_some_and(|t| now - t <= self.cfg.compass_timeout_s);
@@ -176,7 +186,10 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_distr::{Distribution, Normal};
 
-    const ZONE: UtmZone = UtmZone { number: 11, letter: 'S' };
+    const ZONE: UtmZone = UtmZone {
+        number: 11,
+        letter: 'S',
+    };
 
     fn sensors(now: f64, fix: Option<Point>, bearing: Option<f64>) -> Sensors {
         Sensors {
@@ -184,7 +197,13 @@ mod tests {
             gps: fix.map(|p| {
                 let ll = ZONE.to_lat_lon(p).expect("in zone");
                 Reading::valid(
-                    GpsFix { position: ll, alt_m: 1200.0, quality: 1, sats: 8, hdop: 1.0 },
+                    GpsFix {
+                        position: ll,
+                        alt_m: 1200.0,
+                        quality: 1,
+                        sats: 8,
+                        hdop: 1.0,
+                    },
                     now,
                 )
             }),
@@ -196,13 +215,18 @@ mod tests {
     #[test]
     fn no_pose_without_both_gps_and_compass() {
         let mut est = PoseEstimator::new(PoseEstimatorConfig::default(), ZONE);
-        let origin = ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts");
+        let origin = ZONE
+            .to_point(LatLon::new(39.79, -119.97))
+            .expect("converts");
         est.update(&sensors(0.0, Some(origin), None), DriveCommand::STOP);
         assert!(est.pose(0.0).is_none());
         assert_eq!(est.state(0.0), "NONE");
         est.update(&sensors(0.1, None, Some(0.0)), DriveCommand::STOP);
         let pose = est.pose(0.1).expect("pose");
-        assert!((pose.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "north is pi/2");
+        assert!(
+            (pose.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+            "north is pi/2"
+        );
         // A GPS outage makes the pose stale.
         est.update(&sensors(5.0, None, Some(0.0)), DriveCommand::STOP);
         assert!(est.pose(5.0).is_none());
@@ -213,15 +237,23 @@ mod tests {
     fn filtering_a_stationary_rover_beats_a_single_fix() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let noise = Normal::new(0.0, 2.5).expect("valid sigma");
-        let truth = ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts");
+        let truth = ZONE
+            .to_point(LatLon::new(39.79, -119.97))
+            .expect("converts");
         let mut est = PoseEstimator::new(PoseEstimatorConfig::default(), ZONE);
         let mut errs = Vec::new();
         for i in 0..600 {
             let t = i as f64 * 0.1;
             let fix = (i % 5 == 0).then(|| {
-                Point::new(truth.x + noise.sample(&mut rng), truth.y + noise.sample(&mut rng))
+                Point::new(
+                    truth.x + noise.sample(&mut rng),
+                    truth.y + noise.sample(&mut rng),
+                )
             });
-            est.update(&sensors(t, fix, Some(rng.random_range(-1.0..1.0))), DriveCommand::STOP);
+            est.update(
+                &sensors(t, fix, Some(rng.random_range(-1.0..1.0))),
+                DriveCommand::STOP,
+            );
             if t > 20.0 {
                 errs.push(est.pose(t).expect("pose").position.distance(truth));
             }

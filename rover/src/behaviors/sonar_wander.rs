@@ -24,7 +24,9 @@ pub struct SonarWanderConfig {
 
 impl Default for SonarWanderConfig {
     fn default() -> Self {
-        Self { open_threshold_m: 4.0 }
+        Self {
+            open_threshold_m: 4.0,
+        }
     }
 }
 
@@ -51,7 +53,11 @@ pub struct SonarWander {
 
 impl SonarWander {
     pub fn new(cfg: SonarWanderConfig, rng: ChaCha8Rng) -> Self {
-        Self { cfg, rng, state: WanderState::NoData }
+        Self {
+            cfg,
+            rng,
+            state: WanderState::NoData,
+        }
     }
 
     pub fn state(&self) -> WanderState {
@@ -71,7 +77,9 @@ impl SonarWander {
         let mut open = Vec::with_capacity(scan.ranges.len());
         for r in &scan.ranges {
             match r {
-                Some(r) if r.is_finite() || *r == f64::INFINITY => open.push(*r >= self.cfg.open_threshold_m),
+                Some(r) if r.is_finite() || *r == f64::INFINITY => {
+                    open.push(*r >= self.cfg.open_threshold_m)
+                }
                 _ => {
                     self.state = WanderState::Error;
                     return Vector2::ZERO;
@@ -130,15 +138,27 @@ mod tests {
 
     fn scan(ranges: &[Option<f64>]) -> Sensors {
         let n = ranges.len();
-        let angles = (0..n).map(|i| (i as f64 - (n as f64 - 1.0) / 2.0) * 0.25).collect();
+        let angles = (0..n)
+            .map(|i| (i as f64 - (n as f64 - 1.0) / 2.0) * 0.25)
+            .collect();
         Sensors {
-            sonar: Some(Reading::valid(SonarScan { angles, ranges: ranges.to_vec(), max_range_m: 6.0 }, 0.0)),
+            sonar: Some(Reading::valid(
+                SonarScan {
+                    angles,
+                    ranges: ranges.to_vec(),
+                    max_range_m: 6.0,
+                },
+                0.0,
+            )),
             ..Sensors::default()
         }
     }
 
     fn wander(seed: u64) -> SonarWander {
-        SonarWander::new(SonarWanderConfig::default(), ChaCha8Rng::seed_from_u64(seed))
+        SonarWander::new(
+            SonarWanderConfig::default(),
+            ChaCha8Rng::seed_from_u64(seed),
+        )
     }
 
     const FAR: Option<f64> = Some(6.0);
@@ -149,7 +169,10 @@ mod tests {
         let mut w = wander(1);
         assert_eq!(w.update(&scan(&[FAR; 8])), Vector2::ZERO);
         assert_eq!(w.state(), WanderState::Clear);
-        assert_eq!(w.update(&scan(&[FAR, FAR, None, NEAR, FAR, FAR, FAR, FAR])), Vector2::ZERO);
+        assert_eq!(
+            w.update(&scan(&[FAR, FAR, None, NEAR, FAR, FAR, FAR, FAR])),
+            Vector2::ZERO
+        );
         assert_eq!(w.state(), WanderState::Error);
         assert_eq!(w.update(&Sensors::default()), Vector2::ZERO);
         assert_eq!(w.state(), WanderState::NoData);
@@ -164,7 +187,10 @@ mod tests {
         let v = w.update(&scan(&[FAR, FAR, FAR, NEAR, NEAR, NEAR, FAR, NEAR]));
         let expected = (-0.875 + -0.625 + -0.375) / 3.0;
         assert!((v.direction - expected).abs() < 1e-12, "{}", v.direction);
-        assert!((v.magnitude - 4.0 / 8.0).abs() < 1e-12, "magnitude is the open share");
+        assert!(
+            (v.magnitude - 4.0 / 8.0).abs() < 1e-12,
+            "magnitude is the open share"
+        );
     }
 
     #[test]
@@ -172,10 +198,15 @@ mod tests {
         let ranges = [FAR, FAR, NEAR, NEAR, NEAR, NEAR, FAR, FAR];
         let picks = |seed| {
             let mut w = wander(seed);
-            (0..40).map(|_| w.update(&scan(&ranges)).direction > 0.0).collect::<Vec<bool>>()
+            (0..40)
+                .map(|_| w.update(&scan(&ranges)).direction > 0.0)
+                .collect::<Vec<bool>>()
         };
         let a = picks(3);
         assert_eq!(a, picks(3), "same seed, same choices");
-        assert!(a.iter().any(|l| *l) && a.iter().any(|l| !*l), "both sides get picked");
+        assert!(
+            a.iter().any(|l| *l) && a.iter().any(|l| !*l),
+            "both sides get picked"
+        );
     }
 }

@@ -29,7 +29,7 @@ pub struct WaypointAttractConfig {
 impl Default for WaypointAttractConfig {
     fn default() -> Self {
         Self {
-            waypoint_reached_m: 15.0,
+            waypoint_reached_m: 10.0,
             slowdown_m: 25.0,
             min_magnitude: 0.08,
             arrived_m: 1.5,
@@ -118,7 +118,9 @@ impl WaypointAttract {
             self.state = AttractState::None;
             self.speed_limit = 1.0;
             self.dist_to_waypoint = None;
-            self.dist_to_goal = pose.zip(self.route.last()).map(|(p, g)| p.position.distance(*g));
+            self.dist_to_goal = pose
+                .zip(self.route.last())
+                .map(|(p, g)| p.position.distance(*g));
             return Vector2::ZERO;
         };
         // Skip every intermediate waypoint already within reach.
@@ -139,7 +141,8 @@ impl WaypointAttract {
         }
         self.state = AttractState::Tracking;
         let direction = wrap_angle(pose.position.heading_to(target) - pose.heading);
-        self.speed_limit = if self.index + 1 == self.route.len() && dist_goal < self.cfg.slowdown_m {
+        self.speed_limit = if self.index + 1 == self.route.len() && dist_goal < self.cfg.slowdown_m
+        {
             (dist_goal / self.cfg.slowdown_m).max(self.cfg.min_magnitude)
         } else {
             1.0
@@ -154,7 +157,11 @@ mod tests {
     use std::f64::consts::FRAC_PI_2;
 
     fn pose(x: f64, y: f64, heading: f64) -> Option<Pose> {
-        Some(Pose { position: Point::new(x, y), heading, speed_mps: 0.0 })
+        Some(Pose {
+            position: Point::new(x, y),
+            heading,
+            speed_mps: 0.0,
+        })
     }
 
     #[test]
@@ -177,7 +184,11 @@ mod tests {
         assert_eq!(v.magnitude, 1.0);
         // Facing north-west, it is 45 degrees to the right.
         let v = wa.update(pose(0.0, 0.0, 1.5 * FRAC_PI_2));
-        assert!((v.direction + FRAC_PI_2 / 2.0).abs() < 1e-9, "{}", v.direction);
+        assert!(
+            (v.direction + FRAC_PI_2 / 2.0).abs() < 1e-9,
+            "{}",
+            v.direction
+        );
         assert!((wa.dist_to_goal().expect("dist") - 100.0).abs() < 1e-9);
     }
 
@@ -189,7 +200,11 @@ mod tests {
         assert_eq!(wa.current_waypoint(), Some(Point::new(50.0, 50.0)));
         let v = wa.update(pose(50.0, 40.0, FRAC_PI_2));
         assert_eq!(v.magnitude, 1.0, "the trajectory itself stays discrete");
-        assert!(wa.speed_limit() < 1.0 && wa.speed_limit() > 0.0, "{}", wa.speed_limit());
+        assert!(
+            wa.speed_limit() < 1.0 && wa.speed_limit() > 0.0,
+            "{}",
+            wa.speed_limit()
+        );
         let v = wa.update(pose(50.0, 49.0, FRAC_PI_2));
         assert_eq!(v, Vector2::ZERO);
         assert_eq!(wa.state(), AttractState::Arrived);

@@ -111,7 +111,9 @@ impl WaypointTracker {
 
     /// The estimate the controller may use: only in GOOD.
     pub fn goal(&self) -> Option<BeaconEstimate> {
-        (self.state == DataState::Good).then_some(self.last).flatten()
+        (self.state == DataState::Good)
+            .then_some(self.last)
+            .flatten()
     }
 
     /// The last accepted report whatever the state (for telemetry).
@@ -126,7 +128,9 @@ impl WaypointTracker {
         }
         match self.state {
             DataState::Tentative => {
-                let low = self.last.is_some_and(|e| e.alt_agl_m < self.cfg.good_alt_agl_m);
+                let low = self
+                    .last
+                    .is_some_and(|e| e.alt_agl_m < self.cfg.good_alt_agl_m);
                 let timed_out = self
                     .first_report_at
                     .is_some_and(|t| now - t >= self.cfg.tentative_timeout_s);
@@ -155,7 +159,9 @@ impl WaypointTracker {
     }
 
     fn accept(&mut self, report: &Reading<BeaconReport>) {
-        let BeaconReport { position, alt_m, .. } = report.value;
+        let BeaconReport {
+            position, alt_m, ..
+        } = report.value;
         let point = match self.zone.to_point(position) {
             Ok(p) => p,
             Err(e) => return self.refuse(&format!("position: {e}")),
@@ -174,11 +180,18 @@ impl WaypointTracker {
             }
             let speed = point.distance(last.position) / dt;
             if speed > self.cfg.max_plausible_speed_mps {
-                return self.refuse(&format!("jump of {:.0} m in {dt:.1} s", point.distance(last.position)));
+                return self.refuse(&format!(
+                    "jump of {:.0} m in {dt:.1} s",
+                    point.distance(last.position)
+                ));
             }
         }
         tracing::debug!(target: "waypoint_tracker", x = point.x, y = point.y, alt_agl_m, state = self.state.name(), "beacon report");
-        self.last = Some(BeaconEstimate { position: point, alt_agl_m, stamp: report.stamp });
+        self.last = Some(BeaconEstimate {
+            position: point,
+            alt_agl_m,
+            stamp: report.stamp,
+        });
         if self.state == DataState::None {
             self.state = DataState::Tentative;
             self.first_report_at = Some(report.stamp);
@@ -197,7 +210,10 @@ mod tests {
     use super::*;
     use crate::geo::LatLon;
 
-    const ZONE: UtmZone = UtmZone { number: 11, letter: 'S' };
+    const ZONE: UtmZone = UtmZone {
+        number: 11,
+        letter: 'S',
+    };
     const GROUND: f64 = 1200.0;
 
     fn at(now: f64, report: Option<(f64, f64, f64)>) -> Sensors {
@@ -205,7 +221,11 @@ mod tests {
             now,
             beacon: report.map(|(lat, lon, agl)| {
                 Reading::valid(
-                    BeaconReport { position: LatLon::new(lat, lon), alt_m: GROUND + agl, packet: None },
+                    BeaconReport {
+                        position: LatLon::new(lat, lon),
+                        alt_m: GROUND + agl,
+                        packet: None,
+                    },
                     now,
                 )
             }),

@@ -101,7 +101,10 @@ mod tests {
                 .collect();
             let tasks = infer(&Resources {
                 devices,
-                requested: TaskRequest { arm: true, astar: true },
+                requested: TaskRequest {
+                    arm: true,
+                    astar: true,
+                },
                 map_loaded: true,
                 flag_known: true,
             });
@@ -125,7 +128,11 @@ mod tests {
                 .filter(|b| preconditions_hold(*b, &p, &tasks))
                 .collect();
                 let count = holding.len() + usize::from(p.finished);
-                assert_eq!(count, 1, "mask {mask:07b} facts {facts:05b} tasks {tasks:?}: {holding:?} finished {}", p.finished);
+                assert_eq!(
+                    count, 1,
+                    "mask {mask:07b} facts {facts:05b} tasks {tasks:?}: {holding:?} finished {}",
+                    p.finished
+                );
             }
         }
     }
@@ -133,23 +140,50 @@ mod tests {
     #[test]
     fn long_game_sequence() {
         let tasks = infer(&Resources {
-            devices: [DeviceKind::Drive, DeviceKind::Gps, DeviceKind::Compass, DeviceKind::Beacon].into_iter().collect(),
-            requested: TaskRequest { arm: false, astar: true },
+            devices: [
+                DeviceKind::Drive,
+                DeviceKind::Gps,
+                DeviceKind::Compass,
+                DeviceKind::Beacon,
+            ]
+            .into_iter()
+            .collect(),
+            requested: TaskRequest {
+                arm: false,
+                astar: true,
+            },
             map_loaded: true,
             flag_known: true,
         });
         let mut p = Preconditions::default();
-        assert_eq!(select(&p, &tasks), Selection::Active(AbstractBehavior::LongGameOut));
+        assert_eq!(
+            select(&p, &tasks),
+            Selection::Active(AbstractBehavior::LongGameOut)
+        );
         p.beacon_good = true;
         p.near_cansat = true;
-        assert_eq!(select(&p, &tasks), Selection::Active(AbstractBehavior::LongGameOut), "no camera: stays 1");
+        assert_eq!(
+            select(&p, &tasks),
+            Selection::Active(AbstractBehavior::LongGameOut),
+            "no camera: stays 1"
+        );
         p.cansat_acquired = true;
-        assert_eq!(select(&p, &tasks), Selection::Active(AbstractBehavior::LongGameHome));
+        assert_eq!(
+            select(&p, &tasks),
+            Selection::Active(AbstractBehavior::LongGameHome)
+        );
         p.at_flag = true;
         p.finished = finished(&p, &tasks);
         assert_eq!(select(&p, &tasks), Selection::Finished);
         // Dropped it on the way home: back to 1, whatever came before.
-        let p = Preconditions { beacon_good: true, at_flag: true, ..Preconditions::default() };
-        assert_eq!(select(&p, &tasks), Selection::Active(AbstractBehavior::LongGameOut));
+        let p = Preconditions {
+            beacon_good: true,
+            at_flag: true,
+            ..Preconditions::default()
+        };
+        assert_eq!(
+            select(&p, &tasks),
+            Selection::Active(AbstractBehavior::LongGameOut)
+        );
     }
 }

@@ -44,7 +44,12 @@ pub fn trajectory_to_drive(t: Vector2, cfg: &ActuatorConfig) -> DriveCommand {
 
 /// Clamps to the actuator's range and slew-limits against the previous
 /// command over `dt` seconds. NaN becomes a stop.
-pub fn adjust_actuator_cmd(cmd: DriveCommand, previous: DriveCommand, dt: f64, cfg: &ActuatorConfig) -> DriveCommand {
+pub fn adjust_actuator_cmd(
+    cmd: DriveCommand,
+    previous: DriveCommand,
+    dt: f64,
+    cfg: &ActuatorConfig,
+) -> DriveCommand {
     let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
     let speed = finite(cmd.speed).clamp(-cfg.max_speed, cfg.max_speed);
     let turn = finite(cmd.turn).clamp(-1.0, 1.0);
@@ -66,21 +71,58 @@ mod tests {
     #[test]
     fn commands_are_clamped_and_slew_limited() {
         let cfg = ActuatorConfig::default();
-        let out = adjust_actuator_cmd(DriveCommand { speed: 5.0, turn: -9.0 }, DriveCommand::STOP, 0.1, &cfg);
-        assert!((out.speed - 0.06).abs() < 1e-12, "speed rises at its slew rate: {}", out.speed);
+        let out = adjust_actuator_cmd(
+            DriveCommand {
+                speed: 5.0,
+                turn: -9.0,
+            },
+            DriveCommand::STOP,
+            0.1,
+            &cfg,
+        );
+        assert!(
+            (out.speed - 0.06).abs() < 1e-12,
+            "speed rises at its slew rate: {}",
+            out.speed
+        );
         assert!((out.turn + 0.4).abs() < 1e-12);
         let mut cmd = DriveCommand::STOP;
         for _ in 0..100 {
-            cmd = adjust_actuator_cmd(DriveCommand { speed: 5.0, turn: -9.0 }, cmd, 0.1, &cfg);
+            cmd = adjust_actuator_cmd(
+                DriveCommand {
+                    speed: 5.0,
+                    turn: -9.0,
+                },
+                cmd,
+                0.1,
+                &cfg,
+            );
         }
-        assert_eq!(cmd, DriveCommand { speed: 1.0, turn: -1.0 });
+        assert_eq!(
+            cmd,
+            DriveCommand {
+                speed: 1.0,
+                turn: -1.0
+            }
+        );
     }
 
     #[test]
     fn nan_is_a_stop() {
         let cfg = ActuatorConfig::default();
-        let prev = DriveCommand { speed: 0.03, turn: 0.0 };
-        let out = adjust_actuator_cmd(DriveCommand { speed: f64::NAN, turn: f64::NAN }, prev, 0.1, &cfg);
+        let prev = DriveCommand {
+            speed: 0.03,
+            turn: 0.0,
+        };
+        let out = adjust_actuator_cmd(
+            DriveCommand {
+                speed: f64::NAN,
+                turn: f64::NAN,
+            },
+            prev,
+            0.1,
+            &cfg,
+        );
         assert_eq!(out, DriveCommand::STOP);
     }
 
@@ -91,6 +133,12 @@ mod tests {
         assert_eq!(cmd.speed, 0.0);
         assert!(cmd.turn > 1.0, "saturates before clamping");
         let ahead = trajectory_to_drive(Vector2::new(0.5, 0.0), &cfg);
-        assert_eq!(ahead, DriveCommand { speed: 0.5, turn: 0.0 });
+        assert_eq!(
+            ahead,
+            DriveCommand {
+                speed: 0.5,
+                turn: 0.0
+            }
+        );
     }
 }

@@ -76,7 +76,10 @@ pub struct TaskRequest {
 
 impl Default for TaskRequest {
     fn default() -> Self {
-        Self { arm: true, astar: true }
+        Self {
+            arm: true,
+            astar: true,
+        }
     }
 }
 
@@ -145,8 +148,12 @@ impl RoverConfig {
     }
 
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let err = |message: String| ConfigError { file: file.to_string(), message };
-        let cfg: RoverConfig = toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        let err = |message: String| ConfigError {
+            file: file.to_string(),
+            message,
+        };
+        let cfg: RoverConfig =
+            toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
         cfg.validate().map_err(err)?;
         Ok(cfg)
     }
@@ -162,16 +169,33 @@ impl RoverConfig {
             }
         }
         for (section, map, allowed) in [
-            ("weights.behavior_1", &self.weights.behavior_1, COMPOSITION_1),
-            ("weights.behavior_2", &self.weights.behavior_2, COMPOSITION_2),
-            ("weights.behavior_3", &self.weights.behavior_3, COMPOSITION_3),
+            (
+                "weights.behavior_1",
+                &self.weights.behavior_1,
+                COMPOSITION_1,
+            ),
+            (
+                "weights.behavior_2",
+                &self.weights.behavior_2,
+                COMPOSITION_2,
+            ),
+            (
+                "weights.behavior_3",
+                &self.weights.behavior_3,
+                COMPOSITION_3,
+            ),
         ] {
             for (name, w) in map {
                 if !allowed.contains(&name.as_str()) {
-                    return Err(format!("{section}.{name}: not part of this abstract behaviour (allowed: {})", allowed.join(", ")));
+                    return Err(format!(
+                        "{section}.{name}: not part of this abstract behaviour (allowed: {})",
+                        allowed.join(", ")
+                    ));
                 }
                 if !w.is_finite() || *w < 0.0 || *w > 100.0 {
-                    return Err(format!("{section}.{name}: weight {w} must be between 0 and 100"));
+                    return Err(format!(
+                        "{section}.{name}: weight {w} must be between 0 and 100"
+                    ));
                 }
             }
         }
@@ -181,28 +205,134 @@ impl RoverConfig {
             ("controller.at_flag_m", c.at_flag_m, 0.1, 100.0),
             ("controller.acquire_radius_m", c.acquire_radius_m, 0.1, 10.0),
             ("controller.acquire_dwell_s", c.acquire_dwell_s, 0.0, 600.0),
-            ("controller.short_game_range_m", c.short_game_range_m, 1.0, 500.0),
-            ("controller.device_failure_timeout_s", c.device_failure_timeout_s, 1.0, 36_000.0),
+            (
+                "controller.short_game_range_m",
+                c.short_game_range_m,
+                1.0,
+                500.0,
+            ),
+            (
+                "controller.device_failure_timeout_s",
+                c.device_failure_timeout_s,
+                1.0,
+                36_000.0,
+            ),
             ("actuator.max_speed", self.actuator.max_speed, 0.01, 1.0),
-            ("actuator.turn_full_scale_deg", self.actuator.turn_full_scale_deg, 1.0, 180.0),
-            ("actuator.speed_slew_per_s", self.actuator.speed_slew_per_s, 0.01, 100.0),
-            ("actuator.turn_slew_per_s", self.actuator.turn_slew_per_s, 0.01, 100.0),
-            ("pose_estimator.alpha", self.pose_estimator.alpha, 0.001, 1.0),
+            (
+                "actuator.turn_full_scale_deg",
+                self.actuator.turn_full_scale_deg,
+                1.0,
+                180.0,
+            ),
+            (
+                "actuator.speed_slew_per_s",
+                self.actuator.speed_slew_per_s,
+                0.01,
+                100.0,
+            ),
+            (
+                "actuator.turn_slew_per_s",
+                self.actuator.turn_slew_per_s,
+                0.01,
+                100.0,
+            ),
+            (
+                "pose_estimator.alpha",
+                self.pose_estimator.alpha,
+                0.001,
+                1.0,
+            ),
             ("pose_estimator.beta", self.pose_estimator.beta, 0.0, 1.0),
-            ("pose_estimator.gps_timeout_s", self.pose_estimator.gps_timeout_s, 0.1, 600.0),
-            ("pose_estimator.compass_timeout_s", self.pose_estimator.compass_timeout_s, 0.1, 600.0),
-            ("pose_estimator.top_speed_mps", self.pose_estimator.top_speed_mps, 0.1, 50.0),
-            ("waypoint_attract.waypoint_reached_m", self.waypoint_attract.waypoint_reached_m, 0.1, 1000.0),
-            ("waypoint_attract.slowdown_m", self.waypoint_attract.slowdown_m, 0.1, 1000.0),
-            ("waypoint_attract.min_magnitude", self.waypoint_attract.min_magnitude, 0.0, 1.0),
-            ("waypoint_attract.arrived_m", self.waypoint_attract.arrived_m, 0.0, 100.0),
-            ("waypoint_tracker.good_alt_agl_m", self.waypoint_tracker.good_alt_agl_m, 0.0, 12_000.0),
-            ("waypoint_tracker.tentative_timeout_s", self.waypoint_tracker.tentative_timeout_s, 0.0, 36_000.0),
-            ("waypoint_tracker.stale_after_s", self.waypoint_tracker.stale_after_s, 0.1, 36_000.0),
-            ("waypoint_tracker.max_plausible_speed_mps", self.waypoint_tracker.max_plausible_speed_mps, 1.0, 1000.0),
-            ("sonar_wander.open_threshold_m", self.sonar_wander.open_threshold_m, 0.05, 100.0),
-            ("astar_search_map.replan_interval_s", self.astar_search_map.replan_interval_s, 0.1, 36_000.0),
-            ("astar_search_map.goal_change_m", self.astar_search_map.goal_change_m, 0.0, 100_000.0),
+            (
+                "pose_estimator.gps_timeout_s",
+                self.pose_estimator.gps_timeout_s,
+                0.1,
+                600.0,
+            ),
+            (
+                "pose_estimator.compass_timeout_s",
+                self.pose_estimator.compass_timeout_s,
+                0.1,
+                600.0,
+            ),
+            (
+                "pose_estimator.top_speed_mps",
+                self.pose_estimator.top_speed_mps,
+                0.1,
+                50.0,
+            ),
+            (
+                "waypoint_attract.waypoint_reached_m",
+                self.waypoint_attract.waypoint_reached_m,
+                0.1,
+                1000.0,
+            ),
+            (
+                "waypoint_attract.slowdown_m",
+                self.waypoint_attract.slowdown_m,
+                0.1,
+                1000.0,
+            ),
+            (
+                "waypoint_attract.min_magnitude",
+                self.waypoint_attract.min_magnitude,
+                0.0,
+                1.0,
+            ),
+            (
+                "waypoint_attract.arrived_m",
+                self.waypoint_attract.arrived_m,
+                0.0,
+                100.0,
+            ),
+            (
+                "waypoint_tracker.good_alt_agl_m",
+                self.waypoint_tracker.good_alt_agl_m,
+                0.0,
+                12_000.0,
+            ),
+            (
+                "waypoint_tracker.tentative_timeout_s",
+                self.waypoint_tracker.tentative_timeout_s,
+                0.0,
+                36_000.0,
+            ),
+            (
+                "waypoint_tracker.stale_after_s",
+                self.waypoint_tracker.stale_after_s,
+                0.1,
+                36_000.0,
+            ),
+            (
+                "waypoint_tracker.max_plausible_speed_mps",
+                self.waypoint_tracker.max_plausible_speed_mps,
+                1.0,
+                1000.0,
+            ),
+            (
+                "astar_search_map.clearance_m",
+                self.astar_search_map.clearance_m,
+                0.0,
+                1000.0,
+            ),
+            (
+                "sonar_wander.open_threshold_m",
+                self.sonar_wander.open_threshold_m,
+                0.05,
+                100.0,
+            ),
+            (
+                "astar_search_map.replan_interval_s",
+                self.astar_search_map.replan_interval_s,
+                0.1,
+                36_000.0,
+            ),
+            (
+                "astar_search_map.goal_change_m",
+                self.astar_search_map.goal_change_m,
+                0.0,
+                100_000.0,
+            ),
         ];
         for (field, value, lo, hi) in positive {
             if !value.is_finite() || value < lo || value > hi {
@@ -242,15 +372,24 @@ waypoint_attract = 1.0
     fn errors_name_the_file_and_the_field() {
         let unknown_device = MINIMAL.replace("devices.gps", "devices.lidar");
         let e = RoverConfig::from_toml(&unknown_device, "c.toml").expect_err("unknown kind");
-        assert!(e.to_string().starts_with("c.toml:") && e.to_string().contains("lidar"), "{e}");
+        assert!(
+            e.to_string().starts_with("c.toml:") && e.to_string().contains("lidar"),
+            "{e}"
+        );
 
         let bad_driver = MINIMAL.replace("driver = \"sim\"", "driver = \"player\"");
         let e = RoverConfig::from_toml(&bad_driver, "c.toml").expect_err("bad driver");
         assert!(e.to_string().contains("devices.gps.driver"), "{e}");
 
-        let bad_weight = MINIMAL.replace("[weights.behavior_3]", "[weights.behavior_3]\ncamera_attract = 1.0");
+        let bad_weight = MINIMAL.replace(
+            "[weights.behavior_3]",
+            "[weights.behavior_3]\ncamera_attract = 1.0",
+        );
         let e = RoverConfig::from_toml(&bad_weight, "c.toml").expect_err("wrong composition");
-        assert!(e.to_string().contains("weights.behavior_3.camera_attract"), "{e}");
+        assert!(
+            e.to_string().contains("weights.behavior_3.camera_attract"),
+            "{e}"
+        );
 
         let bad_value = format!("{MINIMAL}\n[controller]\ntick_hz = -3\n");
         let e = RoverConfig::from_toml(&bad_value, "c.toml").expect_err("negative rate");
@@ -258,6 +397,9 @@ waypoint_attract = 1.0
 
         let typo = format!("{MINIMAL}\n[controller]\ntickhz = 3\n");
         let e = RoverConfig::from_toml(&typo, "c.toml").expect_err("unknown field");
-        assert!(e.to_string().contains("tickhz") && e.to_string().contains("line"), "{e}");
+        assert!(
+            e.to_string().contains("tickhz") && e.to_string().contains("line"),
+            "{e}"
+        );
     }
 }

@@ -35,7 +35,11 @@ mod tests {
             (Vector2::new(1.0, 45f64.to_radians()), 2.0),
             (Vector2::new(0.5, 0.0), 1.0),
         ]);
-        assert!((out.magnitude - 0.952).abs() < 0.001, "magnitude {}", out.magnitude);
+        assert!(
+            (out.magnitude - 0.952).abs() < 0.001,
+            "magnitude {}",
+            out.magnitude
+        );
         let deg = out.direction.to_degrees();
         assert!((deg - 36.45).abs() < 0.05, "direction {deg}");
     }
@@ -54,7 +58,10 @@ mod tests {
     fn nothing_to_fuse_is_zero_and_never_nan() {
         assert_eq!(fuse(&[]), Vector2::ZERO);
         assert_eq!(fuse(&[(Vector2::ZERO, 1.0)]), Vector2::ZERO);
-        let opposed = fuse(&[(Vector2::new(1.0, 0.0), 1.0), (Vector2::new(1.0, std::f64::consts::PI), 1.0)]);
+        let opposed = fuse(&[
+            (Vector2::new(1.0, 0.0), 1.0),
+            (Vector2::new(1.0, std::f64::consts::PI), 1.0),
+        ]);
         assert!(opposed.magnitude < 1e-12 && opposed.magnitude.is_finite());
     }
 

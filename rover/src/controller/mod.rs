@@ -123,7 +123,11 @@ impl std::fmt::Debug for Controller {
 
 impl Controller {
     pub fn new(cfg: &RoverConfig, tasks: Tasks, mission: Mission) -> Self {
-        let planner_map = if tasks.planner { mission.map.clone() } else { None };
+        let planner_map = if tasks.planner {
+            mission.map.clone()
+        } else {
+            None
+        };
         let cansat_acquired = abstract_behaviors::acquisition_assumed_at_start(&tasks);
         if cansat_acquired {
             tracing::info!(target: "controller", "the CanSat is not part of this mission: cansat_acquired is set from the start");
@@ -134,9 +138,16 @@ impl Controller {
             weights: cfg.weights.clone(),
             pose_estimator: PoseEstimator::new(cfg.pose_estimator.clone(), mission.zone),
             waypoint_attract: WaypointAttract::new(cfg.waypoint_attract.clone()),
-            waypoint_tracker: WaypointTracker::new(cfg.waypoint_tracker.clone(), mission.zone, mission.ground_alt_m),
+            waypoint_tracker: WaypointTracker::new(
+                cfg.waypoint_tracker.clone(),
+                mission.zone,
+                mission.ground_alt_m,
+            ),
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
-            sonar_wander: SonarWander::new(cfg.sonar_wander.clone(), rng_for(mission.seed, "sonar_wander")),
+            sonar_wander: SonarWander::new(
+                cfg.sonar_wander.clone(),
+                rng_for(mission.seed, "sonar_wander"),
+            ),
             tasks,
             mission,
             pose: None,
@@ -198,7 +209,10 @@ impl Controller {
         let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
         self.last_tick = Some(now);
         if let Some(end) = self.end {
-            return TickOutput { drive: DriveCommand::STOP, end: Some(end) };
+            return TickOutput {
+                drive: DriveCommand::STOP,
+                end: Some(end),
+            };
         }
 
         // Primitive behaviours that filter data.
@@ -226,7 +240,10 @@ impl Controller {
         };
         if self.active != Some(behavior) {
             tracing::info!(target: "controller", from = self.active.map(|b| b.number()), to = behavior.number(), pre = ?self.pre, "abstract behaviour change");
-            self.phases.push(Phase { behavior: behavior.number(), start_s: now });
+            self.phases.push(Phase {
+                behavior: behavior.number(),
+                start_s: now,
+            });
             self.active = Some(behavior);
             self.astar.reset();
             self.waypoint_attract.clear_route();
@@ -237,7 +254,9 @@ impl Controller {
                 let goal = self.waypoint_tracker.goal().map(|e| e.position);
                 self.long_game(behavior, goal, sensors, now)
             }
-            AbstractBehavior::LongGameHome => self.long_game(behavior, self.mission.flag, sensors, now),
+            AbstractBehavior::LongGameHome => {
+                self.long_game(behavior, self.mission.flag, sensors, now)
+            }
             // The short game arrives with the camera (issue 3); until then a
             // rover with only an arm has no driving to do.
             AbstractBehavior::ShortGame => Vector2::ZERO,
@@ -255,7 +274,10 @@ impl Controller {
             "actuator command"
         );
         self.last_cmd = cmd;
-        TickOutput { drive: cmd, end: None }
+        TickOutput {
+            drive: cmd,
+            end: None,
+        }
     }
 
     fn finish(&mut self, reason: EndReason, now: f64) -> TickOutput {
@@ -265,13 +287,22 @@ impl Controller {
         self.end = Some(reason);
         self.active = None;
         self.last_cmd = DriveCommand::STOP;
-        TickOutput { drive: DriveCommand::STOP, end: Some(reason) }
+        TickOutput {
+            drive: DriveCommand::STOP,
+            end: Some(reason),
+        }
     }
 
     fn update_preconditions(&mut self, now: f64) {
         let estimate = self.waypoint_tracker.goal();
-        let to_cansat = self.pose.zip(estimate).map(|(p, e)| p.position.distance(e.position));
-        let to_flag = self.pose.zip(self.mission.flag).map(|(p, f)| p.position.distance(f));
+        let to_cansat = self
+            .pose
+            .zip(estimate)
+            .map(|(p, e)| p.position.distance(e.position));
+        let to_flag = self
+            .pose
+            .zip(self.mission.flag)
+            .map(|(p, f)| p.position.distance(f));
         let at_cansat = to_cansat.is_some_and(|d| d <= self.params.acquire_radius_m);
 
         // Acquisition without camera or arm (thesis 3.2.3): stop within range
@@ -347,7 +378,13 @@ impl Controller {
 
     /// Behaviours 1 and 3: plan to the goal, attract to the route, hold still
     /// without a goal or while waiting at the CanSat.
-    fn long_game(&mut self, behavior: AbstractBehavior, goal: Option<Point>, sensors: &Sensors, now: f64) -> Vector2 {
+    fn long_game(
+        &mut self,
+        behavior: AbstractBehavior,
+        goal: Option<Point>,
+        sensors: &Sensors,
+        now: f64,
+    ) -> Vector2 {
         self.goal = goal;
         let wander = if self.tasks.sonar_avoidance {
             self.sonar_wander.update(sensors)
@@ -382,9 +419,15 @@ impl Controller {
             return Vector2::ZERO;
         }
         self.reports = self.behavior_reports(behavior, attract, wander);
-        let fused = abstract_fuse(&[("waypoint_attract", attract), ("sonar_wander", wander)], self.weights_for(behavior));
+        let fused = abstract_fuse(
+            &[("waypoint_attract", attract), ("sonar_wander", wander)],
+            self.weights_for(behavior),
+        );
         // The approach speed limit is data, applied after fusion.
-        Vector2::new(fused.magnitude.min(self.waypoint_attract.speed_limit()), fused.direction)
+        Vector2::new(
+            fused.magnitude.min(self.waypoint_attract.speed_limit()),
+            fused.direction,
+        )
     }
 
     fn weights_for(&self, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
@@ -405,14 +448,23 @@ impl Controller {
                 planner = self.astar.status().name(),
                 "planner has no path: goal goes straight to waypoint_attract"
             ),
-            RouteSource::Direct => tracing::info!(target: "controller", "no planner: goal goes straight to waypoint_attract"),
-            RouteSource::Planner => tracing::info!(target: "controller", "following the planner's route"),
+            RouteSource::Direct => {
+                tracing::info!(target: "controller", "no planner: goal goes straight to waypoint_attract")
+            }
+            RouteSource::Planner => {
+                tracing::info!(target: "controller", "following the planner's route")
+            }
             RouteSource::None => tracing::info!(target: "controller", "no goal: holding still"),
         }
         self.route_source = source;
     }
 
-    fn behavior_reports(&self, behavior: AbstractBehavior, attract: Vector2, wander: Vector2) -> Vec<BehaviorTelemetry> {
+    fn behavior_reports(
+        &self,
+        behavior: AbstractBehavior,
+        attract: Vector2,
+        wander: Vector2,
+    ) -> Vec<BehaviorTelemetry> {
         let weights = self.weights_for(behavior);
         let attract_state = match self.waypoint_attract.state() {
             AttractState::None => "NONE",
@@ -485,7 +537,13 @@ impl Controller {
             mission_state: match self.end {
                 None => "running".into(),
                 Some(EndReason::Completed) => "completed".into(),
-                Some(r) => format!("ended:{}", serde_json::to_value(r).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()),
+                Some(r) => format!(
+                    "ended:{}",
+                    serde_json::to_value(r)
+                        .ok()
+                        .and_then(|v| v.as_str().map(String::from))
+                        .unwrap_or_default()
+                ),
             },
             active_behavior: self.active.map(|b| b.number()),
             preconditions: self.pre.named().into_iter().collect(),
@@ -498,7 +556,12 @@ impl Controller {
                 age_s: last.map(|e| self.now - e.stamp),
             },
             planner: PlannerTelemetry {
-                path: self.waypoint_attract.route().iter().filter_map(|p| latlon(*p)).collect(),
+                path: self
+                    .waypoint_attract
+                    .route()
+                    .iter()
+                    .filter_map(|p| latlon(*p))
+                    .collect(),
                 status: self.astar.status().name().into(),
                 age_s: self.astar.planned_at().map(|t| self.now - t),
             },
@@ -510,11 +573,20 @@ impl Controller {
             actuator: self.last_cmd,
             devices,
             distances: Distances {
-                to_cansat_m: self.pose.zip(estimate).map(|(p, e)| p.position.distance(e.position)),
-                to_flag_m: self.pose.zip(self.mission.flag).map(|(p, f)| p.position.distance(f)),
+                to_cansat_m: self
+                    .pose
+                    .zip(estimate)
+                    .map(|(p, e)| p.position.distance(e.position)),
+                to_flag_m: self
+                    .pose
+                    .zip(self.mission.flag)
+                    .map(|(p, f)| p.position.distance(f)),
             },
             estop: self.estop,
-            map: self.mission.map.as_ref().map(|m| MapTelemetry { name: m.name.clone(), version: m.version }),
+            map: self.mission.map.as_ref().map(|m| MapTelemetry {
+                name: m.name.clone(),
+                version: m.version,
+            }),
         }
     }
 }
@@ -523,7 +595,9 @@ impl Controller {
 /// adding a component never changes another's draws.
 fn rng_for(seed: u64, component: &str) -> rand_chacha::ChaCha8Rng {
     use rand::SeedableRng;
-    let salt = component.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    let salt = component.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    });
     rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ salt)
 }
 
@@ -544,7 +618,10 @@ mod tests {
     use crate::devices::{BeaconReport, CompassReading, GpsFix, Reading};
     use crate::geo::LatLon;
 
-    const ZONE: UtmZone = UtmZone { number: 11, letter: 'S' };
+    const ZONE: UtmZone = UtmZone {
+        number: 11,
+        letter: 'S',
+    };
     const GROUND: f64 = 1230.0;
 
     fn config() -> RoverConfig {
@@ -555,23 +632,53 @@ mod tests {
     fn controller(flag: Point) -> Controller {
         let cfg = config();
         let tasks = infer(&Resources {
-            devices: [DeviceKind::Drive, DeviceKind::Gps, DeviceKind::Compass, DeviceKind::Beacon].into_iter().collect(),
+            devices: [
+                DeviceKind::Drive,
+                DeviceKind::Gps,
+                DeviceKind::Compass,
+                DeviceKind::Beacon,
+            ]
+            .into_iter()
+            .collect(),
             requested: cfg.tasks.clone(),
             map_loaded: false,
             flag_known: true,
         });
-        Controller::new(&cfg, tasks, Mission { zone: ZONE, flag: Some(flag), ground_alt_m: GROUND, map: None, seed: 1 })
+        Controller::new(
+            &cfg,
+            tasks,
+            Mission {
+                zone: ZONE,
+                flag: Some(flag),
+                ground_alt_m: GROUND,
+                map: None,
+                seed: 1,
+            },
+        )
     }
 
     fn sensors(now: f64, at: Point, bearing_deg: f64, beacon: Option<(Point, f64)>) -> Sensors {
         let ll = ZONE.to_lat_lon(at).expect("in zone");
         Sensors {
             now,
-            gps: Some(Reading::valid(GpsFix { position: ll, alt_m: GROUND, quality: 1, sats: 9, hdop: 0.9 }, now)),
+            gps: Some(Reading::valid(
+                GpsFix {
+                    position: ll,
+                    alt_m: GROUND,
+                    quality: 1,
+                    sats: 9,
+                    hdop: 0.9,
+                },
+                now,
+            )),
             compass: Some(Reading::valid(CompassReading { bearing_deg }, now)),
             beacon: beacon.map(|(p, agl)| {
                 Reading::valid(
-                    BeaconReport { position: ZONE.to_lat_lon(p).expect("in zone"), alt_m: GROUND + agl, packet: None },
+                    BeaconReport {
+                        position: ZONE.to_lat_lon(p).expect("in zone"),
+                        alt_m: GROUND + agl,
+                        packet: None,
+                    },
                     now,
                 )
             }),
@@ -580,7 +687,8 @@ mod tests {
     }
 
     fn origin() -> Point {
-        ZONE.to_point(LatLon::new(39.79, -119.97)).expect("converts")
+        ZONE.to_point(LatLon::new(39.79, -119.97))
+            .expect("converts")
     }
 
     #[test]
@@ -589,17 +697,28 @@ mod tests {
         let mut c = controller(o);
         let cansat = Point::new(o.x + 500.0, o.y + 500.0);
         for i in 0..100 {
-            let out = c.tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 2500.0))), &[]);
+            let out = c.tick(
+                &sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 2500.0))),
+                &[],
+            );
             assert_eq!(out.drive, DriveCommand::STOP, "tick {i}");
             assert_eq!(out.end, None);
         }
         assert_eq!(c.tracker().state(), DataState::Tentative);
-        assert_eq!(c.phases(), &[Phase { behavior: 1, start_s: 0.0 }]);
+        assert_eq!(
+            c.phases(),
+            &[Phase {
+                behavior: 1,
+                start_s: 0.0
+            }]
+        );
         // The CanSat comes down below the threshold: the rover sets off,
         // turning right (negative) toward the north-east from facing north.
         let mut last = DriveCommand::STOP;
         for i in 100..130 {
-            last = c.tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 100.0))), &[]).drive;
+            last = c
+                .tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 100.0))), &[])
+                .drive;
         }
         assert!(c.preconditions().beacon_good);
         assert!(last.speed > 0.0 && last.turn < 0.0, "{last:?}");
@@ -607,7 +726,11 @@ mod tests {
         assert_eq!(t.active_behavior, Some(1));
         assert_eq!(t.beacon.state, "GOOD");
         assert_eq!(t.planner.status, "idle", "no map: the planner never ran");
-        assert_eq!(t.planner.path.len(), 1, "the goal goes straight to waypoint_attract");
+        assert_eq!(
+            t.planner.path.len(),
+            1,
+            "the goal goes straight to waypoint_attract"
+        );
     }
 
     #[test]
@@ -624,7 +747,11 @@ mod tests {
         assert!(c.preconditions().beacon_good && c.preconditions().at_cansat);
         for _ in 0..49 {
             let out = tick(&mut c, o, None);
-            assert_eq!(out.drive, DriveCommand::STOP, "waiting at the CanSat holds still");
+            assert_eq!(
+                out.drive,
+                DriveCommand::STOP,
+                "waiting at the CanSat holds still"
+            );
         }
         assert!(!c.cansat_acquired());
         tick(&mut c, o, None);
@@ -633,7 +760,10 @@ mod tests {
         // The rover is at the flag already: the next tick finishes.
         let out = tick(&mut c, o, None);
         assert_eq!(out.end, Some(EndReason::Completed));
-        assert_eq!(c.phases().iter().map(|p| p.behavior).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(
+            c.phases().iter().map(|p| p.behavior).collect::<Vec<_>>(),
+            vec![1]
+        );
     }
 
     #[test]
@@ -658,7 +788,10 @@ mod tests {
         }
         let (i, reason) = end.expect("ends");
         assert_eq!(reason, Some(EndReason::DeviceFailure));
-        assert!((1200..=1202).contains(&i), "after the 120 s timeout: tick {i}");
+        assert!(
+            (1200..=1202).contains(&i),
+            "after the 120 s timeout: tick {i}"
+        );
     }
 
     #[test]
@@ -668,7 +801,13 @@ mod tests {
         c.tick(&sensors(0.0, o, 0.0, None), &[]);
         c.estop();
         let out = c.tick(&sensors(0.1, o, 0.0, None), &[]);
-        assert_eq!(out, TickOutput { drive: DriveCommand::STOP, end: Some(EndReason::Estop) });
+        assert_eq!(
+            out,
+            TickOutput {
+                drive: DriveCommand::STOP,
+                end: Some(EndReason::Estop)
+            }
+        );
         assert!(c.telemetry(Vec::new()).estop);
     }
 }

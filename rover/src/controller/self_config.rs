@@ -71,11 +71,17 @@ pub fn infer(res: &Resources) -> Tasks {
         decisions.push(Decision { rule, conclusion });
     };
     let present: Vec<&str> = res.devices.iter().map(|k| k.name()).collect();
-    decide("devices", format!("devices opened: [{}]", present.join(", ")));
+    decide(
+        "devices",
+        format!("devices opened: [{}]", present.join(", ")),
+    );
 
     let mobile = has(DeviceKind::Drive);
     if !mobile {
-        decide("drive", "no drive: the rover cannot move; no driving task is possible".into());
+        decide(
+            "drive",
+            "no drive: the rover cannot move; no driving task is possible".into(),
+        );
     }
     let localization = has(DeviceKind::Gps) && has(DeviceKind::Compass);
     decide(
@@ -94,9 +100,13 @@ pub fn infer(res: &Resources) -> Tasks {
     decide(
         "long_game_out",
         if long_game_out {
-            "beacon present with localization and drive: behaviour 1 drives out to the CanSat".into()
+            "beacon present with localization and drive: behaviour 1 drives out to the CanSat"
+                .into()
         } else {
-            format!("behaviour 1 unavailable (beacon {})", presence(has(DeviceKind::Beacon)))
+            format!(
+                "behaviour 1 unavailable (beacon {})",
+                presence(has(DeviceKind::Beacon))
+            )
         },
     );
     let short_game = mobile && has(DeviceKind::Blobfinder);
@@ -105,14 +115,23 @@ pub fn infer(res: &Resources) -> Tasks {
         if short_game {
             "blobfinder present with drive: behaviour 2 blob-tracks the parachute".into()
         } else {
-            format!("behaviour 2 unavailable (blobfinder {})", presence(has(DeviceKind::Blobfinder)))
+            format!(
+                "behaviour 2 unavailable (blobfinder {})",
+                presence(has(DeviceKind::Blobfinder))
+            )
         },
     );
     let arm = has(DeviceKind::Arm) && res.requested.arm;
     if has(DeviceKind::Arm) && !res.requested.arm {
-        decide("arm", "arm present but not requested: it will not be used".into());
+        decide(
+            "arm",
+            "arm present but not requested: it will not be used".into(),
+        );
     } else if !has(DeviceKind::Arm) && res.requested.arm {
-        decide("arm", "arm requested but not present: acquisition will be assumed".into());
+        decide(
+            "arm",
+            "arm requested but not present: acquisition will be assumed".into(),
+        );
     }
     let acquisition = match (short_game, arm, long_game_out) {
         (true, true, _) => Acquisition::ArmAfterBlob,
@@ -138,18 +157,27 @@ pub fn infer(res: &Resources) -> Tasks {
         "planner",
         match (res.requested.astar, res.map_loaded) {
             (false, _) => "A* not requested: goals go straight to waypoint_attract".into(),
-            (true, false) => "A* requested but no map loaded: goals go straight to waypoint_attract".into(),
+            (true, false) => {
+                "A* requested but no map loaded: goals go straight to waypoint_attract".into()
+            }
             (true, true) if planner => "A* plans around the map's no-go zones".into(),
             (true, true) => "A* has a map but no localization to plan from".into(),
         },
     );
     let sonar_avoidance = mobile && has(DeviceKind::Sonar);
     if sonar_avoidance {
-        decide("sonar", "sonar present: sonar_wander avoids unforeseen obstacles".into());
+        decide(
+            "sonar",
+            "sonar present: sonar_wander avoids unforeseen obstacles".into(),
+        );
     }
-    let nothing_to_do = !long_game_out && !short_game && acquisition != Acquisition::ArmInPlace && !long_game_home;
+    let nothing_to_do =
+        !long_game_out && !short_game && acquisition != Acquisition::ArmInPlace && !long_game_home;
     if nothing_to_do {
-        decide("nothing_to_do", "no task can be performed with these devices: reporting completion".into());
+        decide(
+            "nothing_to_do",
+            "no task can be performed with these devices: reporting completion".into(),
+        );
     }
     Tasks {
         localization,
@@ -181,7 +209,10 @@ mod tests {
     fn infer_with(devices: &[DeviceKind], arm_requested: bool) -> Tasks {
         infer(&Resources {
             devices: devices.iter().copied().collect(),
-            requested: TaskRequest { arm: arm_requested, astar: true },
+            requested: TaskRequest {
+                arm: arm_requested,
+                astar: true,
+            },
             map_loaded: true,
             flag_known: true,
         })
@@ -230,12 +261,19 @@ mod tests {
                 let t = infer_with(&devices, arm);
                 let has = |k| devices.contains(&k);
                 assert_eq!(t.localization, has(Gps) && has(Compass), "{devices:?}");
-                assert_eq!(t.long_game_out, has(Drive) && has(Gps) && has(Compass) && has(Beacon), "{devices:?}");
+                assert_eq!(
+                    t.long_game_out,
+                    has(Drive) && has(Gps) && has(Compass) && has(Beacon),
+                    "{devices:?}"
+                );
                 assert_eq!(t.short_game, has(Drive) && has(Blobfinder), "{devices:?}");
                 assert_eq!(t.pickup_with_arm, has(Arm) && arm, "{devices:?}");
                 assert!(!t.planner || t.localization, "{devices:?}");
                 // Some way to finish is always chosen: a task, or completion.
-                let something = t.long_game_out || t.short_game || t.long_game_home || t.acquisition == Acquisition::ArmInPlace;
+                let something = t.long_game_out
+                    || t.short_game
+                    || t.long_game_home
+                    || t.acquisition == Acquisition::ArmInPlace;
                 assert_eq!(t.nothing_to_do, !something, "{devices:?}");
                 assert!(!t.decisions.is_empty());
             }
@@ -246,7 +284,10 @@ mod tests {
     fn planner_needs_request_and_map() {
         let mut res = Resources {
             devices: [Drive, Gps, Compass, Beacon].into_iter().collect(),
-            requested: TaskRequest { arm: false, astar: false },
+            requested: TaskRequest {
+                arm: false,
+                astar: false,
+            },
             map_loaded: true,
             flag_known: true,
         };

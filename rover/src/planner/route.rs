@@ -47,19 +47,35 @@ pub enum RouteError {
     BudgetExhausted { expanded: usize },
 }
 
-/// Plans with a fresh search workspace. See [`plan_with`].
+/// How far smoothed legs keep from blocked cells, metres. A rover follows
+/// its route with a few metres of GPS error and cuts corners when it passes
+/// a waypoint; a shortcut that grazes a no-go cell would take it in. Capped
+/// at 0.45 of a cell, so the A* legs between cell centres always qualify.
+pub const DEFAULT_CLEARANCE_M: f64 = 20.0;
+
+/// Plans with a fresh search workspace and the default clearance. See [`plan_with`].
 pub fn plan(map: &Map, from: Point, to: Point, budget_nodes: usize) -> Result<Route, RouteError> {
-    plan_with(&mut SearchWorkspace::new(), map, from, to, budget_nodes)
+    plan_with(
+        &mut SearchWorkspace::new(),
+        map,
+        from,
+        to,
+        budget_nodes,
+        DEFAULT_CLEARANCE_M,
+    )
 }
 
 /// Plans from `from` to `to` (UTM metres, the map's zone), expanding at most
-/// `budget_nodes` cells, reusing `ws` between calls.
+/// `budget_nodes` cells, reusing `ws` between calls. Smoothing takes a
+/// shortcut only when a corridor `clearance_m` either side of it touches no
+/// blocked cell.
 pub fn plan_with(
     ws: &mut SearchWorkspace,
     map: &Map,
     from: Point,
     to: Point,
     budget_nodes: usize,
+    clearance_m: f64,
 ) -> Result<Route, RouteError> {
     let grid = &map.grid;
     let start = map.cell_of(from).ok_or(RouteError::StartOffMap(from))?;
@@ -94,9 +110,26 @@ pub fn plan_with(
     if goal_moved.is_none() {
         pts.push(map.to_cell_coords(to));
     }
+    let free = |x: i64, y: i64| !(grid.in_bounds_i(x, y) && grid.is_blocked_i(x, y));
+    let offset = (clearance_m.max(0.0) / map.cell_m).min(0.45);
+    // The corridor is checked as its centre line and its two edges: lines
+    // less than a cell apart, so no blocked cell fits between them.
     let clear = |a: CellPoint, b: CellPoint| {
-        for_each_touched_cell(a, b, |x, y| {
-            !(grid.in_bounds_i(x, y) && grid.is_blocked_i(x, y))
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = dx.hypot(dy);
+        if !for_each_touched_cell(a, b, free) {
+            return false;
+        }
+        if offset == 0.0 || len == 0.0 {
+            return true;
+        }
+        let (nx, ny) = (-dy / len * offset, dx / len * offset);
+        [1.0, -1.0].iter().all(|s| {
+            for_each_touched_cell(
+                (a.0 + s * nx, a.1 + s * ny),
+                (b.0 + s * nx, b.1 + s * ny),
+                free,
+            )
         })
     };
     let smooth = shortcut(&pts, clear);
