@@ -7,8 +7,11 @@
 //! carry the mission time at which they were taken and whether the device
 //! itself considers them valid.
 
+mod frame;
 mod readings;
 mod robot;
+
+pub use frame::{Frame, FrameSizeError};
 
 pub use readings::*;
 pub use robot::{DeviceHealth, DeviceStatus, Robot, Sensors};
@@ -131,6 +134,12 @@ pub trait Blobfinder: Send {
 /// Ultrasonic ranger array.
 pub trait Sonar: Send {
     fn read(&mut self, now: MissionTime) -> Result<Option<Reading<SonarScan>>, DeviceError>;
+}
+
+/// A camera: the frame source behind a camera-based blobfinder. It
+/// captures only when asked, so a camera nobody watches costs nothing.
+pub trait Camera: Send {
+    fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError>;
 }
 
 /// The one-degree-of-freedom pickup arm.
