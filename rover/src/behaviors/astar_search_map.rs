@@ -210,3 +210,137 @@ impl AStarSearchMap {
         self.cost_m = None;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::{Bounds, Cell};
+
+    /// A 2 km square map with a wall across the middle; `gap` leaves its top open.
+    fn walled_map(gap: bool) -> Arc<Map> {
+        let bounds = Bounds {
+            south: 39.78,
+            west: -119.99,
+            north: 39.80,
+            east: -119.965,
+        };
+        let mut map = Map::build("test", vec![], bounds, 70.0).expect("map");
+        let x = map.grid.width() / 2;
+        let top = if gap {
+            map.grid.height() - 3
+        } else {
+            map.grid.height()
+        };
+        for y in 0..top {
+            map.grid.set_blocked(Cell::new(x, y), true);
+        }
+        Arc::new(map)
+    }
+
+    fn pose_at(map: &Map, cx: f64, cy: f64) -> Option<Pose> {
+        Some(Pose {
+            position: map.from_cell_coords((cx, cy)),
+            heading: 0.0,
+            speed_mps: 0.0,
+        })
+    }
+
+    fn cfg() -> AStarSearchMapConfig {
+        AStarSearchMapConfig {
+            replan_interval_s: 20.0,
+            goal_change_m: 25.0,
+            budget_nodes: 100_000,
+            clearance_m: 20.0,
+        }
+    }
+
+    #[test]
+    fn plans_at_a_low_rate_or_when_the_goal_moves() {
+        let map = walled_map(true);
+        let mut a = AStarSearchMap::new(cfg(), Some(map.clone()));
+        assert_eq!(a.status(), PlanStatus::Idle);
+        let goal = map.from_cell_coords((25.5, 3.5));
+        assert!(a.update(pose_at(&map, 2.5, 2.5), Some(goal), 0.0));
+        assert_eq!(a.status(), PlanStatus::Ok);
+        assert_eq!(*a.route().expect("route").last().expect("goal"), goal);
+        // Not again until 20 s have passed...
+        assert!(!a.update(pose_at(&map, 3.0, 2.5), Some(goal), 10.0));
+        // ...unless the goal moved more than 25 m.
+        let moved = Point::new(goal.x + 30.0, goal.y);
+        assert!(a.update(pose_at(&map, 3.0, 2.5), Some(moved), 11.0));
+        assert!(!a.update(
+            pose_at(&map, 3.0, 2.5),
+            Some(Point::new(moved.x + 10.0, moved.y)),
+            12.0
+        ));
+        assert!(a.update(pose_at(&map, 3.0, 2.5), Some(moved), 31.0));
+        assert_eq!(a.plans(), 3);
+        // Every leg of the route stays out of the wall.
+        let mut prev = map.from_cell_coords((3.0, 2.5));
+        for &w in a.route().expect("route") {
+            assert!(!map.segment_crosses_blocked(prev, w));
+            prev = w;
+        }
+    }
+
+    #[test]
+    fn reports_errors_instead_of_a_route() {
+        let map = walled_map(false);
+        let mut a = AStarSearchMap::new(cfg(), Some(map.clone()));
+        let goal = map.from_cell_coords((25.5, 3.5));
+        a.update(pose_at(&map, 2.5, 2.5), Some(goal), 0.0);
+        assert_eq!(a.status(), PlanStatus::NoPath);
+        assert!(a.route().is_none() && a.cost_m().is_none());
+
+        let off = Point::new(map.origin.x - 500.0, map.origin.y);
+        a.update(pose_at(&map, 2.5, 2.5), Some(off), 100.0);
+        assert_eq!(a.status(), PlanStatus::GoalOffMap);
+        a.update(
+            Some(Pose {
+                position: off,
+                heading: 0.0,
+                speed_mps: 0.0,
+            }),
+            Some(goal),
+            200.0,
+        );
+        assert_eq!(a.status(), PlanStatus::StartOffMap);
+        a.update(None, Some(goal), 300.0);
+        assert_eq!(a.status(), PlanStatus::NoPose);
+
+        let open = walled_map(true);
+        let mut tight = AStarSearchMap::new(
+            AStarSearchMapConfig {
+                budget_nodes: 5,
+                ..cfg()
+            },
+            Some(open.clone()),
+        );
+        tight.update(pose_at(&open, 2.5, 2.5), Some(goal), 0.0);
+        assert_eq!(tight.status(), PlanStatus::BudgetExhausted);
+
+        let mut none = AStarSearchMap::new(cfg(), None);
+        none.update(pose_at(&map, 2.5, 2.5), Some(goal), 0.0);
+        assert_eq!(none.status(), PlanStatus::NoMap);
+        // No goal: nothing to do, nothing planned.
+        assert!(!none.update(pose_at(&map, 2.5, 2.5), None, 50.0));
+    }
+
+    #[test]
+    fn a_goal_inside_a_blocked_cell_is_planned_to_the_nearest_free_cell() {
+        let map = walled_map(true);
+        let mut a = AStarSearchMap::new(cfg(), Some(map.clone()));
+        let x = f64::from(map.grid.width() / 2);
+        let inside = map.from_cell_coords((x + 0.5, 5.5));
+        a.update(pose_at(&map, 2.5, 5.5), Some(inside), 0.0);
+        assert_eq!(a.status(), PlanStatus::Ok);
+        let end = *a.route().expect("route").last().expect("end");
+        let end_cell = map.cell_of(end).expect("on map");
+        assert!(!map.grid.is_blocked(end_cell));
+        assert!(
+            end.distance(inside) <= 1.5 * map.cell_m,
+            "{}",
+            end.distance(inside)
+        );
+    }
+}

@@ -795,6 +795,62 @@ mod tests {
     }
 
     #[test]
+    fn without_a_path_the_goal_goes_straight_to_waypoint_attract() {
+        use crate::planner::{Bounds, Cell};
+        let bounds = Bounds {
+            south: 39.78,
+            west: -119.99,
+            north: 39.80,
+            east: -119.95,
+        };
+        let mut map = Map::build("walled", vec![], bounds, 70.0).expect("map");
+        let wall_x = map.grid.width() / 2;
+        for y in 0..map.grid.height() {
+            map.grid.set_blocked(Cell::new(wall_x, y), true);
+        }
+        let start = map.from_cell_coords((2.5, 2.5));
+        let cansat = map.from_cell_coords((f64::from(wall_x) + 5.5, 2.5));
+        let cfg = config();
+        let tasks = infer(&Resources {
+            devices: [
+                DeviceKind::Drive,
+                DeviceKind::Gps,
+                DeviceKind::Compass,
+                DeviceKind::Beacon,
+            ]
+            .into_iter()
+            .collect(),
+            requested: cfg.tasks.clone(),
+            map_loaded: true,
+            flag_known: true,
+        });
+        assert!(tasks.planner);
+        let zone = map.zone;
+        let mut c = Controller::new(
+            &cfg,
+            tasks,
+            Mission {
+                zone,
+                flag: Some(start),
+                ground_alt_m: GROUND,
+                map: Some(Arc::new(map)),
+                seed: 1,
+            },
+        );
+        c.tick(&sensors(0.0, start, 90.0, Some((cansat, 10.0))), &[]);
+        c.tick(&sensors(0.1, start, 90.0, None), &[]);
+        let t = c.telemetry(Vec::new());
+        assert_eq!(t.planner.status, "no_path");
+        assert_eq!(
+            t.planner.path.len(),
+            1,
+            "straight to the goal: {:?}",
+            t.planner.path
+        );
+        assert!(c.preconditions().beacon_good);
+    }
+
+    #[test]
     fn estop_ends_the_mission_at_once() {
         let o = origin();
         let mut c = controller(o);
