@@ -106,6 +106,7 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
             DeviceKind::Beacon => robot.beacon = Some(world.open_beacon()),
             DeviceKind::Sonar => robot.sonar = Some(world.open_sonar()),
             DeviceKind::Arm => robot.arm = Some(world.open_arm()),
+            DeviceKind::Basket => robot.basket = Some(world.open_basket()),
             DeviceKind::Blobfinder => {
                 problems
                     .push("blobfinder: the simulated camera is not part of this build yet".into());

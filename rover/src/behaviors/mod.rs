@@ -6,7 +6,9 @@
 //! (a state, an estimate, a route). A missing input gives a zero trajectory
 //! or an error data state, never a panic (thesis: the nil proxy policy).
 
+pub mod arm_pickup;
 pub mod astar_search_map;
+pub mod camera_attract;
 pub mod pose_estimator;
 pub mod sonar_wander;
 pub mod waypoint_attract;

@@ -42,7 +42,10 @@ pub fn finished(p: &Preconditions, tasks: &Tasks) -> bool {
 /// get there; an arm-only rover runs it to pick up what is in front of it.
 fn short_game_applies(p: &Preconditions, tasks: &Tasks) -> bool {
     (tasks.short_game && (p.near_cansat || !tasks.long_game_out))
-        || tasks.acquisition == Acquisition::ArmInPlace
+        || matches!(
+            tasks.acquisition,
+            Acquisition::ArmInPlace | Acquisition::TrackInPlace
+        )
 }
 
 /// Each abstract behaviour's own precondition, in priority order.
@@ -104,6 +107,7 @@ mod tests {
                 requested: TaskRequest {
                     arm: true,
                     astar: true,
+                    behaviors: None,
                 },
                 map_loaded: true,
                 flag_known: true,
@@ -151,6 +155,7 @@ mod tests {
             requested: TaskRequest {
                 arm: false,
                 astar: true,
+                behaviors: None,
             },
             map_loaded: true,
             flag_known: true,

@@ -72,6 +72,9 @@ pub struct TaskRequest {
     pub arm: bool,
     /// Plan around no-go zones with A* (thesis: a compile-time option).
     pub astar: bool,
+    /// Narrows the abstract behaviours to these (e.g. [3], [1, 3], [2]);
+    /// none = every one the devices allow.
+    pub behaviors: Option<Vec<u8>>,
 }
 
 impl Default for TaskRequest {
@@ -79,7 +82,35 @@ impl Default for TaskRequest {
         Self {
             arm: true,
             astar: true,
+            behaviors: None,
         }
+    }
+}
+
+impl TaskRequest {
+    /// Whether abstract behaviour `n` may run.
+    pub fn allows(&self, n: u8) -> bool {
+        self.behaviors.as_ref().is_none_or(|b| b.contains(&n))
+    }
+
+    /// Parses a `--tasks` list such as "1,3".
+    pub fn parse_behaviors(text: &str) -> Result<Vec<u8>, String> {
+        let mut out = Vec::new();
+        for part in text.split(',') {
+            match part.trim() {
+                "1" => out.push(1),
+                "2" => out.push(2),
+                "3" => out.push(3),
+                other => {
+                    return Err(format!(
+                        "--tasks: {other:?} is not an abstract behaviour (1, 2 or 3)"
+                    ))
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        Ok(out)
     }
 }
 
@@ -337,6 +368,13 @@ impl RoverConfig {
         for (field, value, lo, hi) in positive {
             if !value.is_finite() || value < lo || value > hi {
                 return Err(format!("{field}: {value} is outside {lo}..={hi}"));
+            }
+        }
+        if let Some(b) = &self.tasks.behaviors {
+            if b.is_empty() || b.iter().any(|n| !(1..=3).contains(n)) {
+                return Err(format!(
+                    "tasks.behaviors: {b:?} must list abstract behaviours 1, 2 or 3"
+                ));
             }
         }
         if self.astar_search_map.budget_nodes == 0 {

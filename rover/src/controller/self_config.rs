@@ -20,10 +20,26 @@ pub enum Acquisition {
     /// Drive to the beacon's estimate, stop within range, wait, assume
     /// acquired (no camera: thesis 3.2.3).
     DwellAtEstimate,
+    /// A camera but no drive: track the blob where the rover stands until
+    /// it would count as reached (or a timeout), then cycle the arm if any.
+    TrackInPlace,
     /// Only the arm: pick up whatever is in front of the rover.
     ArmInPlace,
     /// No means to find or hold it: the mission does not include it.
     NotPart,
+}
+
+/// How a pickup is confirmed (thesis 4.2: trusting the arm took a blob on
+/// the hills home as the CanSat).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verification {
+    /// The basket sensor says the CanSat is aboard.
+    Basket,
+    /// The camera no longer sees the parachute on the ground where it was.
+    Camera,
+    /// Nothing can tell: the arm's cycle is trusted.
+    TrustArm,
 }
 
 /// What is available to reason about.
@@ -57,6 +73,7 @@ pub struct Tasks {
     pub planner: bool,
     pub sonar_avoidance: bool,
     pub acquisition: Acquisition,
+    pub verification: Verification,
     /// Nothing can be done: the controller reports completion at once.
     pub nothing_to_do: bool,
     pub decisions: Vec<Decision>,
@@ -96,12 +113,21 @@ pub fn infer(res: &Resources) -> Tasks {
             )
         },
     );
-    let long_game_out = mobile && localization && has(DeviceKind::Beacon);
+    let allowed = |n: u8| {
+        let ok = res.requested.allows(n);
+        if !ok {
+            tracing::info!(target: "self_config", behavior = n, "excluded by the task request");
+        }
+        ok
+    };
+    let long_game_out = mobile && localization && has(DeviceKind::Beacon) && allowed(1);
     decide(
         "long_game_out",
         if long_game_out {
             "beacon present with localization and drive: behaviour 1 drives out to the CanSat"
                 .into()
+        } else if !res.requested.allows(1) {
+            "behaviour 1 excluded by the task request".into()
         } else {
             format!(
                 "behaviour 1 unavailable (beacon {})",
@@ -109,11 +135,16 @@ pub fn infer(res: &Resources) -> Tasks {
             )
         },
     );
-    let short_game = mobile && has(DeviceKind::Blobfinder);
+    let camera = has(DeviceKind::Blobfinder) && allowed(2);
+    let short_game = mobile && camera;
     decide(
         "short_game",
         if short_game {
             "blobfinder present with drive: behaviour 2 blob-tracks the parachute".into()
+        } else if !res.requested.allows(2) {
+            "behaviour 2 excluded by the task request".into()
+        } else if camera {
+            "blobfinder but no drive: behaviour 2 tracks in place".into()
         } else {
             format!(
                 "behaviour 2 unavailable (blobfinder {})",
@@ -121,7 +152,7 @@ pub fn infer(res: &Resources) -> Tasks {
             )
         },
     );
-    let arm = has(DeviceKind::Arm) && res.requested.arm;
+    let arm = has(DeviceKind::Arm) && res.requested.arm && res.requested.allows(2);
     if has(DeviceKind::Arm) && !res.requested.arm {
         decide(
             "arm",
@@ -133,15 +164,31 @@ pub fn infer(res: &Resources) -> Tasks {
             "arm requested but not present: acquisition will be assumed".into(),
         );
     }
-    let acquisition = match (short_game, arm, long_game_out) {
-        (true, true, _) => Acquisition::ArmAfterBlob,
-        (true, false, _) => Acquisition::DwellAfterBlob,
-        (false, true, false) => Acquisition::ArmInPlace,
-        (false, _, true) => Acquisition::DwellAtEstimate,
-        (false, false, false) => Acquisition::NotPart,
+    let acquisition = match (short_game, camera, arm, long_game_out) {
+        (true, _, true, _) => Acquisition::ArmAfterBlob,
+        (true, _, false, _) => Acquisition::DwellAfterBlob,
+        (false, true, _, _) => Acquisition::TrackInPlace,
+        (false, false, true, false) if res.requested.allows(2) => Acquisition::ArmInPlace,
+        (false, false, _, true) => Acquisition::DwellAtEstimate,
+        _ => Acquisition::NotPart,
     };
     decide("acquisition", format!("{acquisition:?}"));
-    let long_game_home = mobile && localization && res.flag_known;
+    let verification = if !arm {
+        Verification::TrustArm
+    } else if has(DeviceKind::Basket) {
+        Verification::Basket
+    } else if camera {
+        Verification::Camera
+    } else {
+        Verification::TrustArm
+    };
+    if arm {
+        decide(
+            "verification",
+            format!("pickups confirmed by {verification:?}"),
+        );
+    }
+    let long_game_home = mobile && localization && res.flag_known && res.requested.allows(3);
     decide(
         "long_game_home",
         if long_game_home {
@@ -171,8 +218,7 @@ pub fn infer(res: &Resources) -> Tasks {
             "sonar present: sonar_wander avoids unforeseen obstacles".into(),
         );
     }
-    let nothing_to_do =
-        !long_game_out && !short_game && acquisition != Acquisition::ArmInPlace && !long_game_home;
+    let nothing_to_do = acquisition == Acquisition::NotPart && !long_game_home;
     if nothing_to_do {
         decide(
             "nothing_to_do",
@@ -188,6 +234,7 @@ pub fn infer(res: &Resources) -> Tasks {
         planner,
         sonar_avoidance,
         acquisition,
+        verification,
         nothing_to_do,
         decisions,
     }
@@ -212,6 +259,7 @@ mod tests {
             requested: TaskRequest {
                 arm: arm_requested,
                 astar: true,
+                behaviors: None,
             },
             map_loaded: true,
             flag_known: true,
@@ -232,16 +280,31 @@ mod tests {
         let t = infer_with(&[Drive, Blobfinder], false);
         assert!(t.short_game && !t.long_game_out && !t.long_game_home && !t.planner);
         assert_eq!(t.acquisition, Acquisition::DwellAfterBlob);
-        // opencv_blob: a camera alone cannot move: nothing to do but the arm.
+        // opencv_blob: a camera alone cannot move: it tracks in place.
         let t = infer_with(&[Blobfinder, Arm], true);
-        assert_eq!(t.acquisition, Acquisition::ArmInPlace);
+        assert_eq!(t.acquisition, Acquisition::TrackInPlace);
+        assert_eq!(t.verification, Verification::Camera);
         assert!(!t.nothing_to_do);
         let t = infer_with(&[Blobfinder], false);
-        assert!(t.nothing_to_do);
+        assert_eq!(t.acquisition, Acquisition::TrackInPlace);
+        // Only an arm: pick up what is in front.
+        assert_eq!(
+            infer_with(&[Arm], true).acquisition,
+            Acquisition::ArmInPlace
+        );
+        // Nothing at all.
+        assert!(infer_with(&[], true).nothing_to_do);
+        assert!(infer_with(&[Gps, Compass, Sonar], true).nothing_to_do);
         // all: every phase, picked up with the arm.
         let t = infer_with(&[Drive, Gps, Compass, Beacon, Blobfinder, Arm], true);
         assert!(t.long_game_out && t.short_game && t.long_game_home && t.pickup_with_arm);
         assert_eq!(t.acquisition, Acquisition::ArmAfterBlob);
+        assert_eq!(t.verification, Verification::Camera);
+        let t = infer_with(
+            &[Drive, Gps, Compass, Beacon, Blobfinder, Arm, Basket],
+            true,
+        );
+        assert_eq!(t.verification, Verification::Basket);
         // The thesis's example: beacon, arm and blobfinder but no localization.
         let t = infer_with(&[Drive, Beacon, Blobfinder, Arm], true);
         assert!(!t.long_game_out && t.short_game && !t.long_game_home);
@@ -273,11 +336,44 @@ mod tests {
                 let something = t.long_game_out
                     || t.short_game
                     || t.long_game_home
-                    || t.acquisition == Acquisition::ArmInPlace;
+                    || t.acquisition != Acquisition::NotPart;
                 assert_eq!(t.nothing_to_do, !something, "{devices:?}");
+                assert_eq!(
+                    t.verification == Verification::Basket,
+                    t.pickup_with_arm && has(Basket),
+                    "{devices:?}"
+                );
                 assert!(!t.decisions.is_empty());
             }
         }
+    }
+
+    #[test]
+    fn task_requests_narrow_the_mission() {
+        let all = [Drive, Gps, Compass, Beacon, Blobfinder, Arm];
+        let with = |b: &[u8]| {
+            infer(&Resources {
+                devices: all.into_iter().collect(),
+                requested: TaskRequest {
+                    arm: true,
+                    astar: true,
+                    behaviors: Some(b.to_vec()),
+                },
+                map_loaded: true,
+                flag_known: true,
+            })
+        };
+        let t = with(&[3]);
+        assert!(!t.long_game_out && !t.short_game && t.long_game_home);
+        assert_eq!(t.acquisition, Acquisition::NotPart);
+        let t = with(&[1, 3]);
+        assert!(t.long_game_out && !t.short_game && t.long_game_home && !t.pickup_with_arm);
+        assert_eq!(t.acquisition, Acquisition::DwellAtEstimate);
+        let t = with(&[2]);
+        assert!(!t.long_game_out && t.short_game && !t.long_game_home);
+        assert_eq!(t.acquisition, Acquisition::ArmAfterBlob);
+        assert_eq!(TaskRequest::parse_behaviors("3, 1"), Ok(vec![1, 3]));
+        assert!(TaskRequest::parse_behaviors("4").is_err());
     }
 
     #[test]
@@ -287,6 +383,7 @@ mod tests {
             requested: TaskRequest {
                 arm: false,
                 astar: false,
+                behaviors: None,
             },
             map_loaded: true,
             flag_known: true,

@@ -57,7 +57,8 @@ impl DeviceError {
     }
 }
 
-/// The kinds of device a rover may have (Table 3-1's columns).
+/// The kinds of device a rover may have (Table 3-1's columns, and the
+/// basket sensor the thesis wished for).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
 )]
@@ -70,10 +71,12 @@ pub enum DeviceKind {
     Blobfinder,
     Sonar,
     Arm,
+    /// A contact or RFID sensor in the basket: is the CanSat aboard?
+    Basket,
 }
 
 impl DeviceKind {
-    pub const ALL: [DeviceKind; 7] = [
+    pub const ALL: [DeviceKind; 8] = [
         DeviceKind::Drive,
         DeviceKind::Gps,
         DeviceKind::Compass,
@@ -81,6 +84,7 @@ impl DeviceKind {
         DeviceKind::Blobfinder,
         DeviceKind::Sonar,
         DeviceKind::Arm,
+        DeviceKind::Basket,
     ];
 
     pub fn name(self) -> &'static str {
@@ -92,6 +96,7 @@ impl DeviceKind {
             DeviceKind::Blobfinder => "blobfinder",
             DeviceKind::Sonar => "sonar",
             DeviceKind::Arm => "arm",
+            DeviceKind::Basket => "basket",
         }
     }
 }
@@ -140,6 +145,12 @@ pub trait Sonar: Send {
 /// captures only when asked, so a camera nobody watches costs nothing.
 pub trait Camera: Send {
     fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError>;
+}
+
+/// The basket sensor: true when the CanSat is in the basket (thesis 4.2
+/// asks for "a more definitive way to know" than trusting the arm).
+pub trait Basket: Send {
+    fn read(&mut self, now: MissionTime) -> Result<Option<Reading<bool>>, DeviceError>;
 }
 
 /// The one-degree-of-freedom pickup arm.

@@ -18,6 +18,7 @@ pub struct Sensors {
     pub blobs: Option<Reading<BlobFrame>>,
     pub sonar: Option<Reading<SonarScan>>,
     pub arm: Option<Reading<ArmPosition>>,
+    pub basket: Option<Reading<bool>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -128,7 +129,11 @@ pub struct Robot {
     pub blobfinder: Option<Box<dyn Blobfinder>>,
     pub sonar: Option<Box<dyn Sonar>>,
     pub arm: Option<Box<dyn Arm>>,
+    pub basket: Option<Box<dyn Basket>>,
     health: BTreeMap<DeviceKind, HealthTracker>,
+    /// Whether anyone needs camera frames this tick (rendering or capturing
+    /// them costs; the blobfinder is read only on demand).
+    blobfinder_wanted: bool,
 }
 
 impl fmt::Debug for Robot {
@@ -157,6 +162,7 @@ impl Robot {
             DeviceKind::Blobfinder => self.blobfinder.is_some(),
             DeviceKind::Sonar => self.sonar.is_some(),
             DeviceKind::Arm => self.arm.is_some(),
+            DeviceKind::Basket => self.basket.is_some(),
         }
     }
 
@@ -173,9 +179,15 @@ impl Robot {
         let gps = self.gps.as_mut().map(|d| d.read(now));
         let compass = self.compass.as_mut().map(|d| d.read(now));
         let beacon = self.beacon.as_mut().map(|d| d.read(now));
-        let blobs = self.blobfinder.as_mut().map(|d| d.read(now));
+        let wanted = self.blobfinder_wanted;
+        let blobs = self
+            .blobfinder
+            .as_mut()
+            .filter(|_| wanted)
+            .map(|d| d.read(now));
         let sonar = self.sonar.as_mut().map(|d| d.read(now));
         let arm = self.arm.as_mut().map(|d| d.status(now));
+        let basket = self.basket.as_mut().map(|d| d.read(now));
         Sensors {
             now,
             gps: gps.and_then(|r| self.tracker(DeviceKind::Gps).record(r, now)),
@@ -184,7 +196,13 @@ impl Robot {
             blobs: blobs.and_then(|r| self.tracker(DeviceKind::Blobfinder).record(r, now)),
             sonar: sonar.and_then(|r| self.tracker(DeviceKind::Sonar).record(r, now)),
             arm: arm.and_then(|r| self.tracker(DeviceKind::Arm).record(r, now)),
+            basket: basket.and_then(|r| self.tracker(DeviceKind::Basket).record(r, now)),
         }
+    }
+
+    /// Asks for camera frames (or stops asking) from the next `sense` on.
+    pub fn want_blobfinder(&mut self, wanted: bool) {
+        self.blobfinder_wanted = wanted;
     }
 
     /// Sends the drive command. Returns false when there is no drive or it failed.

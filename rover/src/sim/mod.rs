@@ -8,6 +8,7 @@
 //! answering, so device answers depend only on simulated time.
 
 mod arm;
+mod basket;
 mod beacon;
 mod cansat;
 mod compass;
@@ -22,6 +23,7 @@ mod wind;
 mod world;
 
 pub use arm::SimArm;
+pub use basket::SimBasket;
 pub use beacon::SimBeacon;
 pub use compass::SimCompass;
 pub use drive::SimDrive;
@@ -134,6 +136,10 @@ impl SimWorld {
 
     pub fn open_arm(&self) -> Box<dyn Arm> {
         Box::new(SimArm::new(self.clone()))
+    }
+
+    pub fn open_basket(&self) -> Box<dyn crate::devices::Basket> {
+        Box::new(SimBasket::new(self.clone()))
     }
 
     /// A robot with every simulated device (the sim has no blobfinder).

@@ -47,6 +47,19 @@ pub struct Scenario {
     pub obstacles: Vec<Obstacle>,
     #[serde(default)]
     pub faults: Vec<Fault>,
+    /// The CanSat falling out of the basket (thesis 4.2: a loose grip).
+    #[serde(default)]
+    pub drop: DropParams,
+}
+
+/// When the world takes the CanSat back: it falls out of the basket this
+/// long after each pickup, at most `times` times.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct DropParams {
+    /// Seconds after a pickup; none = it never falls.
+    pub after_pickup_s: Option<f64>,
+    pub times: u32,
 }
 
 fn default_seed() -> u64 {
@@ -454,6 +467,15 @@ impl Scenario {
         v.range("cansat.release_at_s", c.release_at_s, 0.0, 86_400.0);
         v.range("cansat.descent_mps", c.descent_mps, 0.5, 50.0);
         v.range("cansat.descent_sigma", c.descent_sigma, 0.0, 0.3);
+        if let Some(after) = self.drop.after_pickup_s {
+            v.range("drop.after_pickup_s", after, 0.0, 86_400.0);
+            if self.drop.times == 0 {
+                v.fail(
+                    "drop.times",
+                    "must be at least 1 when drop.after_pickup_s is set".into(),
+                );
+            }
+        }
 
         let w = &self.wind;
         v.range("wind.speed_mps", w.speed_mps, 0.0, 40.0);

@@ -11,7 +11,7 @@ use super::faults::FaultSchedule;
 use super::gps::GpsModel;
 use super::rng::{stream, Stream};
 use super::rover_dynamics::{Circle, RoverDynamics};
-use super::scenario::{FaultDevice, Scenario};
+use super::scenario::{DropParams, FaultDevice, Scenario};
 use super::sonar::SonarModel;
 use super::wind::Wind;
 use crate::devices::Reading;
@@ -87,6 +87,9 @@ pub struct WorldState {
     pub flag: Point,
     pub path: Vec<Point>,
     last_path_t: f64,
+    drop: DropParams,
+    carried_for_s: f64,
+    drops: u32,
 }
 
 /// Lat/lon -> the mission frame. Scenario validation already refused
@@ -128,6 +131,9 @@ impl WorldState {
             flag: project(zone, s.flag_lat_lon()),
             path: vec![start],
             last_path_t: 0.0,
+            drop: s.drop,
+            carried_for_s: 0.0,
+            drops: 0,
         };
         // Sensors have something to say from the first tick on.
         state.sample_sensors(0.0);
@@ -162,10 +168,32 @@ impl WorldState {
         if held {
             self.cansat.position = self.rover.position;
         }
+        self.step_drop();
         self.cansat
             .step(DT, t, self.wind.velocity(), self.rover.position);
         self.sample_sensors(t);
         self.record_path(t);
+    }
+
+    /// The scenario's drop: out of the basket, onto the ground behind the rover.
+    fn step_drop(&mut self) {
+        if !self.cansat.carried {
+            self.carried_for_s = 0.0;
+            return;
+        }
+        self.carried_for_s += DT;
+        let Some(after) = self.drop.after_pickup_s else {
+            return;
+        };
+        if self.drops < self.drop.times && self.carried_for_s >= after {
+            let at = self
+                .rover
+                .position
+                .offset(self.rover.heading + std::f64::consts::PI, 1.0);
+            self.cansat.drop_at(at);
+            self.drops += 1;
+            tracing::info!(target: "sim", x = at.x, y = at.y, drops = self.drops, "the cansat fell out of the basket");
+        }
     }
 
     fn step_arm(&mut self) {
