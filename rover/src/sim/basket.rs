@@ -25,7 +25,6 @@ impl Basket for SimBasket {
 
 #[cfg(test)]
 mod tests {
-    use crate::devices::Basket;
     use crate::sim::test_support::world;
 
     #[test]
