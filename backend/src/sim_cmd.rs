@@ -3,6 +3,7 @@
 
 use crate::Exit;
 use clap::Args;
+use rover::controller::config::TaskRequest;
 use rover::mission::{self, MissionError, SimOptions};
 use std::path::PathBuf;
 
@@ -33,6 +34,9 @@ pub struct SimArgs {
     /// Times faster than real time (without --headless).
     #[arg(long)]
     pub speed: Option<f64>,
+    /// Narrow the abstract behaviours, e.g. "3", "1,3" or "2".
+    #[arg(long)]
+    pub tasks: Option<String>,
     /// Most detailed level in the run log: error, warn, info, debug, trace.
     #[arg(long, default_value = "debug")]
     pub log_level: tracing::Level,
@@ -49,6 +53,7 @@ pub fn run_default() -> Exit {
         json: false,
         runs_dir: "runs".into(),
         speed: Some(DEFAULT_DEMO_SPEED),
+        tasks: None,
         log_level: tracing::Level::DEBUG,
     })
 }
@@ -59,10 +64,16 @@ pub fn run(args: SimArgs) -> Exit {
             return Exit::BadInput(format!("--speed {speed}: must be a positive number"));
         }
     }
-    let (scenario, config) = match mission::load_inputs(&args.scenario, &args.config) {
+    let (scenario, mut config) = match mission::load_inputs(&args.scenario, &args.config) {
         Ok(v) => v,
         Err(e) => return Exit::BadInput(e.to_string()),
     };
+    if let Some(tasks) = &args.tasks {
+        match TaskRequest::parse_behaviors(tasks) {
+            Ok(list) => config.tasks.behaviors = Some(list),
+            Err(e) => return Exit::BadInput(e),
+        }
+    }
     let pace = if args.headless {
         None
     } else {

@@ -73,6 +73,10 @@ pub struct Summary {
     pub entered_no_go: bool,
     /// The controller's belief.
     pub cansat_acquired: bool,
+    /// World truth: the CanSat is in the basket at the end.
+    pub cansat_in_basket: bool,
+    /// Arm cycles the controller started.
+    pub pickup_attempts: u32,
     pub phases: Vec<Phase>,
     pub ticks: u64,
 }
@@ -254,6 +258,10 @@ fn run_loop(
         let health = s.robot.health(now);
         let out = s.controller.tick(&sensors, &health);
         s.robot.drive(out.drive, now);
+        if let Some(cmd) = out.arm {
+            s.robot.arm(cmd, now);
+        }
+        s.robot.want_blobfinder(out.wants_camera);
         ticks += 1;
         if now >= next_progress {
             next_progress += opts.progress_every_s.unwrap_or(f64::INFINITY);
@@ -310,6 +318,8 @@ fn run_loop(
         distance_travelled_m: truth.distance_m,
         entered_no_go,
         cansat_acquired: s.controller.cansat_acquired(),
+        cansat_in_basket: truth.cansat_carried,
+        pickup_attempts: s.controller.pickup_attempts(),
         phases: s.controller.phases().to_vec(),
         ticks,
     };

@@ -220,6 +220,12 @@ impl CameraAttract {
         }
     }
 
+    /// Whether a blob is big enough to be the parachute right in front of
+    /// the rover (used to check it is gone after a pickup).
+    pub fn looks_close(&self, t: &TrackedBlob) -> bool {
+        t.area_fraction() >= 0.5 * self.cfg.reached_area_fraction
+    }
+
     fn meets_reached(&self, t: &TrackedBlob) -> bool {
         t.area_fraction() >= self.cfg.reached_area_fraction
             && t.blob.centroid_y >= self.cfg.reached_centroid_y_fraction * f64::from(t.height)

@@ -4,7 +4,9 @@
 //! behaviour's parameters and each abstract behaviour's weights.
 
 use super::actuator::ActuatorConfig;
+use crate::behaviors::arm_pickup::ArmPickupConfig;
 use crate::behaviors::astar_search_map::AStarSearchMapConfig;
+use crate::behaviors::camera_attract::CameraAttractConfig;
 use crate::behaviors::pose_estimator::PoseEstimatorConfig;
 use crate::behaviors::sonar_wander::SonarWanderConfig;
 use crate::behaviors::waypoint_attract::WaypointAttractConfig;
@@ -47,6 +49,10 @@ pub struct RoverConfig {
     pub astar_search_map: AStarSearchMapConfig,
     #[serde(default)]
     pub sonar_wander: SonarWanderConfig,
+    #[serde(default)]
+    pub camera_attract: CameraAttractConfig,
+    #[serde(default)]
+    pub arm_pickup: ArmPickupConfig,
     /// Weights of the primitive behaviours in each abstract behaviour.
     pub weights: Weights,
 }
@@ -130,6 +136,14 @@ pub struct ControllerParams {
     /// A device the active task needs that gives nothing for this long ends
     /// the mission with `device_failure`.
     pub device_failure_timeout_s: f64,
+    /// After a pickup cycle, how long to look for confirmation.
+    pub verify_s: f64,
+    /// After a failed pickup, how long to back off before approaching again.
+    pub backoff_s: f64,
+    /// A rover without a drive tracks in place this long at most.
+    pub short_game_timeout_s: f64,
+    /// The basket must read empty this long before the CanSat counts as lost.
+    pub lost_after_s: f64,
 }
 
 impl Default for ControllerParams {
@@ -141,6 +155,10 @@ impl Default for ControllerParams {
             acquire_dwell_s: 5.0,
             short_game_range_m: 25.0,
             device_failure_timeout_s: 120.0,
+            verify_s: 1.5,
+            backoff_s: 3.0,
+            short_game_timeout_s: 60.0,
+            lost_after_s: 1.0,
         }
     }
 }
@@ -248,6 +266,15 @@ impl RoverConfig {
                 1.0,
                 36_000.0,
             ),
+            ("controller.verify_s", c.verify_s, 0.0, 60.0),
+            ("controller.backoff_s", c.backoff_s, 0.0, 60.0),
+            (
+                "controller.short_game_timeout_s",
+                c.short_game_timeout_s,
+                1.0,
+                36_000.0,
+            ),
+            ("controller.lost_after_s", c.lost_after_s, 0.0, 600.0),
             ("actuator.max_speed", self.actuator.max_speed, 0.01, 1.0),
             (
                 "actuator.turn_full_scale_deg",

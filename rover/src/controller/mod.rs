@@ -10,22 +10,26 @@ pub mod config;
 pub mod fusion;
 pub mod preconditions;
 pub mod self_config;
+pub mod short_game;
 pub mod telemetry;
 
+use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
+use crate::behaviors::camera_attract::CameraAttract;
 use crate::behaviors::pose_estimator::{Pose, PoseEstimator};
 use crate::behaviors::sonar_wander::{SonarWander, WanderState};
 use crate::behaviors::waypoint_attract::{AttractState, WaypointAttract};
 use crate::behaviors::waypoint_tracker::{DataState, WaypointTracker};
-use crate::devices::{DeviceHealth, DeviceKind, DeviceStatus, DriveCommand, Sensors};
+use crate::devices::{ArmCommand, DeviceHealth, DeviceKind, DeviceStatus, DriveCommand, Sensors};
 use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
 use crate::planner::Map;
 use abstract_behaviors::{AbstractBehavior, Selection};
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
 use config::{ControllerParams, RoverConfig, Weights};
 use preconditions::Preconditions;
-use self_config::{Acquisition, Tasks};
+use self_config::{Acquisition, Tasks, Verification};
 use serde::Serialize;
+use short_game::{ShortGameOutput, ShortGamePhase};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
@@ -72,7 +76,22 @@ pub struct Phase {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TickOutput {
     pub drive: DriveCommand,
+    /// An arm command to send this tick.
+    pub arm: Option<ArmCommand>,
+    /// Whether camera frames are needed from the next tick on.
+    pub wants_camera: bool,
     pub end: Option<EndReason>,
+}
+
+impl TickOutput {
+    fn stop(end: Option<EndReason>) -> Self {
+        Self {
+            drive: DriveCommand::STOP,
+            arm: None,
+            wants_camera: false,
+            end,
+        }
+    }
 }
 
 /// Where the current route comes from (logged when it changes).
@@ -94,6 +113,15 @@ pub struct Controller {
     waypoint_tracker: WaypointTracker,
     astar: AStarSearchMap,
     sonar_wander: SonarWander,
+    camera_attract: CameraAttract,
+    arm_pickup: ArmPickup,
+    short_phase: ShortGamePhase,
+    pickup_attempts: u32,
+    pending_arm: Option<ArmCommand>,
+    basket_empty_since: Option<f64>,
+    out_attract: Vector2,
+    out_wander: Vector2,
+    out_camera: Vector2,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
@@ -144,6 +172,15 @@ impl Controller {
                 mission.ground_alt_m,
             ),
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
+            camera_attract: CameraAttract::new(cfg.camera_attract.clone()),
+            arm_pickup: ArmPickup::new(cfg.arm_pickup.clone()),
+            short_phase: ShortGamePhase::Tracking { since: 0.0 },
+            pickup_attempts: 0,
+            pending_arm: None,
+            basket_empty_since: None,
+            out_attract: Vector2::ZERO,
+            out_wander: Vector2::ZERO,
+            out_camera: Vector2::ZERO,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
                 rng_for(mission.seed, "sonar_wander"),
@@ -185,6 +222,11 @@ impl Controller {
         self.cansat_acquired
     }
 
+    /// Arm cycles started so far.
+    pub fn pickup_attempts(&self) -> u32 {
+        self.pickup_attempts
+    }
+
     pub fn pose(&self) -> Option<Pose> {
         self.pose
     }
@@ -209,17 +251,18 @@ impl Controller {
         let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
         self.last_tick = Some(now);
         if let Some(end) = self.end {
-            return TickOutput {
-                drive: DriveCommand::STOP,
-                end: Some(end),
-            };
+            return TickOutput::stop(Some(end));
         }
+        self.pending_arm = None;
+        self.out_attract = Vector2::ZERO;
+        self.out_wander = Vector2::ZERO;
+        self.out_camera = Vector2::ZERO;
 
         // Primitive behaviours that filter data.
         self.pose_estimator.update(sensors, self.last_cmd);
         self.pose = self.pose_estimator.pose(now);
         self.waypoint_tracker.update(sensors);
-        self.update_preconditions(now);
+        self.update_preconditions(sensors, now);
 
         // Degradation (thesis 3.2.3): if what the mission needs stays gone.
         if let Some(reason) = self.check_devices(health, now) {
@@ -247,22 +290,30 @@ impl Controller {
             self.active = Some(behavior);
             self.astar.reset();
             self.waypoint_attract.clear_route();
+            if behavior == AbstractBehavior::ShortGame {
+                self.start_short_game(now);
+            }
         }
 
-        let trajectory = match behavior {
+        let output = match behavior {
             AbstractBehavior::LongGameOut => {
                 let goal = self.waypoint_tracker.goal().map(|e| e.position);
-                self.long_game(behavior, goal, sensors, now)
+                ShortGameOutput::Trajectory(self.long_game(behavior, goal, sensors, now))
             }
-            AbstractBehavior::LongGameHome => {
-                self.long_game(behavior, self.mission.flag, sensors, now)
-            }
-            // The short game arrives with the camera (issue 3); until then a
-            // rover with only an arm has no driving to do.
-            AbstractBehavior::ShortGame => Vector2::ZERO,
+            AbstractBehavior::LongGameHome => ShortGameOutput::Trajectory(self.long_game(
+                behavior,
+                self.mission.flag,
+                sensors,
+                now,
+            )),
+            AbstractBehavior::ShortGame => self.short_game(sensors, now),
+        };
+        self.reports = self.behavior_reports(behavior);
+        let (trajectory, wanted) = match output {
+            ShortGameOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
+            ShortGameOutput::Direct(cmd) => (Vector2::ZERO, cmd),
         };
         self.fused = trajectory;
-        let wanted = trajectory_to_drive(trajectory, &self.actuator);
         let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
         tracing::debug!(
             target: "controller",
@@ -276,6 +327,8 @@ impl Controller {
         self.last_cmd = cmd;
         TickOutput {
             drive: cmd,
+            arm: self.pending_arm,
+            wants_camera: self.active == Some(AbstractBehavior::ShortGame),
             end: None,
         }
     }
@@ -287,13 +340,11 @@ impl Controller {
         self.end = Some(reason);
         self.active = None;
         self.last_cmd = DriveCommand::STOP;
-        TickOutput {
-            drive: DriveCommand::STOP,
-            end: Some(reason),
-        }
+        TickOutput::stop(Some(reason))
     }
 
-    fn update_preconditions(&mut self, now: f64) {
+    fn update_preconditions(&mut self, sensors: &Sensors, now: f64) {
+        self.check_basket(sensors, now);
         let estimate = self.waypoint_tracker.goal();
         let to_cansat = self
             .pose
@@ -326,7 +377,16 @@ impl Controller {
         let mut pre = Preconditions {
             cansat_acquired: self.cansat_acquired,
             beacon_good: self.waypoint_tracker.state() == DataState::Good,
-            near_cansat: to_cansat.is_some_and(|d| d <= self.params.short_game_range_m),
+            // Hysteresis: once near, the rover stays "near" a little farther
+            // out, so behaviours 1 and 2 do not flicker at the boundary.
+            near_cansat: to_cansat.is_some_and(|d| {
+                let range = self.params.short_game_range_m;
+                d <= if self.pre.near_cansat {
+                    range * 1.4
+                } else {
+                    range
+                }
+            }),
             at_cansat,
             at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
             finished: false,
@@ -336,6 +396,27 @@ impl Controller {
             tracing::info!(target: "controller", pre = ?pre, "preconditions changed");
         }
         self.pre = pre;
+    }
+
+    /// The belief follows the basket sensor where there is one: empty for
+    /// longer than `lost_after_s` means the CanSat is lost (dropped).
+    fn check_basket(&mut self, sensors: &Sensors, now: f64) {
+        if !self.cansat_acquired || self.tasks.verification != Verification::Basket {
+            self.basket_empty_since = None;
+            return;
+        }
+        match sensors.basket.as_ref().filter(|r| r.valid).map(|r| r.value) {
+            Some(false) => {
+                let since = *self.basket_empty_since.get_or_insert(now);
+                if now - since >= self.params.lost_after_s {
+                    tracing::warn!(target: "controller", "the basket is empty: the CanSat is lost");
+                    self.cansat_acquired = false;
+                    self.basket_empty_since = None;
+                }
+            }
+            Some(true) => self.basket_empty_since = None,
+            None => {}
+        }
     }
 
     /// Ends the mission when a device its remaining task needs has given
@@ -395,7 +476,6 @@ impl Controller {
             // Behaviour 1 before the beacon is GOOD: hold still.
             self.waypoint_attract.clear_route();
             self.set_route_source(RouteSource::None);
-            self.reports = self.behavior_reports(behavior, Vector2::ZERO, Vector2::ZERO);
             return Vector2::ZERO;
         };
         if self.tasks.planner {
@@ -415,10 +495,10 @@ impl Controller {
         let attract = self.waypoint_attract.update(self.pose);
         let waiting = behavior == AbstractBehavior::LongGameOut && self.dwell_since.is_some();
         if waiting {
-            self.reports = self.behavior_reports(behavior, Vector2::ZERO, Vector2::ZERO);
             return Vector2::ZERO;
         }
-        self.reports = self.behavior_reports(behavior, attract, wander);
+        self.out_attract = attract;
+        self.out_wander = wander;
         let fused = abstract_fuse(
             &[("waypoint_attract", attract), ("sonar_wander", wander)],
             self.weights_for(behavior),
@@ -459,58 +539,77 @@ impl Controller {
         self.route_source = source;
     }
 
-    fn behavior_reports(
-        &self,
-        behavior: AbstractBehavior,
-        attract: Vector2,
-        wander: Vector2,
-    ) -> Vec<BehaviorTelemetry> {
+    /// What each primitive behaviour said this tick, with its weight in the
+    /// active abstract behaviour (thesis 3.2.2.2 compositions).
+    fn behavior_reports(&self, behavior: AbstractBehavior) -> Vec<BehaviorTelemetry> {
         let weights = self.weights_for(behavior);
+        let in_1_or_3 = behavior != AbstractBehavior::ShortGame;
+        let in_2 = behavior == AbstractBehavior::ShortGame;
+        let report =
+            |name: &'static str, active: bool, v: Vector2, state: &str| BehaviorTelemetry {
+                name,
+                active,
+                magnitude: v.magnitude,
+                direction_deg: v.direction.to_degrees(),
+                weight: if active {
+                    Weights::weight(weights, name)
+                } else {
+                    0.0
+                },
+                state: state.to_string(),
+            };
         let attract_state = match self.waypoint_attract.state() {
             AttractState::None => "NONE",
             AttractState::Tracking => "TRACKING",
             AttractState::Arrived => "ARRIVED",
         };
-        vec![
-            BehaviorTelemetry {
-                name: "waypoint_attract",
-                active: true,
-                magnitude: attract.magnitude,
-                direction_deg: attract.direction.to_degrees(),
-                weight: Weights::weight(weights, "waypoint_attract"),
-                state: attract_state.to_string(),
-            },
-            BehaviorTelemetry {
-                name: "sonar_wander",
-                active: self.tasks.sonar_avoidance,
-                magnitude: wander.magnitude,
-                direction_deg: wander.direction.to_degrees(),
-                weight: Weights::weight(weights, "sonar_wander"),
-                state: match self.sonar_wander.state() {
-                    WanderState::NoData => "NO_DATA",
-                    WanderState::Error => "ERROR",
-                    WanderState::Clear => "CLEAR",
-                    WanderState::Blocked => "BLOCKED",
-                    WanderState::Avoiding => "AVOIDING",
+        let wander_state = match self.sonar_wander.state() {
+            WanderState::NoData => "NO_DATA",
+            WanderState::Error => "ERROR",
+            WanderState::Clear => "CLEAR",
+            WanderState::Blocked => "BLOCKED",
+            WanderState::Avoiding => "AVOIDING",
+        };
+        let camera_state = if in_2 {
+            format!(
+                "{} {}",
+                self.camera_attract.state().name(),
+                if self.camera_attract.searching() {
+                    "SEARCHING"
+                } else {
+                    self.short_phase.name()
                 }
-                .to_string(),
-            },
-            BehaviorTelemetry {
-                name: "waypoint_tracker",
-                active: true,
-                magnitude: 0.0,
-                direction_deg: 0.0,
-                weight: 0.0,
-                state: self.waypoint_tracker.state().name().to_string(),
-            },
-            BehaviorTelemetry {
-                name: "astar_search_map",
-                active: self.tasks.planner,
-                magnitude: 0.0,
-                direction_deg: 0.0,
-                weight: 0.0,
-                state: self.astar.status().name().to_string(),
-            },
+            )
+        } else {
+            self.camera_attract.state().name().to_string()
+        };
+        vec![
+            report("waypoint_attract", true, self.out_attract, attract_state),
+            report(
+                "sonar_wander",
+                in_1_or_3 && self.tasks.sonar_avoidance,
+                self.out_wander,
+                wander_state,
+            ),
+            report("camera_attract", in_2, self.out_camera, &camera_state),
+            report(
+                "arm_pickup",
+                in_2 && self.tasks.pickup_with_arm,
+                Vector2::ZERO,
+                self.arm_pickup.state().name(),
+            ),
+            report(
+                "waypoint_tracker",
+                true,
+                Vector2::ZERO,
+                self.waypoint_tracker.state().name(),
+            ),
+            report(
+                "astar_search_map",
+                in_1_or_3 && self.tasks.planner,
+                Vector2::ZERO,
+                self.astar.status().name(),
+            ),
         ]
     }
 
@@ -857,13 +956,7 @@ mod tests {
         c.tick(&sensors(0.0, o, 0.0, None), &[]);
         c.estop();
         let out = c.tick(&sensors(0.1, o, 0.0, None), &[]);
-        assert_eq!(
-            out,
-            TickOutput {
-                drive: DriveCommand::STOP,
-                end: Some(EndReason::Estop)
-            }
-        );
+        assert_eq!(out, TickOutput::stop(Some(EndReason::Estop)));
         assert!(c.telemetry(Vec::new()).estop);
     }
 }

@@ -87,13 +87,14 @@ impl HealthTracker {
         }
     }
 
-    fn health(&self, kind: DeviceKind, now: MissionTime) -> DeviceHealth {
+    /// `idle`: nobody asked this device for data, so silence is not staleness.
+    fn health(&self, kind: DeviceKind, now: MissionTime, idle: bool) -> DeviceHealth {
         let age_s = self.last_ok.map(|t| now - t);
         let status = if !self.present {
             DeviceStatus::Absent
         } else if self.last_error.is_some() {
             DeviceStatus::Failed
-        } else if age_s.is_none_or(|a| a > self.stale_after_s) {
+        } else if !idle && age_s.is_none_or(|a| a > self.stale_after_s) {
             DeviceStatus::Stale
         } else {
             DeviceStatus::Ok
@@ -227,9 +228,13 @@ impl Robot {
 
     /// Health of every kind of device, present or not, in a fixed order.
     pub fn health(&mut self, now: MissionTime) -> Vec<DeviceHealth> {
+        let camera_idle = !self.blobfinder_wanted;
         DeviceKind::ALL
             .into_iter()
-            .map(|k| self.tracker(k).health(k, now))
+            .map(|k| {
+                let idle = k == DeviceKind::Blobfinder && camera_idle;
+                self.tracker(k).health(k, now, idle)
+            })
             .collect()
     }
 

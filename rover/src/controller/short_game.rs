@@ -1,0 +1,189 @@
+//! Abstract behaviour 2, the short game (thesis 3.2.2.2): camera_attract
+//! drives up to the parachute (waypoint_attract toward the beacon's
+//! estimate helps while the blob is out of sight), armPickup picks it up,
+//! and the pickup is confirmed before the controller believes it
+//! (thesis 4.2). Without an arm the rover stops at the blob, waits and
+//! assumes it acquired; without a drive it tracks in place.
+
+use super::self_config::{Acquisition, Verification};
+use super::{abstract_fuse, Controller};
+use crate::behaviors::arm_pickup::PickupState;
+use crate::behaviors::camera_attract::TrackingState;
+use crate::controller::abstract_behaviors::AbstractBehavior;
+use crate::devices::{DriveCommand, Sensors};
+use crate::geo::Vector2;
+
+/// Where the short game is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShortGamePhase {
+    /// Finding and approaching the blob.
+    Tracking { since: f64 },
+    /// The arm's cycle is running.
+    Picking,
+    /// Cycle done: checking the CanSat is aboard.
+    Verifying { since: f64, parachute_seen: bool },
+    /// A failed pickup: backing off before approaching again.
+    BackingOff { since: f64 },
+    /// No arm: stopped at the blob, waiting before assuming it acquired.
+    Dwelling { since: f64 },
+}
+
+impl ShortGamePhase {
+    pub fn name(&self) -> &'static str {
+        match self {
+            ShortGamePhase::Tracking { .. } => "TRACKING",
+            ShortGamePhase::Picking => "PICKING",
+            ShortGamePhase::Verifying { .. } => "VERIFYING",
+            ShortGamePhase::BackingOff { .. } => "BACKING_OFF",
+            ShortGamePhase::Dwelling { .. } => "DWELLING",
+        }
+    }
+}
+
+/// What the short game asks of the actuators this tick.
+pub(super) enum ShortGameOutput {
+    Trajectory(Vector2),
+    /// A command that fusion cannot express (backing straight up).
+    Direct(DriveCommand),
+}
+
+impl Controller {
+    pub(super) fn start_short_game(&mut self, now: f64) {
+        self.short_phase = ShortGamePhase::Tracking { since: now };
+        self.camera_attract.reset();
+        self.arm_pickup.reset();
+    }
+
+    pub(super) fn short_game(&mut self, sensors: &Sensors, now: f64) -> ShortGameOutput {
+        let camera = if self.tasks.acquisition == Acquisition::ArmInPlace {
+            Vector2::ZERO
+        } else {
+            self.camera_attract.update(sensors)
+        };
+        // Toward the beacon's estimate, so the search leans the right way.
+        let estimate = self.waypoint_tracker.goal().map(|e| e.position);
+        let attract = match (estimate, self.pose) {
+            (Some(goal), Some(_)) => {
+                self.waypoint_attract.set_route(vec![goal]);
+                self.waypoint_attract.update(self.pose)
+            }
+            _ => Vector2::ZERO,
+        };
+        self.out_camera = camera;
+        self.out_attract = attract;
+        self.out_wander = Vector2::ZERO;
+        let hold = ShortGameOutput::Trajectory(Vector2::ZERO);
+        let c = self.params.clone();
+        match self.short_phase {
+            ShortGamePhase::Tracking { since } => {
+                let reached = self.camera_attract.state() == TrackingState::Reached;
+                let out_of_time = now - since >= c.short_game_timeout_s;
+                let begin = match self.tasks.acquisition {
+                    Acquisition::ArmInPlace => true,
+                    Acquisition::TrackInPlace => reached || out_of_time,
+                    _ => reached,
+                };
+                if !begin {
+                    if !self.tasks.short_game {
+                        return hold; // no drive: tracking only
+                    }
+                    let fused = abstract_fuse(
+                        &[("camera_attract", camera), ("waypoint_attract", attract)],
+                        self.weights_for(AbstractBehavior::ShortGame),
+                    );
+                    return ShortGameOutput::Trajectory(Vector2::new(
+                        fused.magnitude.min(self.camera_attract.speed_limit()),
+                        fused.direction,
+                    ));
+                }
+                if self.tasks.pickup_with_arm {
+                    self.pickup_attempts += 1;
+                    tracing::info!(target: "controller", attempt = self.pickup_attempts, reached, "at the blob: picking up");
+                    self.arm_pickup.reset();
+                    self.short_phase = ShortGamePhase::Picking;
+                } else {
+                    tracing::info!(target: "controller", reached, "at the blob without an arm: stopping to wait");
+                    self.short_phase = ShortGamePhase::Dwelling { since: now };
+                }
+                hold
+            }
+            ShortGamePhase::Picking => {
+                self.pending_arm = self.arm_pickup.update(sensors, true);
+                match self.arm_pickup.state() {
+                    PickupState::Done => {
+                        self.camera_attract.reset();
+                        self.short_phase = ShortGamePhase::Verifying {
+                            since: now,
+                            parachute_seen: false,
+                        };
+                    }
+                    PickupState::Fault => {
+                        tracing::warn!(target: "controller", "arm fault during pickup: backing off to try again");
+                        self.short_phase = ShortGamePhase::BackingOff { since: now };
+                    }
+                    _ => {}
+                }
+                hold
+            }
+            ShortGamePhase::Verifying {
+                since,
+                parachute_seen,
+            } => {
+                // The camera still sees a large blob in front: still on the ground.
+                let seen = parachute_seen
+                    || self
+                        .camera_attract
+                        .current()
+                        .is_some_and(|t| t.fresh && self.camera_attract.looks_close(&t));
+                self.short_phase = ShortGamePhase::Verifying {
+                    since,
+                    parachute_seen: seen,
+                };
+                let basket = sensors.basket.as_ref().filter(|r| r.valid).map(|r| r.value);
+                let decided = match self.tasks.verification {
+                    Verification::Basket if basket == Some(true) => Some(true),
+                    Verification::Basket => (now - since >= c.verify_s).then_some(false),
+                    Verification::Camera => (now - since >= c.verify_s).then_some(!seen),
+                    Verification::TrustArm => Some(true),
+                };
+                match decided {
+                    Some(true) => self.believe_acquired(now, "pickup confirmed"),
+                    Some(false) if self.tasks.acquisition == Acquisition::TrackInPlace => {
+                        // A rover that cannot move has nothing else to try.
+                        tracing::warn!(target: "controller", "pickup not confirmed; a rover without a drive cannot try again");
+                        self.believe_acquired(now, "tracking in place is all this rover can do");
+                    }
+                    Some(false) => {
+                        tracing::warn!(target: "controller", verification = ?self.tasks.verification, attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
+                        self.short_phase = ShortGamePhase::BackingOff { since: now };
+                    }
+                    None => {}
+                }
+                hold
+            }
+            ShortGamePhase::BackingOff { since } => {
+                if now - since >= c.backoff_s || !self.tasks.short_game {
+                    self.start_short_game(now);
+                    return hold;
+                }
+                ShortGameOutput::Direct(DriveCommand {
+                    speed: -0.15,
+                    turn: 0.0,
+                })
+            }
+            ShortGamePhase::Dwelling { since } => {
+                if now - since >= c.acquire_dwell_s {
+                    self.believe_acquired(now, "no arm: assuming the CanSat is acquired");
+                }
+                hold
+            }
+        }
+    }
+
+    fn believe_acquired(&mut self, now: f64, why: &str) {
+        tracing::info!(target: "controller", reason = why, t = now, "cansat_acquired");
+        self.cansat_acquired = true;
+        self.basket_empty_since = None;
+        self.start_short_game(now);
+    }
+}
