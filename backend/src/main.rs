@@ -6,6 +6,7 @@
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
 mod plan_cmd;
+mod serve_cmd;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};

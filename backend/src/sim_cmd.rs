@@ -34,6 +34,21 @@ pub struct SimArgs {
     /// Times faster than real time (without --headless).
     #[arg(long)]
     pub speed: Option<f64>,
+    /// Where the console is served (without --headless); port 0 picks a free one.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub bind: String,
+    /// The console's access token (default: COMEBACK_TOKEN, else a random one).
+    #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Serve the console from this folder instead of the copy built in.
+    #[arg(long)]
+    pub web_dir: Option<PathBuf>,
+    /// The map files the ground station lists.
+    #[arg(long, default_value = "maps")]
+    pub maps_dir: PathBuf,
+    /// Hold the rover until the console sends start.
+    #[arg(long)]
+    pub wait_for_start: bool,
     /// Narrow the abstract behaviours, e.g. "3", "1,3" or "2".
     #[arg(long)]
     pub tasks: Option<String>,
@@ -53,6 +68,11 @@ pub fn run_default() -> Exit {
         json: false,
         runs_dir: "runs".into(),
         speed: Some(DEFAULT_DEMO_SPEED),
+        bind: "127.0.0.1:8080".into(),
+        token: std::env::var("COMEBACK_TOKEN").ok(),
+        web_dir: None,
+        maps_dir: "maps".into(),
+        wait_for_start: false,
         tasks: None,
         log_level: tracing::Level::DEBUG,
     })
@@ -74,24 +94,32 @@ pub fn run(args: SimArgs) -> Exit {
             Err(e) => return Exit::BadInput(e),
         }
     }
-    let pace = if args.headless {
-        None
-    } else {
-        Some(args.speed.unwrap_or(1.0))
-    };
+    if !args.headless {
+        return crate::serve_cmd::serve_sim(scenario, config, args);
+    }
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir,
         log_level: args.log_level,
-        pace,
-        progress_every_s: (!args.headless).then_some(30.0),
+        pace: None,
+        progress_every_s: None,
+        wait_for_start: false,
     };
     let summary = match mission::run_sim(&scenario, &config, &opts) {
         Ok(s) => s,
         Err(MissionError::Input(msg)) => return Exit::BadInput(msg),
         Err(e) => return Exit::BadInput(e.to_string()),
     };
-    if args.json {
+    print_summary(&summary, args.json, &opts.runs_dir)
+}
+
+/// Prints the summary (one JSON line with `json`), and maps the outcome to the exit.
+pub fn print_summary(
+    summary: &rover::mission::Summary,
+    json: bool,
+    runs_dir: &std::path::Path,
+) -> Exit {
+    if json {
         match serde_json::to_string(&summary) {
             Ok(line) => println!("{line}"),
             Err(e) => return Exit::BadInput(format!("summary: {e}")),
@@ -107,7 +135,7 @@ pub fn run(args: SimArgs) -> Exit {
             summary.stop_distance_to_flag_m.map_or("?".into(), |d| format!("{d:.1} m")),
             summary.distance_travelled_m,
             summary.entered_no_go,
-            opts.runs_dir.display(),
+            runs_dir.display(),
             summary.run_id
         );
     }

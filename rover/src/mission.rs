@@ -7,11 +7,12 @@
 
 use crate::controller::config::{DeviceEntry, RoverConfig};
 use crate::controller::self_config::{self, Resources, Tasks};
+use crate::controller::telemetry::{SimTelemetry, Telemetry};
 use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
-use crate::runlog::{new_run_dir, MissionClock, RunLogLayer};
+use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
 use crate::sim::{Scenario, SimWorld};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -42,6 +43,8 @@ pub struct SimOptions {
     pub pace: Option<f64>,
     /// Print a progress line to stderr every this many mission seconds.
     pub progress_every_s: Option<f64>,
+    /// Hold the rover until the ground station sends `start`.
+    pub wait_for_start: bool,
 }
 
 impl Default for SimOptions {
@@ -52,6 +55,7 @@ impl Default for SimOptions {
             log_level: tracing::Level::DEBUG,
             pace: None,
             progress_every_s: None,
+            wait_for_start: false,
         }
     }
 }
@@ -79,6 +83,8 @@ pub struct Summary {
     pub pickup_attempts: u32,
     pub phases: Vec<Phase>,
     pub ticks: u64,
+    /// Ticks that took longer than their period (paced runs only).
+    pub tick_overruns: u64,
 }
 
 /// Loads a scenario's map, when it names one.
@@ -188,11 +194,72 @@ pub fn setup_sim(
     })
 }
 
+/// What the ground station may ask of a running mission. Commands are
+/// drained at the top of each tick; the loop never waits for them.
+#[derive(Debug, Clone)]
+pub enum MissionCommand {
+    Start,
+    Pause,
+    Resume,
+    Abort,
+    Estop,
+    EstopClear,
+}
+
+/// The loop's window onto whoever watches it (the HTTP server). The
+/// default does nothing, which is what a headless run wants.
+pub trait MissionHooks {
+    /// The run's id and log path, once known.
+    fn run_started(&mut self, _run_id: &str, _log_path: &Path) {}
+    /// Commands that arrived since the last tick.
+    fn commands(&mut self) -> Vec<MissionCommand> {
+        Vec::new()
+    }
+    /// Whether anyone looks at telemetry (building it costs a little).
+    fn wants_telemetry(&self) -> bool {
+        false
+    }
+    fn publish(&mut self, _telemetry: Telemetry) {}
+    /// Each run-log record, as written to the log.
+    fn log_tap(&self) -> Option<LogTap> {
+        None
+    }
+    fn finished(&mut self, _summary: &Summary) {}
+    /// The devices found and the self-configuration decisions.
+    fn configured(&mut self, _config: &ConfigReport) {}
+}
+
+/// What `/api/config` shows: the devices the rover opened and what
+/// self-configuration made of them.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConfigReport {
+    pub config_name: String,
+    pub devices: Vec<crate::devices::DeviceKind>,
+    pub problems: Vec<String>,
+    pub tasks: Tasks,
+}
+
+/// A headless run: nobody watches.
+#[derive(Debug, Default)]
+pub struct Headless;
+
+impl MissionHooks for Headless {}
+
 /// Runs a simulated mission to its end, writing `runs/<run_id>/log.jsonl`.
 pub fn run_sim(
     scenario: &Scenario,
     config: &RoverConfig,
     opts: &SimOptions,
+) -> Result<Summary, MissionError> {
+    run_sim_with(scenario, config, opts, &mut Headless)
+}
+
+/// Like `run_sim`, reporting to and taking commands from `hooks`.
+pub fn run_sim_with(
+    scenario: &Scenario,
+    config: &RoverConfig,
+    opts: &SimOptions,
+    hooks: &mut dyn MissionHooks,
 ) -> Result<Summary, MissionError> {
     let seed = opts.seed.unwrap_or(scenario.seed);
     let (run_id, dir) = new_run_dir(&opts.runs_dir, &scenario.name, seed).map_err(|source| {
@@ -203,13 +270,17 @@ pub fn run_sim(
     })?;
     let clock = MissionClock::default();
     let log_path = dir.join("log.jsonl");
-    let layer =
+    let mut layer =
         RunLogLayer::create(&log_path, clock.clone(), opts.log_level).map_err(|source| {
             MissionError::RunDir {
                 path: log_path.display().to_string(),
                 source,
             }
         })?;
+    if let Some(tap) = hooks.log_tap() {
+        layer = layer.with_tap(tap);
+    }
+    hooks.run_started(&run_id, &log_path);
     let subscriber = tracing_subscriber::registry().with(layer.clone());
     let result = tracing::subscriber::with_default(subscriber, || {
         tracing::info!(target: "mission", run_id = %run_id, seed, scenario = %scenario.name, config = %config.name, "run starts");
@@ -221,6 +292,7 @@ pub fn run_sim(
             opts,
             &clock,
             run_id.clone(),
+            hooks,
         ))
     });
     layer.flush();
@@ -228,8 +300,17 @@ pub fn run_sim(
         if let Ok(text) = serde_json::to_string_pretty(summary) {
             let _ = std::fs::write(dir.join("summary.json"), text + "\n");
         }
+        hooks.finished(summary);
     }
     result
+}
+
+/// The mission's own state, as the ground station sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LoopState {
+    WaitingForStart,
+    Running,
+    Paused,
 }
 
 fn run_loop(
@@ -239,11 +320,25 @@ fn run_loop(
     opts: &SimOptions,
     clock: &MissionClock,
     run_id: String,
+    hooks: &mut dyn MissionHooks,
 ) -> Summary {
+    hooks.configured(&ConfigReport {
+        config_name: config.name.clone(),
+        devices: s.robot.present(),
+        problems: s.open_problems.clone(),
+        tasks: s.controller.tasks().clone(),
+    });
     let wall_start = Instant::now();
     let dt = 1.0 / config.controller.tick_hz;
     let mut ticks: u64 = 0;
+    let mut overruns: u64 = 0;
     let mut next_progress = opts.progress_every_s.unwrap_or(f64::INFINITY);
+    let mut state = if opts.wait_for_start {
+        LoopState::WaitingForStart
+    } else {
+        LoopState::Running
+    };
+    let mut aborted = false;
     let reason = loop {
         let now = ticks as f64 * dt;
         clock.set(now);
@@ -252,6 +347,27 @@ fn run_loop(
             if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
                 std::thread::sleep(wait);
             }
+        }
+        let tick_start = Instant::now();
+        for cmd in hooks.commands() {
+            tracing::info!(target: "mission", command = ?cmd, "command from the ground station");
+            match cmd {
+                MissionCommand::Start if state == LoopState::WaitingForStart => {
+                    state = LoopState::Running
+                }
+                MissionCommand::Pause if state == LoopState::Running => state = LoopState::Paused,
+                MissionCommand::Resume if state == LoopState::Paused => state = LoopState::Running,
+                MissionCommand::Abort => aborted = true,
+                MissionCommand::Estop => s.controller.set_estop(true),
+                MissionCommand::EstopClear => s.controller.set_estop(false),
+                other => {
+                    tracing::info!(target: "mission", command = ?other, "command does not apply now")
+                }
+            }
+        }
+        s.controller.set_hold(state != LoopState::Running);
+        if aborted {
+            s.controller.abort();
         }
         s.world.step_to(now);
         let sensors = s.robot.sense(now);
@@ -263,6 +379,18 @@ fn run_loop(
         }
         s.robot.want_blobfinder(out.wants_camera);
         ticks += 1;
+        if hooks.wants_telemetry() {
+            let mut t = s.controller.telemetry(health);
+            t.mission_state = match (state, out.end) {
+                (_, Some(_)) => t.mission_state,
+                (LoopState::WaitingForStart, _) => "ready".into(),
+                (LoopState::Paused, _) => "paused".into(),
+                (LoopState::Running, _) => t.mission_state,
+            };
+            t.tick_overruns = overruns;
+            t.sim = Some(sim_telemetry(&s));
+            hooks.publish(t);
+        }
         if now >= next_progress {
             next_progress += opts.progress_every_s.unwrap_or(f64::INFINITY);
             let t = s.controller.telemetry(Vec::new());
@@ -274,6 +402,12 @@ fn run_loop(
                 t.distances.to_cansat_m.map(|d| d.round()),
                 t.distances.to_flag_m.map(|d| d.round())
             );
+        }
+        if let Some(pace) = opts.pace {
+            if tick_start.elapsed().as_secs_f64() > dt / pace {
+                overruns += 1;
+                tracing::warn!(target: "mission", overruns, took_ms = tick_start.elapsed().as_secs_f64() * 1e3, "tick overran its period");
+            }
         }
         if let Some(reason) = out.end {
             break reason;
@@ -303,14 +437,18 @@ fn run_loop(
         .map
         .as_ref()
         .is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
+    // A rover that can drive up and pick up must really hold the CanSat;
+    // partial missions (no arm, no drive) succeed by completing their task.
+    let tasks = s.controller.tasks();
+    let truth_required = tasks.pickup_with_arm && tasks.short_game;
+    let success = reason.is_success() && (!truth_required || truth.cansat_carried);
+    if reason.is_success() && !success {
+        tracing::warn!(target: "mission", "the controller finished but the CanSat is not in the basket");
+    }
     let summary = Summary {
         run_id,
         seed: s.seed,
-        outcome: if reason.is_success() {
-            "success"
-        } else {
-            "failure"
-        },
+        outcome: if success { "success" } else { "failure" },
         reason,
         mission_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
@@ -322,9 +460,23 @@ fn run_loop(
         pickup_attempts: s.controller.pickup_attempts(),
         phases: s.controller.phases().to_vec(),
         ticks,
+        tick_overruns: overruns,
     };
     tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
     summary
+}
+
+/// The simulator's truth, for the console's "show the real CanSat" toggle.
+fn sim_telemetry(s: &SimSetup) -> SimTelemetry {
+    let truth = s.world.truth();
+    let ll = |p: Point| s.zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
+    SimTelemetry {
+        rover: ll(truth.rover),
+        cansat: ll(truth.cansat),
+        cansat_alt_agl_m: truth.cansat_alt_agl_m,
+        cansat_landed: truth.cansat_landed,
+        cansat_in_basket: truth.cansat_carried,
+    }
 }
 
 /// Whether a path, checked segment by segment, touches a blocked cell.

@@ -37,12 +37,17 @@ struct Sink {
     line: Vec<u8>,
 }
 
+/// Receives each run-log record as it is written (the ground station's
+/// live log). It must not block: the control loop is calling.
+pub type LogTap = Arc<dyn Fn(&Value) + Send + Sync>;
+
 /// A tracing layer that writes the run log.
 #[derive(Clone)]
 pub struct RunLogLayer {
     sink: Arc<Mutex<Sink>>,
     clock: MissionClock,
     max_level: Level,
+    tap: Option<LogTap>,
 }
 
 impl std::fmt::Debug for RunLogLayer {
@@ -65,7 +70,14 @@ impl RunLogLayer {
             })),
             clock,
             max_level,
+            tap: None,
         })
+    }
+
+    /// Also hands every record to `tap`.
+    pub fn with_tap(mut self, tap: LogTap) -> Self {
+        self.tap = Some(tap);
+        self
     }
 
     pub fn flush(&self) {
@@ -154,12 +166,16 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
         event.record(&mut fields);
         let msg = fields.msg.take().unwrap_or_default();
         map.insert("msg".into(), msg.into());
+        let record = Value::Object(map);
+        if let Some(tap) = &self.tap {
+            tap(&record);
+        }
         let Ok(mut sink) = self.sink.lock() else {
             return;
         };
         let sink = &mut *sink;
         sink.line.clear();
-        if serde_json::to_writer(&mut sink.line, &Value::Object(map)).is_ok() {
+        if serde_json::to_writer(&mut sink.line, &record).is_ok() {
             sink.line.push(b'\n');
             let _ = sink.out.write_all(&sink.line);
         }

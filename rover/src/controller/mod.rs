@@ -136,6 +136,8 @@ pub struct Controller {
     phases: Vec<Phase>,
     needed_missing_since: Option<f64>,
     estop: bool,
+    hold: bool,
+    aborted: bool,
     end: Option<EndReason>,
     now: f64,
 }
@@ -201,6 +203,8 @@ impl Controller {
             phases: Vec::new(),
             needed_missing_since: None,
             estop: false,
+            hold: false,
+            aborted: false,
             end: None,
             now: 0.0,
         }
@@ -239,9 +243,34 @@ impl Controller {
         &self.astar
     }
 
-    /// Latches an emergency stop; the next tick ends the mission.
-    pub fn estop(&mut self) {
-        self.estop = true;
+    /// Latches (or clears) the emergency stop: while latched every tick
+    /// commands a stop and no behaviour advances; estimators keep tracking.
+    pub fn set_estop(&mut self, latched: bool) {
+        if latched != self.estop {
+            if latched {
+                tracing::warn!(target: "controller", "E-STOP latched");
+            } else {
+                tracing::info!(target: "controller", "E-STOP cleared");
+            }
+        }
+        self.estop = latched;
+    }
+
+    /// Holds the rover still (a paused or not yet started mission).
+    pub fn set_hold(&mut self, hold: bool) {
+        if hold != self.hold {
+            tracing::info!(target: "controller", hold, "hold");
+        }
+        self.hold = hold;
+    }
+
+    /// Ends the mission at the next tick.
+    pub fn abort(&mut self) {
+        self.aborted = true;
+    }
+
+    fn holding(&self) -> bool {
+        self.estop || self.hold
     }
 
     /// One control tick.
@@ -268,8 +297,19 @@ impl Controller {
         if let Some(reason) = self.check_devices(health, now) {
             return self.finish(reason, now);
         }
-        if self.estop {
-            return self.finish(EndReason::Estop, now);
+        if self.aborted {
+            return self.finish(
+                if self.estop {
+                    EndReason::Estop
+                } else {
+                    EndReason::Aborted
+                },
+                now,
+            );
+        }
+        if self.holding() {
+            self.last_cmd = DriveCommand::STOP;
+            return TickOutput::stop(None);
         }
 
         let selection = abstract_behaviors::select(&self.pre, &self.tasks);
@@ -358,7 +398,10 @@ impl Controller {
 
         // Acquisition without camera or arm (thesis 3.2.3): stop within range
         // of the estimate, wait a few seconds, assume it is acquired.
-        if !self.cansat_acquired && self.tasks.acquisition == Acquisition::DwellAtEstimate {
+        if !self.cansat_acquired
+            && !self.holding()
+            && self.tasks.acquisition == Acquisition::DwellAtEstimate
+        {
             match (at_cansat, self.dwell_since) {
                 (true, None) => {
                     tracing::info!(target: "controller", distance_m = to_cansat, "at the CanSat estimate: stopping to wait");
@@ -682,6 +725,8 @@ impl Controller {
                     .map(|(p, f)| p.position.distance(f)),
             },
             estop: self.estop,
+            tick_overruns: 0,
+            sim: None,
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
                 name: m.name.clone(),
                 version: m.version,
@@ -950,13 +995,46 @@ mod tests {
     }
 
     #[test]
-    fn estop_ends_the_mission_at_once() {
+    fn estop_latches_a_stop_until_cleared() {
         let o = origin();
         let mut c = controller(o);
-        c.tick(&sensors(0.0, o, 0.0, None), &[]);
-        c.estop();
-        let out = c.tick(&sensors(0.1, o, 0.0, None), &[]);
-        assert_eq!(out, TickOutput::stop(Some(EndReason::Estop)));
+        let cansat = Point::new(o.x + 300.0, o.y);
+        c.tick(&sensors(0.0, o, 90.0, Some((cansat, 10.0))), &[]);
+        let mut t = 0.0;
+        for _ in 0..50 {
+            t += 0.1;
+            c.tick(&sensors(t, o, 90.0, None), &[]);
+        }
+        assert!(c.last_cmd.speed > 0.0, "driving toward the CanSat");
+        c.set_estop(true);
+        t += 0.1;
+        let out = c.tick(&sensors(t, o, 90.0, None), &[]);
+        assert_eq!(
+            out,
+            TickOutput::stop(None),
+            "stops at once, mission goes on"
+        );
         assert!(c.telemetry(Vec::new()).estop);
+        for _ in 0..20 {
+            t += 0.1;
+            assert_eq!(
+                c.tick(&sensors(t, o, 90.0, None), &[]).drive,
+                DriveCommand::STOP
+            );
+        }
+        c.set_estop(false);
+        t += 0.1;
+        let out = c.tick(&sensors(t, o, 90.0, None), &[]);
+        assert!(
+            out.drive.speed > 0.0 && out.drive.speed < 0.1,
+            "resumes, slew-limited: {:?}",
+            out.drive
+        );
+        c.abort();
+        t += 0.1;
+        assert_eq!(
+            c.tick(&sensors(t, o, 90.0, None), &[]).end,
+            Some(EndReason::Aborted)
+        );
     }
 }

@@ -25,6 +25,21 @@ pub struct Telemetry {
     pub distances: Distances,
     pub estop: bool,
     pub map: Option<MapTelemetry>,
+    /// Ticks that took longer than their period since the run started.
+    pub tick_overruns: u64,
+    /// The simulator's truth (absent on a real rover).
+    pub sim: Option<SimTelemetry>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct SimTelemetry {
+    /// [lat, lon] of the rover's true position.
+    pub rover: Option<[f64; 2]>,
+    /// [lat, lon] of the CanSat's true position.
+    pub cansat: Option<[f64; 2]>,
+    pub cansat_alt_agl_m: f64,
+    pub cansat_landed: bool,
+    pub cansat_in_basket: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

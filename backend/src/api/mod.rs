@@ -1,0 +1,11 @@
+//! The `/api` routes, one file per resource, sharing one error type and
+//! one access check.
+
+pub mod auth;
+pub mod error;
+pub mod maps;
+pub mod mission;
+pub mod names;
+pub mod runs;
+pub mod telemetry;
+pub mod ws;

@@ -1,0 +1,10 @@
+//! The ground station: the axum HTTP/WebSocket API and the browser console,
+//! served from the controller's own process, and the glue that runs the
+//! control loop on its own thread beside it. `app(state)` builds the whole
+//! router, so tests drive it without a socket.
+
+pub mod api;
+pub mod live;
+pub mod server;
+
+pub use server::{app, AppState};

@@ -1,0 +1,122 @@
+//! The router: `/api` (token-protected but for health), the console's
+//! static files (embedded in the binary, or read from `--web-dir` while
+//! developing), and the `/?token=` exchange for the console's cookie.
+
+use crate::api::{self, auth, error::ApiError};
+use crate::live::Live;
+use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::http::{header, StatusCode, Uri};
+use axum::response::{IntoResponse, Redirect, Response};
+use axum::routing::{get, post};
+use axum::Router;
+use include_dir::{include_dir, Dir};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The console, built into the binary so the rover runs one file.
+static WEB: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/../web");
+
+/// Bodies larger than this are refused with 413.
+pub const MAX_BODY: usize = 1 << 20;
+
+#[derive(Debug, Clone)]
+pub struct AppState {
+    pub token: Arc<str>,
+    pub live: Live,
+    pub runs_dir: PathBuf,
+    pub maps_dir: PathBuf,
+    /// Serve the console from this folder instead of the embedded copy.
+    pub web_dir: Option<PathBuf>,
+}
+
+pub fn app(state: AppState) -> Router {
+    let protected = Router::new()
+        .route("/telemetry", get(api::telemetry::telemetry))
+        .route("/config", get(api::telemetry::config))
+        .route("/ws", get(api::ws::ws))
+        .route("/mission/{action}", post(api::mission::mission))
+        .route("/estop", post(api::mission::estop))
+        .route("/estop/clear", post(api::mission::estop_clear))
+        .route("/runs", get(api::runs::list))
+        .route("/runs/{id}/log.jsonl", get(api::runs::log))
+        .route("/maps", get(api::maps::list))
+        .route("/maps/{name}", get(api::maps::get))
+        .fallback(api_not_found)
+        .route_layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ));
+    let api = Router::new()
+        .route("/health", get(api::telemetry::health))
+        .merge(protected);
+    Router::new()
+        .nest("/api", api)
+        .route("/", get(index))
+        .fallback(static_file)
+        .layer(DefaultBodyLimit::max(MAX_BODY))
+        .with_state(state)
+}
+
+async fn api_not_found(uri: Uri) -> ApiError {
+    ApiError::not_found(format!("no API route {}", uri.path()))
+}
+
+/// `/`: with a valid `?token=`, set the cookie and drop the token from the
+/// address bar; otherwise serve the console (which asks for the token).
+async fn index(
+    State(state): State<AppState>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Response {
+    if let Some(token) = q.get("token") {
+        if auth::same(token, &state.token) {
+            let mut r = Redirect::to("/").into_response();
+            if let Ok(v) = auth::cookie(&state.token).parse() {
+                r.headers_mut().insert(header::SET_COOKIE, v);
+            }
+            return r;
+        }
+        return ApiError::unauthorized().into_response();
+    }
+    serve_web(&state, "index.html").await
+}
+
+async fn static_file(State(state): State<AppState>, uri: Uri) -> Response {
+    let path = uri.path().trim_start_matches('/');
+    serve_web(&state, path).await
+}
+
+fn mime(path: &str) -> &'static str {
+    match path.rsplit('.').next() {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js" | "mjs") => "text/javascript; charset=utf-8",
+        Some("css") => "text/css; charset=utf-8",
+        Some("svg") => "image/svg+xml",
+        Some("png") => "image/png",
+        Some("json") => "application/json",
+        Some("txt" | "md") => "text/plain; charset=utf-8",
+        _ => "application/octet-stream",
+    }
+}
+
+async fn serve_web(state: &AppState, path: &str) -> Response {
+    // Only plain relative paths: no "..", no absolute, no backslashes.
+    if path.split('/').any(|p| p == ".." || p.contains('\\')) || path.starts_with('/') {
+        return (StatusCode::BAD_REQUEST, "bad path").into_response();
+    }
+    let bytes: Option<Vec<u8>> = match &state.web_dir {
+        Some(dir) => tokio::fs::read(dir.join(path)).await.ok(),
+        None => WEB.get_file(path).map(|f| f.contents().to_vec()),
+    };
+    match bytes {
+        Some(b) => (
+            [
+                (header::CONTENT_TYPE, mime(path)),
+                (header::CACHE_CONTROL, "no-cache"),
+            ],
+            b,
+        )
+            .into_response(),
+        None => (StatusCode::NOT_FOUND, "not found").into_response(),
+    }
+}
