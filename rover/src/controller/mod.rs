@@ -704,6 +704,7 @@ impl Controller {
                     .iter()
                     .filter_map(|p| latlon(*p))
                     .collect(),
+                waypoint: self.waypoint_attract.current_waypoint().and_then(latlon),
                 status: self.astar.status().name().into(),
                 age_s: self.astar.planned_at().map(|t| self.now - t),
             },
@@ -727,6 +728,7 @@ impl Controller {
             estop: self.estop,
             tick_overruns: 0,
             sim: None,
+            flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
                 name: m.name.clone(),
                 version: m.version,

@@ -25,6 +25,8 @@ pub struct Telemetry {
     pub distances: Distances,
     pub estop: bool,
     pub map: Option<MapTelemetry>,
+    /// [lat, lon] of the flag the rover returns to.
+    pub flag: Option<[f64; 2]>,
     /// Ticks that took longer than their period since the run started.
     pub tick_overruns: u64,
     /// The simulator's truth (absent on a real rover).
@@ -67,6 +69,8 @@ pub struct BeaconTelemetry {
 pub struct PlannerTelemetry {
     /// [[lat, lon], ...] of the current route.
     pub path: Vec<[f64; 2]>,
+    /// [lat, lon] of the waypoint waypoint_attract steers for.
+    pub waypoint: Option<[f64; 2]>,
     pub status: String,
     pub age_s: Option<f64>,
 }
