@@ -5,7 +5,7 @@
 use crate::api::{self, auth, error::ApiError};
 use crate::live::Live;
 use axum::extract::{DefaultBodyLimit, Query, State};
-use axum::http::{header, StatusCode, Uri};
+use axum::http::{header, HeaderMap, StatusCode, Uri};
 use axum::response::{IntoResponse, Redirect, Response};
 use axum::routing::{get, post};
 use axum::Router;
@@ -47,9 +47,8 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             auth::require_token,
         ));
-    let api = Router::new()
-        .route("/health", get(api::telemetry::health))
-        .merge(protected);
+    // Added after the auth layer, so the layer does not wrap it.
+    let api = protected.route("/health", get(api::telemetry::health));
     Router::new()
         .nest("/api", api)
         .route("/", get(index))
@@ -58,7 +57,12 @@ pub fn app(state: AppState) -> Router {
         .with_state(state)
 }
 
-async fn api_not_found(uri: Uri) -> ApiError {
+/// Unknown `/api` paths: 401 without the token (axum does not run route
+/// layers for a nested fallback), 404 with it.
+async fn api_not_found(State(state): State<AppState>, headers: HeaderMap, uri: Uri) -> ApiError {
+    if !auth::authorized(&headers, &state.token) {
+        return ApiError::unauthorized();
+    }
     ApiError::not_found(format!("no API route {}", uri.path()))
 }
 

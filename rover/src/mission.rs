@@ -180,6 +180,12 @@ pub fn setup_sim(
             flag: Some(flag),
             ground_alt_m: scenario.ground_alt_m,
             map: map.clone(),
+            map_name: scenario
+                .map
+                .as_ref()
+                .and_then(|p| p.file_stem())
+                .and_then(|s| s.to_str())
+                .map(String::from),
             seed,
         },
     );

@@ -6,7 +6,7 @@
 use super::error::ApiError;
 use crate::server::AppState;
 use axum::extract::{Request, State};
-use axum::http::header;
+use axum::http::{header, HeaderMap};
 use axum::middleware::Next;
 use axum::response::Response;
 
@@ -27,9 +27,13 @@ pub fn same(a: &str, b: &str) -> bool {
             == 0
 }
 
-fn presented(req: &Request) -> Vec<String> {
+/// Whether the request's headers carry the token (cookie or bearer).
+pub fn authorized(headers: &HeaderMap, token: &str) -> bool {
+    presented(headers).iter().any(|t| same(t, token))
+}
+
+fn presented(headers: &HeaderMap) -> Vec<String> {
     let mut out = Vec::new();
-    let headers = req.headers();
     if let Some(v) = headers
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
@@ -60,7 +64,7 @@ pub async fn require_token(
     req: Request,
     next: Next,
 ) -> Result<Response, ApiError> {
-    if presented(&req).iter().any(|t| same(t, &state.token)) {
+    if authorized(req.headers(), &state.token) {
         Ok(next.run(req).await)
     } else {
         Err(ApiError::unauthorized())

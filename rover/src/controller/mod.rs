@@ -43,6 +43,8 @@ pub struct Mission {
     /// The field's elevation, metres above sea level.
     pub ground_alt_m: f64,
     pub map: Option<Arc<Map>>,
+    /// The map's file name without `.json`: its name in the API.
+    pub map_name: Option<String>,
     /// The run's seed: behaviours that choose at random draw from it.
     pub seed: u64,
 }
@@ -730,7 +732,12 @@ impl Controller {
             sim: None,
             flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
-                name: m.name.clone(),
+                name: self
+                    .mission
+                    .map_name
+                    .clone()
+                    .unwrap_or_else(|| m.name.clone()),
+                title: m.name.clone(),
                 version: m.version,
             }),
         }
@@ -798,6 +805,7 @@ mod tests {
                 flag: Some(flag),
                 ground_alt_m: GROUND,
                 map: None,
+                map_name: None,
                 seed: 1,
             },
         )
@@ -980,6 +988,7 @@ mod tests {
                 flag: Some(start),
                 ground_alt_m: GROUND,
                 map: Some(Arc::new(map)),
+                map_name: None,
                 seed: 1,
             },
         );

@@ -101,6 +101,9 @@ pub struct Distances {
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MapTelemetry {
+    /// The map's name in the API (its file name without `.json`).
     pub name: String,
+    /// The title stored in the map file.
+    pub title: String,
     pub version: u64,
 }

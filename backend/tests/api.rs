@@ -1,0 +1,499 @@
+//! The API through `app(state)` without a socket (tower's `oneshot`), and
+//! the WebSocket and a live simulated mission over a real loopback socket.
+
+use axum::body::Body;
+use axum::http::{header, Request, StatusCode};
+use axum::Router;
+use backend::live::{self, Live, LiveEnds};
+use backend::{app, AppState};
+use http_body_util::BodyExt;
+use rover::mission::{MissionCommand, MissionHooks, SimOptions};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::time::Duration;
+use tower::ServiceExt;
+
+const TOKEN: &str = "test-token-0123456789";
+
+fn repo(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(path)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("comeback-api-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch");
+    dir
+}
+
+fn state(live: Live, runs_dir: PathBuf) -> AppState {
+    AppState {
+        token: TOKEN.into(),
+        live,
+        runs_dir,
+        maps_dir: repo("maps"),
+        web_dir: None,
+    }
+}
+
+async fn call(router: &Router, req: Request<Body>) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
+    let resp = router.clone().oneshot(req).await.expect("infallible");
+    let status = resp.status();
+    let headers = resp.headers().clone();
+    let body = resp
+        .into_body()
+        .collect()
+        .await
+        .expect("body")
+        .to_bytes()
+        .to_vec();
+    (status, headers, body)
+}
+
+fn get(path: &str) -> Request<Body> {
+    Request::get(path)
+        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+        .body(Body::empty())
+        .expect("request")
+}
+
+fn json(body: &[u8]) -> Value {
+    serde_json::from_slice(body)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(body)))
+}
+
+fn error_code(body: &[u8]) -> String {
+    json(body)["error"]["code"]
+        .as_str()
+        .expect("error body")
+        .to_string()
+}
+
+#[tokio::test]
+async fn health_is_open_and_everything_else_needs_the_token() {
+    let (live, _ends) = Live::idle();
+    let router = app(state(live, scratch("auth")));
+    let (s, _, body) = call(
+        &router,
+        Request::get("/api/health")
+            .body(Body::empty())
+            .expect("req"),
+    )
+    .await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(json(&body)["status"], "ok");
+    for path in [
+        "/api/telemetry",
+        "/api/config",
+        "/api/runs",
+        "/api/maps",
+        "/api/ws",
+        "/api/nope",
+    ] {
+        let (s, _, body) = call(
+            &router,
+            Request::get(path).body(Body::empty()).expect("req"),
+        )
+        .await;
+        assert_eq!(s, StatusCode::UNAUTHORIZED, "{path}");
+        assert_eq!(error_code(&body), "unauthorized");
+        let wrong = Request::get(path)
+            .header(header::AUTHORIZATION, "Bearer nope")
+            .body(Body::empty())
+            .expect("req");
+        assert_eq!(
+            call(&router, wrong).await.0,
+            StatusCode::UNAUTHORIZED,
+            "{path}"
+        );
+    }
+    let post = Request::post("/api/estop")
+        .body(Body::empty())
+        .expect("req");
+    assert_eq!(call(&router, post).await.0, StatusCode::UNAUTHORIZED);
+    // The WebSocket upgrade without a token is refused too.
+    let upgrade = Request::get("/api/ws")
+        .header(header::CONNECTION, "upgrade")
+        .header(header::UPGRADE, "websocket")
+        .header("sec-websocket-version", "13")
+        .header("sec-websocket-key", "dGhlIHNhbXBsZSBub25jZQ==")
+        .body(Body::empty())
+        .expect("req");
+    assert_eq!(call(&router, upgrade).await.0, StatusCode::UNAUTHORIZED);
+}
+
+#[tokio::test]
+async fn the_url_token_becomes_an_http_only_strict_cookie() {
+    let (live, _ends) = Live::idle();
+    let router = app(state(live, scratch("cookie")));
+    let (s, headers, _) = call(
+        &router,
+        Request::get(format!("/?token={TOKEN}"))
+            .body(Body::empty())
+            .expect("req"),
+    )
+    .await;
+    assert_eq!(s, StatusCode::SEE_OTHER);
+    let cookie = headers
+        .get(header::SET_COOKIE)
+        .expect("cookie")
+        .to_str()
+        .expect("ascii")
+        .to_string();
+    assert!(
+        cookie.contains("HttpOnly") && cookie.contains("SameSite=Strict"),
+        "{cookie}"
+    );
+    let pair = cookie.split(';').next().expect("pair").to_string();
+    let with_cookie = Request::get("/api/telemetry")
+        .header(header::COOKIE, pair)
+        .body(Body::empty())
+        .expect("req");
+    assert_eq!(call(&router, with_cookie).await.0, StatusCode::OK);
+    let (s, _, _) = call(
+        &router,
+        Request::get("/?token=wrong")
+            .body(Body::empty())
+            .expect("req"),
+    )
+    .await;
+    assert_eq!(s, StatusCode::UNAUTHORIZED);
+    let (s, headers, _) = call(&router, Request::get("/").body(Body::empty()).expect("req")).await;
+    assert_eq!(s, StatusCode::OK, "the console page itself is public");
+    assert!(headers[header::CONTENT_TYPE]
+        .to_str()
+        .expect("ascii")
+        .starts_with("text/html"));
+}
+
+#[tokio::test]
+async fn telemetry_has_every_documented_key() {
+    let (live, mut ends) = Live::idle();
+    // A real snapshot from a real controller: run a few ticks of a mission.
+    let scenario =
+        rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario");
+    let config =
+        rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
+            .expect("config");
+    let mut setup = rover::mission::setup_sim(&scenario, &config, 1).expect("setup");
+    let sensors = setup.robot.sense(0.0);
+    let health = setup.robot.health(0.0);
+    setup.controller.tick(&sensors, &health);
+    ends.publish(setup.controller.telemetry(health));
+    let router = app(state(live, scratch("telemetry")));
+    let (s, _, body) = call(&router, get("/api/telemetry")).await;
+    assert_eq!(s, StatusCode::OK);
+    let t = json(&body);
+    for key in [
+        "t",
+        "mission_state",
+        "active_behavior",
+        "preconditions",
+        "rover",
+        "beacon",
+        "planner",
+        "behaviors",
+        "fused",
+        "actuator",
+        "devices",
+        "distances",
+        "estop",
+        "map",
+        "tick_overruns",
+    ] {
+        assert!(t.get(key).is_some(), "telemetry lacks {key}: {t}");
+    }
+    for key in [
+        "lat",
+        "lon",
+        "easting",
+        "northing",
+        "bearing_deg",
+        "speed_mps",
+    ] {
+        assert!(t["rover"].get(key).is_some(), "rover.{key}");
+    }
+    for key in ["state", "lat", "lon", "alt_m", "age_s"] {
+        assert!(t["beacon"].get(key).is_some(), "beacon.{key}");
+    }
+    for key in ["path", "status", "age_s"] {
+        assert!(t["planner"].get(key).is_some(), "planner.{key}");
+    }
+    for b in t["behaviors"].as_array().expect("behaviors") {
+        for key in [
+            "name",
+            "active",
+            "magnitude",
+            "direction_deg",
+            "weight",
+            "state",
+        ] {
+            assert!(b.get(key).is_some(), "behaviour {key}: {b}");
+        }
+    }
+    for d in t["devices"].as_array().expect("devices") {
+        for key in ["name", "kind", "status", "age_s"] {
+            assert!(d.get(key).is_some(), "device {key}: {d}");
+        }
+        assert!(
+            ["ok", "stale", "failed", "absent"].contains(&d["status"].as_str().expect("status"))
+        );
+    }
+    assert_eq!(t["map"]["name"], "white_lake");
+    assert_eq!(t["active_behavior"], 1);
+    assert!(t["preconditions"]["cansat_acquired"].is_boolean());
+}
+
+#[tokio::test]
+async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
+    let (live, ends) = Live::idle();
+    let router = app(state(live, scratch("commands")));
+    for (path, expect) in [
+        ("/api/mission/start", "Start"),
+        ("/api/mission/pause", "Pause"),
+        ("/api/mission/resume", "Resume"),
+        ("/api/estop", "Estop"),
+        ("/api/estop/clear", "EstopClear"),
+        ("/api/mission/abort", "Abort"),
+    ] {
+        let req = Request::post(path)
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .body(Body::empty())
+            .expect("req");
+        let (s, _, _) = call(&router, req).await;
+        assert_eq!(s, StatusCode::ACCEPTED, "{path}");
+        let got = ends.commands.try_recv().expect("queued");
+        assert_eq!(format!("{got:?}"), expect);
+    }
+    let req = Request::post("/api/mission/launch")
+        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+        .body(Body::empty())
+        .expect("req");
+    let (s, _, body) = call(&router, req).await;
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::NOT_FOUND, "not_found".into())
+    );
+    let (s, _, body) = call(&router, get("/api/no/such/route")).await;
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::NOT_FOUND, "not_found".into())
+    );
+    drop(ends);
+}
+
+#[tokio::test]
+async fn run_logs_download_whole_or_by_range_and_bad_names_are_refused() {
+    let runs = scratch("runs");
+    std::fs::create_dir_all(runs.join("r1")).expect("run dir");
+    let text: String = (0..100)
+        .map(|i| format!("{{\"t\":{i},\"msg\":\"line {i}\"}}\n"))
+        .collect();
+    std::fs::write(runs.join("r1/log.jsonl"), &text).expect("log");
+    let (live, _ends) = Live::idle();
+    let router = app(state(live, runs));
+    let (s, _, body) = call(&router, get("/api/runs")).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(json(&body)["runs"][0]["id"], "r1");
+    let (s, _, body) = call(&router, get("/api/runs/r1/log.jsonl")).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(body, text.as_bytes());
+    // Resume an interrupted download from byte 100.
+    let req = Request::get("/api/runs/r1/log.jsonl")
+        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+        .header(header::RANGE, "bytes=100-")
+        .body(Body::empty())
+        .expect("req");
+    let (s, headers, body) = call(&router, req).await;
+    assert_eq!(s, StatusCode::PARTIAL_CONTENT);
+    assert_eq!(body, &text.as_bytes()[100..]);
+    assert!(headers[header::CONTENT_RANGE]
+        .to_str()
+        .expect("ascii")
+        .starts_with("bytes 100-"));
+    let (s, _, body) = call(&router, get("/api/runs/nope/log.jsonl")).await;
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::NOT_FOUND, "not_found".into())
+    );
+    for bad in [
+        "/api/runs/..%2F..%2Fetc/log.jsonl",
+        "/api/runs/a.b/log.jsonl",
+        "/api/maps/..%2Fsecret",
+        "/api/maps/white%20lake",
+    ] {
+        let (s, _, body) = call(&router, get(bad)).await;
+        assert_eq!(s, StatusCode::BAD_REQUEST, "{bad}");
+        assert_eq!(error_code(&body), "bad_request");
+    }
+}
+
+#[tokio::test]
+async fn maps_are_listed_and_served() {
+    let (live, _ends) = Live::idle();
+    let router = app(state(live, scratch("maps")));
+    let (s, _, body) = call(&router, get("/api/maps")).await;
+    assert_eq!(s, StatusCode::OK);
+    let maps = json(&body);
+    let white = maps["maps"]
+        .as_array()
+        .expect("list")
+        .iter()
+        .find(|m| m["name"] == "white_lake")
+        .expect("white_lake");
+    assert_eq!(white["valid"], true);
+    assert_eq!(white["cell_m"], 70.0);
+    let (s, _, body) = call(&router, get("/api/maps/white_lake")).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(json(&body)["format_version"], 1);
+    let (s, _, body) = call(&router, get("/api/maps/atlantis")).await;
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::NOT_FOUND, "not_found".into())
+    );
+}
+
+/// A served mission on a loopback socket, for the WebSocket and the
+/// e-stop latch end to end.
+async fn serve_live(label: &str, live: Live) -> String {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    let router = app(state(live, scratch(label)));
+    tokio::spawn(async move {
+        let _ = axum::serve(listener, router).await;
+    });
+    format!("{addr}")
+}
+
+async fn next_json<S>(ws: &mut S) -> Value
+where
+    S: futures_util::Stream<
+            Item = Result<
+                tokio_tungstenite::tungstenite::Message,
+                tokio_tungstenite::tungstenite::Error,
+            >,
+        > + Unpin,
+{
+    use futures_util::StreamExt;
+    loop {
+        let msg = tokio::time::timeout(Duration::from_secs(10), ws.next())
+            .await
+            .expect("a message in time")
+            .expect("open")
+            .expect("ok");
+        if let tokio_tungstenite::tungstenite::Message::Text(t) = msg {
+            return serde_json::from_str(&t).expect("json");
+        }
+    }
+}
+
+fn sim_options(runs: PathBuf, speed: f64) -> SimOptions {
+    SimOptions {
+        runs_dir: runs,
+        pace: Some(speed),
+        ..SimOptions::default()
+    }
+}
+
+fn white_lake() -> (rover::sim::Scenario, rover::controller::config::RoverConfig) {
+    (
+        rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario"),
+        rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
+            .expect("config"),
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
+    use futures_util::SinkExt;
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let (scenario, config) = white_lake();
+    let (live, handle) =
+        live::spawn_sim(scenario, config, sim_options(scratch("ws-runs"), 20.0)).expect("spawn");
+    let addr = serve_live("ws", live.clone()).await;
+    let mut req = format!("ws://{addr}/api/ws")
+        .into_client_request()
+        .expect("request");
+    req.headers_mut().insert(
+        "authorization",
+        format!("Bearer {TOKEN}").parse().expect("header"),
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(req)
+        .await
+        .expect("connects");
+    // Telemetry comes unasked, at 5 Hz or more.
+    let started = std::time::Instant::now();
+    let mut frames = 0;
+    while frames < 6 {
+        let m = next_json(&mut ws).await;
+        if m["type"] == "telemetry" {
+            assert!(m["data"].get("mission_state").is_some());
+            frames += 1;
+        }
+        assert_ne!(m["type"], "log", "no log records before subscribing");
+    }
+    assert!(
+        started.elapsed() < Duration::from_millis(1500),
+        "6 frames took {:?}",
+        started.elapsed()
+    );
+    let sub = r#"{"type":"subscribe","logs":{"components":["controller"],"level":"debug"}}"#;
+    ws.send(tokio_tungstenite::tungstenite::Message::Text(sub.into()))
+        .await
+        .expect("send");
+    let mut logs = 0;
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while logs < 5 && std::time::Instant::now() < deadline {
+        let m = next_json(&mut ws).await;
+        if m["type"] == "log" {
+            assert_eq!(m["data"]["component"], "controller", "{m}");
+            logs += 1;
+        }
+    }
+    assert_eq!(logs, 5, "controller records arrive after subscribing");
+    assert_eq!(
+        live.telemetry.borrow().tick_overruns,
+        0,
+        "serving never slowed a tick"
+    );
+    live.command(MissionCommand::Abort);
+    let _ = tokio::task::spawn_blocking(move || handle.join()).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn estop_latches_in_telemetry_until_cleared() {
+    let (scenario, config) = white_lake();
+    let (live, handle) =
+        live::spawn_sim(scenario, config, sim_options(scratch("estop-runs"), 50.0)).expect("spawn");
+    let wait_for = |pred: &dyn Fn(&rover::controller::telemetry::Telemetry) -> bool| {
+        let deadline = std::time::Instant::now() + Duration::from_secs(20);
+        while std::time::Instant::now() < deadline {
+            if pred(&live.telemetry.borrow()) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    };
+    assert!(wait_for(&|t| t.t > 1.0), "the mission runs");
+    assert!(live.command(MissionCommand::Estop));
+    assert!(
+        wait_for(&|t| t.estop && t.actuator.speed == 0.0),
+        "latched: the rover is told to stop"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(live.telemetry.borrow().estop, "still latched");
+    assert!(live.command(MissionCommand::EstopClear));
+    assert!(wait_for(&|t| !t.estop), "cleared");
+    live.command(MissionCommand::Abort);
+    let _ = tokio::task::spawn_blocking(move || handle.join()).await;
+    let summary = live.run.borrow().summary.clone().expect("finished");
+    assert_eq!(format!("{:?}", summary.reason), "Aborted");
+}
+
+#[allow(dead_code)]
+fn _assert_hooks(_: &LiveEnds) {}
