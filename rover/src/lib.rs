@@ -10,3 +10,4 @@ pub mod mission;
 pub mod planner;
 pub mod runlog;
 pub mod sim;
+pub mod vision;
