@@ -27,18 +27,43 @@ pub struct FrameSizeError {
 
 impl Frame {
     /// Wraps RGB data; refuses data of the wrong length or an empty size.
-    pub fn from_rgb(width: u32, height: u32, pixels: Vec<u8>, index: u64) -> Result<Self, FrameSizeError> {
+    pub fn from_rgb(
+        width: u32,
+        height: u32,
+        pixels: Vec<u8>,
+        index: u64,
+    ) -> Result<Self, FrameSizeError> {
         let expected = width as usize * height as usize * 3;
         if width == 0 || height == 0 || pixels.len() != expected {
-            return Err(FrameSizeError { width, height, expected, actual: pixels.len() });
+            return Err(FrameSizeError {
+                width,
+                height,
+                expected,
+                actual: pixels.len(),
+            });
         }
-        Ok(Self { width, height, pixels, index })
+        Ok(Self {
+            width,
+            height,
+            pixels,
+            index,
+        })
     }
 
     /// A frame of one colour.
     pub fn filled(width: u32, height: u32, rgb: [u8; 3], index: u64) -> Self {
-        let pixels = rgb.iter().copied().cycle().take(width as usize * height as usize * 3).collect();
-        Self { width, height, pixels, index }
+        let pixels = rgb
+            .iter()
+            .copied()
+            .cycle()
+            .take(width as usize * height as usize * 3)
+            .collect();
+        Self {
+            width,
+            height,
+            pixels,
+            index,
+        }
     }
 
     pub fn width(&self) -> u32 {
