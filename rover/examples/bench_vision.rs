@@ -57,8 +57,8 @@ fn render(light: &Light) -> Frame {
             } else {
                 (GROUND, 1.0)
             };
-            for c in 0..3 {
-                let v = base[c] * shade * light.gains[c] + rng.sample(normal);
+            for (b, g) in base.iter().zip(light.gains) {
+                let v = b * shade * g + rng.sample(normal);
                 px.push(v.round().clamp(0.0, 255.0) as u8);
             }
         }
