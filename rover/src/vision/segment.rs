@@ -1,9 +1,9 @@
 //! Per-pixel classification into a bit mask. The chromaticity test
-//! `r_min ≤ R/S ≤ r_max` is done without a division: for each possible
-//! sum S (0..=765) a table built once per frame holds the integer range of
-//! R (and of G) that passes, so a pixel costs one add, one table load and
-//! two unsigned range compares. The mask is one bit per pixel (64 pixels a
-//! word) so morphology and run extraction work on whole words.
+//! `r_min ≤ R/S ≤ r_max` is done without a division, as `R ≥ r_min·S`,
+//! and 16 pixels at a time in a shape the compiler vectorises (a table
+//! lookup per pixel, the first version, cannot be vectorised and took twice
+//! as long). The mask is one bit per pixel (64 pixels a word) so morphology
+//! and run extraction work on whole words.
 
 use super::config::Rect;
 use super::threshold::Thresholds;
@@ -126,70 +126,40 @@ impl Mask {
     }
 }
 
-/// A per-sum entry: `[r_lo, r_width, g_lo, g_width]` as u16 lanes. A pixel
-/// passes when `(R - r_lo) mod 2^16 ≤ r_width` (and the same for G), the
-/// usual one-compare range test. An empty range has `lo = EMPTY`, which
-/// puts every 8-bit value far above any width.
-const EMPTY: u16 = 0x8000;
+/// Pixels per block of the inner loop: 16 RGB pixels are 48 bytes, read
+/// as four groups of three little-endian u32 words. Working lane-wise over
+/// the four groups keeps every lane's job identical, which the compiler
+/// turns into plain SSE2 (shifts, masks, float multiply and compare)
+/// instead of a byte-by-byte de-interleave.
+const BLOCK: usize = 16;
 
-/// Indexing with `s & TABLE_MASK` lets the compiler drop the bounds check.
-const TABLE_LEN: usize = 1024;
-const TABLE_MASK: usize = TABLE_LEN - 1;
-
-/// The classifier: integer tables built from `Thresholds`.
-#[derive(Debug, Clone)]
+/// The classifier, holding the thresholds in the form the pixel loop uses.
+#[derive(Debug, Clone, Default)]
 pub struct Segmenter {
-    table: Vec<u64>,
-}
-
-impl Default for Segmenter {
-    fn default() -> Self {
-        Self {
-            table: vec![pack(EMPTY, 0, EMPTY, 0); TABLE_LEN],
-        }
-    }
-}
-
-fn pack(r_lo: u16, r_w: u16, g_lo: u16, g_w: u16) -> u64 {
-    u64::from(r_lo) | u64::from(r_w) << 16 | u64::from(g_lo) << 32 | u64::from(g_w) << 48
-}
-
-/// The integers v in 0..=255 with `min·s ≤ v ≤ max·s`, as (lo, width).
-fn channel_range(min: f64, max: f64, s: f64) -> Option<(u16, u16)> {
-    // v ≥ min·s ⇔ v ≥ ceil(min·s) for integer v; the same product as
-    // `Thresholds::contains` so both agree bit for bit.
-    let lo = (min * s).ceil().max(0.0);
-    let hi = (max * s).floor().min(255.0);
-    (lo <= hi).then_some((lo as u16, (hi - lo) as u16))
+    /// `[r_min, r_max, g_min, g_max, sum_min, sum_max]`. The bounds are
+    /// multiples of 1/1024 (see `Thresholds::from_stats`), so `bound · S` is
+    /// exact in f32 and this loop agrees with `Thresholds::contains` on
+    /// every colour.
+    t: [f32; 6],
 }
 
 impl Segmenter {
-    /// Rebuilds the tables for new thresholds (766 entries: microseconds).
     pub fn set_thresholds(&mut self, t: &Thresholds) {
-        for (s, e) in self.table.iter_mut().enumerate() {
-            *e = pack(EMPTY, 0, EMPTY, 0);
-            if s == 0 || s < usize::from(t.sum_min) || s > usize::from(t.sum_max) || s > 765 {
-                continue;
-            }
-            let sf = s as f64;
-            if let (Some((rl, rw)), Some((gl, gw))) = (
-                channel_range(t.r_min, t.r_max, sf),
-                channel_range(t.g_min, t.g_max, sf),
-            ) {
-                *e = pack(rl, rw, gl, gw);
-            }
-        }
+        self.t = [
+            t.r_min as f32,
+            t.r_max as f32,
+            t.g_min as f32,
+            t.g_max as f32,
+            // S = 0 has no chromaticity; a zero lower bound would let black in.
+            f32::from(t.sum_min.max(1)),
+            f32::from(t.sum_max),
+        ];
     }
 
-    /// One pixel, exactly as the frame loop does it.
+    /// One pixel, exactly as the block loop does it.
     #[inline(always)]
     fn test(&self, r: u8, g: u8, b: u8) -> bool {
-        let (r, g) = (u16::from(r), u16::from(g));
-        let s = (r + g + u16::from(b)) as usize;
-        let e = self.table[s & TABLE_MASK];
-        let r_ok = r.wrapping_sub(e as u16) <= (e >> 16) as u16;
-        let g_ok = g.wrapping_sub((e >> 32) as u16) <= (e >> 48) as u16;
-        r_ok & g_ok
+        classify(&self.t, f32::from(r), f32::from(g), f32::from(b))
     }
 
     /// Classifies rows `top..` of `frame` into `mask` (resized to the frame),
@@ -210,16 +180,64 @@ impl Segmenter {
             .zip(words.chunks_exact_mut(wpr))
             .skip(top)
         {
-            for (chunk, word) in row.chunks(64 * 3).zip(out.iter_mut()) {
-                let mut bits = 0u64;
-                for (i, p) in chunk.chunks_exact(3).enumerate() {
-                    bits |= u64::from(self.test(p[0], p[1], p[2])) << i;
-                }
-                *word = bits;
+            out.fill(0);
+            let blocks = row.chunks_exact(BLOCK * 3);
+            let tail = blocks.remainder();
+            let mut n = 0;
+            for (i, block) in blocks.enumerate() {
+                let bits = self.block(block);
+                out[i / 4] |= bits << (16 * (i % 4));
+                n = i + 1;
+            }
+            for (k, p) in tail.chunks_exact(3).enumerate() {
+                let x = n * BLOCK + k;
+                out[x / 64] |= u64::from(self.test(p[0], p[1], p[2])) << (x % 64);
             }
         }
         mask.clear_rect(exclude);
     }
+
+    /// 16 pixels → 16 mask bits.
+    #[inline(always)]
+    fn block(&self, p: &[u8]) -> u64 {
+        // w[k][j] = bytes 4k..4k+4 of the 12-byte group j (pixels 4j..4j+4).
+        let mut w = [[0u32; 4]; 3];
+        for (j, group) in p.chunks_exact(12).enumerate().take(4) {
+            for (k, word) in group.chunks_exact(4).enumerate() {
+                w[k][j] = u32::from_le_bytes([word[0], word[1], word[2], word[3]]);
+            }
+        }
+        let byte = |b: usize, j: usize| ((w[b / 4][j] >> (8 * (b % 4))) & 0xff) as f32;
+        let mut bits = 0u64;
+        for px in 0..4 {
+            let mut ok = [false; 4];
+            for (j, o) in ok.iter_mut().enumerate() {
+                *o = classify(
+                    &self.t,
+                    byte(3 * px, j),
+                    byte(3 * px + 1, j),
+                    byte(3 * px + 2, j),
+                );
+            }
+            for (j, o) in ok.into_iter().enumerate() {
+                bits |= u64::from(o) << (4 * j + px);
+            }
+        }
+        bits
+    }
+}
+
+/// `R ≥ r_min·S ∧ R ≤ r_max·S ∧ G ≥ g_min·S ∧ G ≤ g_max·S ∧ S in band`,
+/// with non-short-circuit `&` so it stays branch-free.
+#[inline(always)]
+fn classify(t: &[f32; 6], r: f32, g: f32, b: f32) -> bool {
+    let s = r + g + b;
+    (r >= t[0] * s)
+        & (r <= t[1] * s)
+        & (g >= t[2] * s)
+        & (g <= t[3] * s)
+        & (s >= t[4])
+        & (s <= t[5])
 }
 
 #[cfg(test)]
@@ -227,11 +245,12 @@ mod tests {
     use super::*;
 
     fn thresholds() -> Thresholds {
+        // Multiples of 1/1024, as `Thresholds::from_stats` makes them.
         Thresholds {
-            r_min: 0.55,
-            r_max: 0.65,
-            g_min: 0.25,
-            g_max: 0.33,
+            r_min: 563.0 / 1024.0,
+            r_max: 666.0 / 1024.0,
+            g_min: 256.0 / 1024.0,
+            g_max: 338.0 / 1024.0,
             sum_min: 45,
             sum_max: 700,
         }
@@ -251,6 +270,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn block_loop_and_tail_agree_with_the_predicate() {
+        // A 37-pixel-wide frame: two 16-pixel blocks and a 5-pixel tail, with
+        // colours chosen around the box edges.
+        let t = thresholds();
+        let mut seg = Segmenter::default();
+        seg.set_thresholds(&t);
+        let mut px = Vec::new();
+        let mut state = 7u32;
+        for _ in 0..37 * 20 {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let s = 45 + (state >> 8) % 600;
+            let r = (s * (540 + (state >> 20) % 150) / 1024).min(255);
+            let g = ((s - r) * (400 + (state >> 4) % 300) / 1024).min(255);
+            let b = (s - r - g).min(255);
+            px.extend([r as u8, g as u8, b as u8]);
+        }
+        let f = Frame::from_rgb(37, 20, px, 0).unwrap();
+        let mut m = Mask::default();
+        seg.segment(&f, 0, &Rect::new(0, 0, 0, 0), &mut m);
+        let mut hits = 0;
+        for y in 0..20 {
+            for x in 0..37 {
+                let c = f.get(x, y).unwrap();
+                assert_eq!(m.get(x, y), t.contains(c), "({x}, {y}) {c:?}");
+                hits += u32::from(m.get(x, y));
+            }
+        }
+        assert!(
+            hits > 50 && hits < 37 * 20 - 50,
+            "{hits}: edges not exercised"
+        );
     }
 
     #[test]

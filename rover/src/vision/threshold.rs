@@ -33,17 +33,17 @@ impl Thresholds {
         let lo = (stats.mean_sum / ratio).floor().clamp(0.0, 765.0) as u16;
         let hi = (stats.mean_sum * ratio).ceil().clamp(0.0, 765.0) as u16;
         Self {
-            r_min: stats.mean_r - hr,
-            r_max: stats.mean_r + hr,
-            g_min: stats.mean_g - hg,
-            g_max: stats.mean_g + hg,
+            r_min: quantise_down(stats.mean_r - hr),
+            r_max: quantise_up(stats.mean_r + hr),
+            g_min: quantise_down(stats.mean_g - hg),
+            g_max: quantise_up(stats.mean_g + hg),
             sum_min: lo.max(config.min_brightness).max(1),
             sum_max: hi,
         }
     }
 
-    /// The reference predicate, in floating point: the segmenter's integer
-    /// tables must agree with it exactly.
+    /// The reference predicate, in f64: the segmenter's f32 block loop
+    /// must agree with it exactly for bounds on the 1/1024 grid.
     pub fn contains(&self, rgb: [u8; 3]) -> bool {
         let [r, g, b] = rgb.map(u32::from);
         let s = r + g + b;
@@ -53,9 +53,24 @@ impl Thresholds {
         let s = f64::from(s);
         let (cr, cg) = (f64::from(r), f64::from(g));
         // Compared as R >= r_min·S rather than R/S >= r_min, the same way the
-        // segmenter's tables are built, so no rounding sits between them.
+        // segmenter does it, so (with bounds on the 1/1024 grid) no rounding
+        // sits between them.
         cr >= self.r_min * s && cr <= self.r_max * s && cg >= self.g_min * s && cg <= self.g_max * s
     }
+}
+
+/// Chromaticity bounds are kept on a 1/1024 grid (rounded outward, clamped
+/// to 0..=1): then `bound · S` is exact in f32 as well as f64, and the
+/// vectorised segmenter and `contains` agree on every colour. The grid is
+/// far finer than 8-bit pixels resolve.
+const GRID: f64 = 1024.0;
+
+fn quantise_down(v: f64) -> f64 {
+    ((v * GRID).floor() / GRID).clamp(0.0, 1.0)
+}
+
+fn quantise_up(v: f64) -> f64 {
+    ((v * GRID).ceil() / GRID).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]
@@ -71,7 +86,10 @@ mod tests {
         let s = sample(&f, &cfg);
         let t = Thresholds::from_stats(&s, &cfg);
         let r = 230.0 / 380.0;
-        assert!((t.r_min - (r - 0.04)).abs() < 1e-9 && (t.r_max - (r + 0.04)).abs() < 1e-9);
+        // ±0.04, rounded outward to the 1/1024 grid.
+        assert!(t.r_min <= r - 0.04 && t.r_min > r - 0.04 - 1.0 / 1024.0);
+        assert!(t.r_max >= r + 0.04 && t.r_max < r + 0.04 + 1.0 / 1024.0);
+        assert_eq!((t.r_min * 1024.0).fract(), 0.0);
         assert_eq!(t.sum_min, 95); // 380 / 4
         assert_eq!(t.sum_max, 765); // 380 · 4, clamped
         assert!(t.contains([230, 110, 40]));
@@ -86,7 +104,7 @@ mod tests {
         let mut s = sample(&Frame::filled(640, 480, [230, 110, 40], 0), &cfg);
         s.std_r = 0.05;
         let t = Thresholds::from_stats(&s, &cfg);
-        assert!((t.r_max - t.r_min - 0.3).abs() < 1e-9);
-        assert!((t.g_max - t.g_min - 0.08).abs() < 1e-9);
+        assert!((t.r_max - t.r_min - 0.3).abs() < 2.0 / 1024.0);
+        assert!((t.g_max - t.g_min - 0.08).abs() < 2.0 / 1024.0);
     }
 }
