@@ -9,11 +9,13 @@
 
 mod arm;
 mod beacon;
+mod camera;
 mod cansat;
 mod compass;
 mod drive;
 mod faults;
 mod gps;
+pub mod render;
 mod rng;
 mod rover_dynamics;
 mod scenario;
@@ -23,18 +25,20 @@ mod world;
 
 pub use arm::SimArm;
 pub use beacon::SimBeacon;
+pub use camera::{CameraSetup, SimCamera};
 pub use compass::SimCompass;
 pub use drive::SimDrive;
 pub use gps::SimGps;
+pub use render::{render_scene, PixelRect, RenderTruth, Renderer, SceneSetup};
 pub use scenario::{
-    ArmParams, BeaconParams, CansatParams, CompassParams, Fault, FaultDevice, FaultKind,
-    FlagParams, GpsParams, Obstacle, RoverParams, Scenario, ScenarioError, SonarParams,
-    StartParams, WindParams,
+    ArmInView, ArmParams, BeaconParams, CameraOptions, CameraParams, CansatParams, CompassParams,
+    Fault, FaultDevice, FaultKind, FlagParams, GpsParams, ImageEdge, LightingParams, Obstacle,
+    RoverParams, Scenario, ScenarioError, SonarParams, StartParams, WindParams,
 };
 pub use sonar::SimSonar;
 pub use world::DT;
 
-use crate::devices::{Arm, Beacon, Compass, Drive, Gps, Robot, Sonar};
+use crate::devices::{Arm, Beacon, Camera, Compass, Drive, Gps, Robot, Sonar};
 use crate::geo::{Point, UtmZone};
 use serde::Serialize;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -71,6 +75,8 @@ pub struct Truth {
 #[derive(Clone)]
 pub struct SimWorld {
     state: Arc<Mutex<WorldState>>,
+    /// The scenario's camera settings and the run's seed, for `open_camera`.
+    camera: CameraSetup,
 }
 
 impl std::fmt::Debug for SimWorld {
@@ -88,6 +94,12 @@ impl SimWorld {
         tracing::info!(target: "sim", scenario = %scenario.name, seed, "world created");
         SimWorld {
             state: Arc::new(Mutex::new(WorldState::new(scenario, seed, zone))),
+            camera: CameraSetup {
+                camera: scenario.camera,
+                lighting: scenario.lighting,
+                options: scenario.camera_options,
+                seed,
+            },
         }
     }
 
@@ -134,6 +146,17 @@ impl SimWorld {
 
     pub fn open_arm(&self) -> Box<dyn Arm> {
         Box::new(SimArm::new(self.clone()))
+    }
+
+    /// The camera on the rover's mast. It renders only when captured, so
+    /// opening it (or not) never changes the run.
+    pub fn open_camera(&self) -> Box<dyn Camera> {
+        Box::new(SimCamera::new(self.clone(), self.camera))
+    }
+
+    /// The scenario's camera, lighting and camera options with the run's seed.
+    pub fn camera_setup(&self) -> CameraSetup {
+        self.camera
     }
 
     /// A robot with every simulated device (the sim has no blobfinder).

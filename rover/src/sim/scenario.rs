@@ -47,6 +47,12 @@ pub struct Scenario {
     pub obstacles: Vec<Obstacle>,
     #[serde(default)]
     pub faults: Vec<Fault>,
+    #[serde(default)]
+    pub camera: CameraParams,
+    #[serde(default)]
+    pub lighting: LightingParams,
+    #[serde(default)]
+    pub camera_options: CameraOptions,
 }
 
 fn default_seed() -> u64 {
@@ -274,6 +280,121 @@ impl Default for ArmParams {
             reach_m: 0.8,
             front_half_angle_deg: 30.0,
             starts_down: false,
+        }
+    }
+}
+
+/// The rover's camera: a pinhole looking forward, tilted down, with the
+/// sample patch of parachute fabric on a rigid mount in the lower-right
+/// corner of its view (thesis 3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraParams {
+    pub width: u32,
+    pub height: u32,
+    /// Horizontal field of view; pixels are square, so the vertical one follows.
+    pub hfov_deg: f64,
+    pub fps: f64,
+    /// Height of the lens above the lake bed.
+    pub mount_height_m: f64,
+    /// Downward tilt of the optical axis (negative looks up).
+    pub tilt_deg: f64,
+    /// Sensor noise, standard deviation in 8-bit counts.
+    pub noise_sigma: f64,
+    /// Fixed gain: the camera has no auto-exposure, so the light shows.
+    pub exposure: f64,
+    /// The sample patch in image pixels: [left, top, right, bottom), half-open.
+    pub patch_rect: [u32; 4],
+}
+
+impl Default for CameraParams {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            hfov_deg: 60.0,
+            fps: 10.0,
+            mount_height_m: 0.9,
+            tilt_deg: 8.0,
+            noise_sigma: 3.0,
+            exposure: 1.0,
+            patch_rect: [560, 400, 620, 460],
+        }
+    }
+}
+
+/// Where the sun is. Low sun is dimmer, warmer and more directional.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LightingParams {
+    /// Degrees above the horizon; below 0 only the sky lights the lake bed.
+    pub sun_elevation_deg: f64,
+    /// Compass bearing of the sun, degrees clockwise from North.
+    pub sun_azimuth_deg: f64,
+}
+
+impl Default for LightingParams {
+    fn default() -> Self {
+        // Late morning at White Lake in summer.
+        Self {
+            sun_elevation_deg: 55.0,
+            sun_azimuth_deg: 140.0,
+        }
+    }
+}
+
+/// When the wind-blown arm hangs in front of the lens (thesis 4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmInView {
+    Always,
+    #[default]
+    Never,
+    /// When the wind (mean plus gust) is at least `arm_wind_threshold_mps`.
+    Wind,
+}
+
+/// Which image edge the arm enters from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImageEdge {
+    #[default]
+    Top,
+    Bottom,
+}
+
+/// The ways blob tracking failed in the field (thesis 4.2), as switches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraOptions {
+    /// The sample patch lies in shadow (of the rover's mast, out of view):
+    /// only skylight reaches it, so it looks darker and bluer.
+    pub patch_shadow: bool,
+    /// An orange-ish patch on the distant hills, above the horizon.
+    pub hill_blob: bool,
+    /// Compass bearing of the hill blob from anywhere on the lake bed.
+    pub hill_blob_bearing_deg: f64,
+    pub arm_in_view: ArmInView,
+    pub arm_wind_threshold_mps: f64,
+    pub arm_edge: ImageEdge,
+    /// Distance from the CanSat to the centre of the canopy heap (0 = the
+    /// CanSat lies under it, as in the thesis's tests).
+    pub chute_offset_m: f64,
+    /// Compass bearing from the CanSat to the canopy's centre.
+    pub chute_offset_bearing_deg: f64,
+}
+
+impl Default for CameraOptions {
+    fn default() -> Self {
+        Self {
+            patch_shadow: false,
+            hill_blob: false,
+            hill_blob_bearing_deg: 0.0,
+            arm_in_view: ArmInView::Never,
+            arm_wind_threshold_mps: 6.0,
+            arm_edge: ImageEdge::Top,
+            chute_offset_m: 0.0,
+            chute_offset_bearing_deg: 70.0,
         }
     }
 }
@@ -523,6 +644,35 @@ impl Scenario {
         for (i, f) in self.faults.iter().enumerate() {
             v.fault(i, f);
         }
+        v.camera(&self.camera);
+        let l = &self.lighting;
+        v.range(
+            "lighting.sun_elevation_deg",
+            l.sun_elevation_deg,
+            -10.0,
+            90.0,
+        );
+        v.range("lighting.sun_azimuth_deg", l.sun_azimuth_deg, 0.0, 360.0);
+        let o = &self.camera_options;
+        v.range(
+            "camera_options.hill_blob_bearing_deg",
+            o.hill_blob_bearing_deg,
+            0.0,
+            360.0,
+        );
+        v.range(
+            "camera_options.arm_wind_threshold_mps",
+            o.arm_wind_threshold_mps,
+            0.0,
+            40.0,
+        );
+        v.range("camera_options.chute_offset_m", o.chute_offset_m, 0.0, 5.0);
+        v.range(
+            "camera_options.chute_offset_bearing_deg",
+            o.chute_offset_bearing_deg,
+            0.0,
+            360.0,
+        );
         match v.error {
             Some(e) => Err(e),
             None => Ok(()),
@@ -589,6 +739,30 @@ impl Validator<'_> {
         // UTM (the internal frame) covers -80..84 degrees of latitude.
         self.range(lat_field, lat, -80.0, 84.0);
         self.range(lon_field, lon, -180.0, 180.0);
+    }
+
+    fn camera(&mut self, c: &CameraParams) {
+        for (field, value) in [("camera.width", c.width), ("camera.height", c.height)] {
+            if !(16..=4096).contains(&value) {
+                self.fail(field, format!("{value} is out of range 16..=4096"));
+            }
+        }
+        self.range("camera.hfov_deg", c.hfov_deg, 10.0, 170.0);
+        self.range("camera.fps", c.fps, 0.1, 60.0);
+        self.range("camera.mount_height_m", c.mount_height_m, 0.05, 5.0);
+        self.range("camera.tilt_deg", c.tilt_deg, -45.0, 60.0);
+        self.range("camera.noise_sigma", c.noise_sigma, 0.0, 64.0);
+        self.range("camera.exposure", c.exposure, 0.01, 100.0);
+        let [x0, y0, x1, y1] = c.patch_rect;
+        if x0 >= x1 || y0 >= y1 || x1 > c.width || y1 > c.height {
+            self.fail(
+                "camera.patch_rect",
+                format!(
+                    "[{x0}, {y0}, {x1}, {y1}] is not a non-empty rectangle inside the {}x{} frame",
+                    c.width, c.height
+                ),
+            );
+        }
     }
 
     fn fault(&mut self, i: usize, f: &Fault) {
@@ -715,6 +889,79 @@ release_lon = -119.98
         assert!(!s.faults[0].active_at(4.9));
         assert!(s.faults[0].active_at(5.0));
         assert!(!s.faults[0].active_at(15.0));
+    }
+
+    #[test]
+    fn camera_sections_default_and_are_checked() {
+        let s = Scenario::from_toml(MINIMAL, "x.toml").expect("valid");
+        assert_eq!(s.camera, CameraParams::default());
+        assert_eq!(s.lighting, LightingParams::default());
+        assert_eq!(s.camera_options.arm_in_view, ArmInView::Never);
+        let ok = format!(
+            "{MINIMAL}[camera]\nwidth = 320\nheight = 240\npatch_rect = [280, 200, 310, 230]\n\
+             [lighting]\nsun_elevation_deg = 10\nsun_azimuth_deg = 270\n\
+             [camera_options]\narm_in_view = \"wind\"\npatch_shadow = true\n"
+        );
+        let s = Scenario::from_toml(&ok, "x.toml").expect("valid camera");
+        assert_eq!(s.camera.width, 320);
+        assert_eq!(s.camera_options.arm_in_view, ArmInView::Wind);
+        for (section, line, field) in [
+            ("camera", "width = 8", "camera.width"),
+            ("camera", "height = 5000", "camera.height"),
+            ("camera", "hfov_deg = 175", "camera.hfov_deg"),
+            ("camera", "hfov_deg = 5", "camera.hfov_deg"),
+            ("camera", "fps = 0", "camera.fps"),
+            ("camera", "fps = 120", "camera.fps"),
+            ("camera", "mount_height_m = 0.01", "camera.mount_height_m"),
+            ("camera", "tilt_deg = 70", "camera.tilt_deg"),
+            (
+                "camera",
+                "patch_rect = [600, 400, 660, 460]",
+                "camera.patch_rect",
+            ),
+            (
+                "camera",
+                "patch_rect = [600, 400, 600, 460]",
+                "camera.patch_rect",
+            ),
+            (
+                "lighting",
+                "sun_elevation_deg = 95",
+                "lighting.sun_elevation_deg",
+            ),
+            (
+                "lighting",
+                "sun_elevation_deg = -20",
+                "lighting.sun_elevation_deg",
+            ),
+            (
+                "lighting",
+                "sun_azimuth_deg = 400",
+                "lighting.sun_azimuth_deg",
+            ),
+            (
+                "camera_options",
+                "arm_wind_threshold_mps = -1",
+                "camera_options.arm_wind_threshold_mps",
+            ),
+        ] {
+            let text = format!("{MINIMAL}[{section}]\n{line}\n");
+            let e = Scenario::from_toml(&text, "x.toml").expect_err(line);
+            assert_eq!(e.field(), Some(field), "{line}: {e}");
+            assert!(e.to_string().starts_with("x.toml: "), "{e}");
+        }
+        // A smaller frame needs the patch moved inside it.
+        let small = format!("{MINIMAL}[camera]\nwidth = 320\nheight = 240\n");
+        let e = Scenario::from_toml(&small, "x.toml").expect_err("patch outside");
+        assert_eq!(e.field(), Some("camera.patch_rect"));
+        for bad in [
+            "[camera]\nfov = 60\n",
+            "[lighting]\nsun_el = 3\n",
+            "[camera_options]\narm_in_view = \"sometimes\"\n",
+        ] {
+            let e = Scenario::from_toml(&format!("{MINIMAL}{bad}"), "x.toml").expect_err(bad);
+            assert!(matches!(e, ScenarioError::Parse { .. }), "{bad}: {e}");
+        }
     }
 
     #[test]
