@@ -140,4 +140,36 @@ mod tests {
         let (cx, _) = truth.parachute_centroid.expect("centroid");
         assert!((cx - 319.5).abs() < 5.0, "{cx}");
     }
+
+    #[test]
+    fn short_game_starts_with_the_parachute_landed_at_the_edge_of_view() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/short_game.toml");
+        let scenario = crate::sim::Scenario::load(&path).expect("short_game.toml loads");
+        let w = SimWorld::new(&scenario, scenario.seed, zone());
+        let truth = w.truth();
+        assert!(truth.cansat_landed);
+        let d = truth.rover.distance(truth.cansat);
+        assert!((d - 20.0).abs() < 0.5, "{d} m");
+        let right = crate::geo::wrap_angle(truth.heading - truth.rover.heading_to(truth.cansat));
+        assert!(
+            (right.to_degrees() - 31.0).abs() < 2.5,
+            "{} deg",
+            right.to_degrees()
+        );
+        let mut cam = SimCamera::new(w.clone(), w.camera_setup());
+        cam.capture(0.0).expect("ok").expect("frame");
+        let seen = cam.last_truth().expect("truth").parachute_area_px;
+        // Turned towards it, the rover sees it in the middle.
+        let mut scene = cam.scene();
+        scene.heading -= right;
+        let (_, t) = crate::sim::render_scene(&scene, 0, 1);
+        let (cx, _) = t.parachute_centroid.expect("facing it");
+        assert!((cx - 319.5).abs() < 4.0, "{cx}");
+        assert!(
+            t.parachute_area_px > seen + 50,
+            "{seen} at the edge, {} facing it",
+            t.parachute_area_px
+        );
+    }
 }
