@@ -68,6 +68,25 @@ fn main() -> std::io::Result<()> {
         );
     }
 
+    // The peer: writing a frame's bytes from a per-pixel hash, the least
+    // any per-pixel renderer does. The ratio is what the load-independent
+    // comparison reads (DESIGN: ratios, not absolute times).
+    let peer_ms = {
+        let n = 200u64;
+        let start = Instant::now();
+        let mut sum = 0u64;
+        for i in 0..n {
+            let mut px = vec![0u8; 640 * 480 * 3];
+            for (k, p) in px.iter_mut().enumerate() {
+                let mut z = (k as u64) ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                z = (z ^ (z >> 31)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                *p = (z >> 56) as u8;
+            }
+            sum += std::hint::black_box(px)[7] as u64;
+        }
+        std::hint::black_box(sum);
+        start.elapsed().as_secs_f64() * 1000.0 / n as f64
+    };
     // Timing: a reused renderer, as the simulated camera uses it.
     for (name, scene) in &cases {
         let mut r = Renderer::new(&scene.camera, 1);
@@ -80,8 +99,10 @@ fn main() -> std::io::Result<()> {
         }
         let ms = start.elapsed().as_secs_f64() * 1000.0 / n as f64;
         println!(
-            "{{\"bench\":\"render_frame\",\"case\":\"{name}\",\"width\":{},\"height\":{},\"ms_per_frame\":{ms:.3},\"check\":{sum}}}",
-            scene.camera.width, scene.camera.height
+            "{{\"bench\":\"render_frame\",\"case\":\"{name}\",\"width\":{},\"height\":{},\"ms_per_frame\":{ms:.3},\"peer_hash_fill_ms\":{peer_ms:.3},\"ratio\":{:.2},\"check\":{sum}}}",
+            scene.camera.width,
+            scene.camera.height,
+            ms / peer_ms
         );
     }
     Ok(())
