@@ -9,11 +9,12 @@ use crate::controller::config::{DeviceEntry, RoverConfig};
 use crate::controller::self_config::{self, Resources, Tasks};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
 use crate::controller::{Controller, EndReason, Mission, Phase};
-use crate::devices::{DeviceKind, Robot};
+use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
-use crate::sim::{Scenario, SimWorld};
+use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::vision::{sample_patch, CameraBlobfinder, VisionError};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -117,16 +118,43 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
             DeviceKind::Sonar => robot.sonar = Some(world.open_sonar()),
             DeviceKind::Arm => robot.arm = Some(world.open_arm()),
             DeviceKind::Basket => robot.basket = Some(world.open_basket()),
-            DeviceKind::Blobfinder => {
-                problems
-                    .push("blobfinder: the simulated camera is not part of this build yet".into());
-            }
+            DeviceKind::Blobfinder => match sim_blobfinder(world, config) {
+                Ok(b) => robot.blobfinder = Some(b),
+                Err(e) => problems.push(format!("blobfinder: {e}")),
+            },
         }
     }
     for p in &problems {
         tracing::warn!(target: "robot", problem = %p, "device not opened");
     }
     (robot, problems)
+}
+
+/// The simulated camera behind the vision pipeline. Without a reference
+/// calibration in the config, the team's pre-run calibration is simulated:
+/// the patch is sampled from a frame rendered in the scenario's light
+/// without its mishaps (no shadow, no arm, no distractor).
+fn sim_blobfinder(
+    world: &SimWorld,
+    config: &RoverConfig,
+) -> Result<Box<dyn Blobfinder>, VisionError> {
+    let mut vision = config.vision.clone();
+    if vision.reference.is_none() {
+        let setup = world.camera_setup();
+        let scene = SceneSetup {
+            camera: setup.camera,
+            lighting: setup.lighting,
+            ..SceneSetup::default()
+        };
+        let (frame, _) = render_scene(&scene, 0, setup.seed);
+        let reference = sample_patch(&frame, &vision);
+        tracing::info!(target: "vision", mean_r = reference.mean_r, mean_g = reference.mean_g, "calibrated the sample patch before the run");
+        vision.reference = Some(reference);
+    }
+    Ok(Box::new(CameraBlobfinder::new(
+        world.open_camera(),
+        vision,
+    )?))
 }
 
 /// Everything a control loop needs, built from scenario + config.

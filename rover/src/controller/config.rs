@@ -12,6 +12,7 @@ use crate::behaviors::sonar_wander::SonarWanderConfig;
 use crate::behaviors::waypoint_attract::WaypointAttractConfig;
 use crate::behaviors::waypoint_tracker::WaypointTrackerConfig;
 use crate::devices::DeviceKind;
+use crate::vision::VisionConfig;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -53,6 +54,9 @@ pub struct RoverConfig {
     pub camera_attract: CameraAttractConfig,
     #[serde(default)]
     pub arm_pickup: ArmPickupConfig,
+    /// The blobfinder's colour-blob detection (a camera-based one).
+    #[serde(default)]
+    pub vision: VisionConfig,
     /// Weights of the primitive behaviours in each abstract behaviour.
     pub weights: Weights,
 }
@@ -404,6 +408,7 @@ impl RoverConfig {
                 ));
             }
         }
+        self.vision.validate().map_err(|e| format!("vision.{e}"))?;
         if self.astar_search_map.budget_nodes == 0 {
             return Err("astar_search_map.budget_nodes: must be at least 1".into());
         }

@@ -328,7 +328,7 @@ impl Default for CameraParams {
             hfov_deg: 60.0,
             fps: 10.0,
             mount_height_m: 0.9,
-            tilt_deg: 8.0,
+            tilt_deg: 15.0,
             noise_sigma: 3.0,
             exposure: 1.0,
             patch_rect: [560, 400, 620, 460],
