@@ -4,4 +4,6 @@
 mod configs;
 mod degradation;
 mod long_game;
+mod short_game;
 mod support;
+mod vision_rendered;

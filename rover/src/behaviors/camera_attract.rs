@@ -330,7 +330,7 @@ mod tests {
     fn reached_only_after_the_threshold_is_exceeded() {
         let cfg = CameraAttractConfig::default();
         let mut c = CameraAttract::new(cfg.clone());
-        let big = blob(320.0, 420.0, 20_000);
+        let big = blob(320.0, 445.0, 20_000);
         for i in 0..cfg.blob_reached_thld {
             c.update(&frame(f64::from(i) * 0.1, vec![big]));
             assert_eq!(c.state(), TrackingState::Active, "frame {i}");

@@ -199,7 +199,7 @@ mod tests {
     fn horizon_follows_tilt_and_field_of_view() {
         let c = CameraParams::default();
         let g = CameraGeometry::new(&c);
-        let expect = 239.5 - 320.0 / 30f64.to_radians().tan() * 8f64.to_radians().tan();
+        let expect = 239.5 - 320.0 / 30f64.to_radians().tan() * c.tilt_deg.to_radians().tan();
         assert!((g.horizon_row() - expect).abs() < 1e-9);
         // Rows above the horizon see no ground, rows below do.
         let h = g.horizon_row();
