@@ -1,4 +1,5 @@
-//! Vision benchmark: our detector on synthetic 640x480 playa frames, and
+//! Vision benchmark: our detector on 640x480 frames from the simulated
+//! camera (morning, noon, late afternoon, a noisy sensor), and
 //! with `--features opencv` OpenCV's usual colour-blob pipeline on the same
 //! frames in the same run (cvtColor to HSV, inRange with a box derived from
 //! the patch's HSV statistics, morphologyEx open 3x3,
@@ -8,12 +9,9 @@
 //! minima) over repetitions, per frame.
 //!
 //! `cargo run --release -p rover --example bench_vision [--features opencv]`
-//!
-//! The frames are drawn here until the simulated camera renderer lands.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rover::devices::{Blob, Frame};
+use rover::sim::{render_scene, LightingParams, SceneSetup};
 use rover::vision::{sample_patch, Detector, VisionConfig};
 use std::time::Instant;
 
@@ -21,49 +19,27 @@ const W: u32 = 640;
 const H: u32 = 480;
 const REPS: usize = 200;
 
-const GROUND: [f64; 3] = [200.0, 185.0, 160.0];
-const SKY: [f64; 3] = [160.0, 190.0, 225.0];
-const HILLS: [f64; 3] = [140.0, 120.0, 100.0];
-const ORANGE: [f64; 3] = [230.0, 110.0, 40.0];
-
-/// One synthetic lighting condition.
+/// One frame set: the simulated camera's view of the parachute ~6 m ahead
+/// in one light.
 struct Light {
     name: &'static str,
-    gains: [f64; 3],
-    noise: f64,
-    seed: u64,
+    sun_elevation_deg: f64,
+    sun_azimuth_deg: f64,
+    noise_sigma: f64,
 }
 
-/// Playa, hills and sky; an orange ellipse (the parachute, shaded across
-/// its width like folded fabric); the fabric patch in the lower right.
-fn render(light: &Light) -> Frame {
-    let mut rng = ChaCha8Rng::seed_from_u64(light.seed);
-    let normal = rand_distr::Normal::new(0.0, light.noise.max(1e-9)).expect("noise sigma");
-    let (cx, cy, rx, ry) = (300.0, 320.0, 50.0, 30.0);
-    let mut px = Vec::with_capacity((W * H * 3) as usize);
-    for y in 0..H {
-        for x in 0..W {
-            let (fx, fy) = (f64::from(x), f64::from(y));
-            let in_patch = (560..620).contains(&x) && (400..460).contains(&y);
-            let (dx, dy) = ((fx - cx) / rx, (fy - cy) / ry);
-            let (base, shade) = if in_patch {
-                (ORANGE, 1.0)
-            } else if dx * dx + dy * dy <= 1.0 {
-                (ORANGE, 0.85 + 0.15 * (dx + 1.0))
-            } else if y < 120 {
-                (SKY, 1.0)
-            } else if y < 150 {
-                (HILLS, 1.0)
-            } else {
-                (GROUND, 1.0)
-            };
-            for (b, g) in base.iter().zip(light.gains) {
-                let v = b * shade * g + rng.sample(normal);
-                px.push(v.round().clamp(0.0, 255.0) as u8);
-            }
-        }
+impl Light {
+    fn scene(&self, distance: f64, right_deg: f64) -> SceneSetup {
+        let mut s = SceneSetup {
+            lighting: LightingParams {
+                sun_elevation_deg: self.sun_elevation_deg,
+                sun_azimuth_deg: self.sun_azimuth_deg,
+            },
+            ..SceneSetup::default()
+        };
+        s.camera.noise_sigma = self.noise_sigma;
+        s.with_cansat_at(distance, right_deg.to_radians())
     }
-    Frame::from_rgb(W, H, px, light.seed).expect("frame size")
 }
 
 fn median_min(mut t: Vec<f64>) -> (f64, f64) {
@@ -86,38 +62,45 @@ fn same_blobs(a: &[Blob], b: &[Blob]) -> bool {
 fn main() {
     let sets = [
         Light {
+            name: "morning",
+            sun_elevation_deg: 12.0,
+            sun_azimuth_deg: 80.0,
+            noise_sigma: 3.0,
+        },
+        Light {
             name: "noon",
-            gains: [1.0, 1.0, 1.0],
-            noise: 3.0,
-            seed: 1,
+            sun_elevation_deg: 72.0,
+            sun_azimuth_deg: 180.0,
+            noise_sigma: 3.0,
         },
         Light {
             name: "late_afternoon",
-            gains: [0.75, 0.55, 0.38],
-            noise: 3.0,
-            seed: 2,
+            sun_elevation_deg: 12.0,
+            sun_azimuth_deg: 280.0,
+            noise_sigma: 3.0,
         },
         Light {
             name: "noisy",
-            gains: [0.9, 0.9, 0.9],
-            noise: 10.0,
-            seed: 3,
+            sun_elevation_deg: 40.0,
+            sun_azimuth_deg: 140.0,
+            noise_sigma: 10.0,
         },
     ];
-    let mut config = VisionConfig::default();
-    config.reference = Some(sample_patch(&render(&sets[0]), &config));
-    #[cfg(feature = "opencv")]
-    let mut peer = opencv_peer::Peer::new(&config).expect("opencv setup");
-
     for light in &sets {
-        // A few frames per set with different noise, cycled through.
-        let frames: Vec<Frame> = (0..4)
-            .map(|i| {
-                render(&Light {
-                    seed: light.seed * 100 + i,
-                    ..*light
-                })
-            })
+        // Calibrated in this light, as the team does before a run.
+        let mut config = VisionConfig {
+            ignore_above_row: Some(95),
+            ..VisionConfig::default()
+        };
+        let (clean, _) = render_scene(&light.scene(6.0, 0.0), 0, 1);
+        config.reference = Some(sample_patch(&clean, &config));
+        #[cfg(feature = "opencv")]
+        let mut peer = opencv_peer::Peer::new(&config).expect("opencv setup");
+        // A few frames per set: the parachute at different places, new noise each.
+        let frames: Vec<Frame> = [(5.0, -8.0), (6.0, 0.0), (7.0, 6.0), (8.0, 12.0)]
+            .iter()
+            .enumerate()
+            .map(|(i, &(d, right))| render_scene(&light.scene(d, right), i as u64 + 1, 1).0)
             .collect();
         let mut det = Detector::new(config.clone()).expect("config");
         let ours = det.detect(&frames[0]).expect("detect");

@@ -27,8 +27,28 @@ impl Thresholds {
     pub fn from_stats(stats: &PatchStats, config: &VisionConfig) -> Self {
         let half =
             |m: &super::config::ChannelMargin, std: f64| (m.sigmas * std).max(m.min_half_width);
-        let hr = half(&config.margin_r, stats.std_r);
-        let hg = half(&config.margin_g, stats.std_g);
+        let mut hr = half(&config.margin_r, stats.std_r);
+        let mut hg = half(&config.margin_g, stats.std_g);
+        // A dim, noisy patch has a wide spread; a box that wide can swallow
+        // the playa itself. The ground's colour is known (the scene median
+        // beside the patch): if the box holds it, narrow the channel that
+        // separates them best so the ground falls outside.
+        let [sr, sg, sb] = stats.scene_rgb;
+        let sum = sr + sg + sb;
+        if sum > 0.0 {
+            let (dr, dg) = (
+                (stats.mean_r - sr / sum).abs(),
+                (stats.mean_g - sg / sum).abs(),
+            );
+            // (A ground of the patch's own colour cannot be excluded.)
+            if dr <= hr && dg <= hg && dr.max(dg) > 0.05 {
+                if dr >= dg {
+                    hr = 0.6 * dr;
+                } else {
+                    hg = 0.6 * dg;
+                }
+            }
+        }
         let ratio = config.max_brightness_ratio;
         let lo = (stats.mean_sum / ratio).floor().clamp(0.0, 765.0) as u16;
         let hi = (stats.mean_sum * ratio).ceil().clamp(0.0, 765.0) as u16;
@@ -96,6 +116,17 @@ mod tests {
         assert!(t.contains([115, 55, 20])); // half as bright: same chromaticity
         assert!(!t.contains([200, 185, 160])); // playa
         assert!(!t.contains([23, 11, 4])); // too dark to trust
+    }
+
+    #[test]
+    fn the_box_never_swallows_the_ground_beside_the_patch() {
+        let cfg = VisionConfig::default();
+        let mut s = sample(&Frame::filled(640, 480, [230, 110, 40], 0), &cfg);
+        s.std_r = 0.08; // a dim, noisy patch: 3 sigma reaches the playa
+        s.scene_rgb = [164.0, 156.0, 141.0];
+        let t = Thresholds::from_stats(&s, &cfg);
+        assert!(!t.contains([164, 156, 141]), "{t:?}");
+        assert!(t.contains([230, 110, 40]));
     }
 
     #[test]
