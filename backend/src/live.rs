@@ -33,7 +33,11 @@ pub struct RunInfo {
 #[derive(Debug, Clone)]
 pub struct Live {
     pub telemetry: watch::Receiver<Arc<Telemetry>>,
+    /// Every run-log record (viewers subscribe only when they want logs, so
+    /// a record wakes no one who does not).
     pub logs: broadcast::Sender<Arc<Value>>,
+    /// The few records every viewer hears about (see `is_event`).
+    pub events: broadcast::Sender<Arc<Value>>,
     pub run: watch::Receiver<RunInfo>,
     commands: mpsc::Sender<MissionCommand>,
 }
@@ -48,23 +52,24 @@ impl Live {
     pub fn idle() -> (Self, LiveEnds) {
         let (telemetry_tx, telemetry) = watch::channel(Arc::new(initial_telemetry()));
         let (logs, _) = broadcast::channel(LOG_BUFFER);
+        let (events, _) = broadcast::channel(LOG_BUFFER);
         let (run_tx, run) = watch::channel(RunInfo::default());
         let (commands, commands_rx) = mpsc::channel();
         let live = Self {
             telemetry,
             logs: logs.clone(),
+            events: events.clone(),
             run,
             commands,
         };
-        (
-            live,
-            LiveEnds {
-                telemetry: telemetry_tx,
-                logs,
-                run: run_tx,
-                commands: commands_rx,
-            },
-        )
+        let ends = LiveEnds {
+            telemetry: telemetry_tx,
+            logs,
+            events,
+            run: run_tx,
+            commands: commands_rx,
+        };
+        (live, ends)
     }
 }
 
@@ -80,6 +85,7 @@ fn initial_telemetry() -> Telemetry {
 pub struct LiveEnds {
     pub telemetry: watch::Sender<Arc<Telemetry>>,
     pub logs: broadcast::Sender<Arc<Value>>,
+    pub events: broadcast::Sender<Arc<Value>>,
     pub run: watch::Sender<RunInfo>,
     pub commands: mpsc::Receiver<MissionCommand>,
 }
@@ -105,10 +111,21 @@ impl MissionHooks for LiveEnds {
     }
 
     fn log_tap(&self) -> Option<LogTap> {
-        let logs = self.logs.clone();
-        // `send` on a broadcast never blocks; with no receivers it just fails.
+        let (logs, events) = (self.logs.clone(), self.events.clone());
+        // `send` on a broadcast never blocks; with no receivers it just
+        // fails, and then the record is not even copied.
         Some(Arc::new(move |record: &Value| {
-            let _ = logs.send(Arc::new(record.clone()));
+            let event = is_event(record);
+            if logs.receiver_count() == 0 && !(event && events.receiver_count() > 0) {
+                return;
+            }
+            let record = Arc::new(record.clone());
+            if event {
+                let _ = events.send(record.clone());
+            }
+            if logs.receiver_count() > 0 {
+                let _ = logs.send(record);
+            }
         }))
     }
 
@@ -123,6 +140,69 @@ impl MissionHooks for LiveEnds {
     }
 }
 
+/// Records every viewer should hear about, subscribed or not: warnings,
+/// errors and the mission's turning points.
+pub fn is_event(record: &Value) -> bool {
+    let msg = record["msg"].as_str().unwrap_or("");
+    let level = record["level"].as_str().unwrap_or("");
+    matches!(level, "warn" | "error")
+        || matches!(
+            msg,
+            "abstract behaviour change"
+                | "mission ends"
+                | "E-STOP latched"
+                | "E-STOP cleared"
+                | "cansat_acquired"
+                | "run starts"
+                | "run ends"
+        )
+}
+
+/// Serialises each new snapshot once, for every viewer to share: a
+/// hundred viewers cost one `to_string` per tick, not a hundred.
+pub fn spawn_telemetry_json(live: &Live) -> watch::Receiver<Arc<str>> {
+    let mut rx = live.telemetry.clone();
+    let first: Arc<str> = serde_json::to_string(&**rx.borrow_and_update())
+        .unwrap_or_default()
+        .into();
+    let (tx, out) = watch::channel(first);
+    tokio::spawn(async move {
+        while rx.changed().await.is_ok() {
+            let t = rx.borrow_and_update().clone();
+            let json: Arc<str> = match serde_json::to_string(&*t) {
+                Ok(s) => s.into(),
+                Err(_) => continue,
+            };
+            if tx.send(json).is_err() {
+                break;
+            }
+        }
+    });
+    out
+}
+
+/// The control loop outranks the server: a real-time (FIFO) thread where
+/// the system allows it (root, or CAP_SYS_NICE, as on the rover), else the
+/// highest normal priority it may take. Serving a hundred browsers must
+/// never preempt a tick.
+fn raise_priority() {
+    use thread_priority::{
+        set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
+        ThreadPriority, ThreadSchedulePolicy,
+    };
+    let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
+    let realtime =
+        ThreadPriority::from_posix(thread_priority::ScheduleParams { sched_priority: 10 });
+    match set_thread_priority_and_policy(thread_native_id(), realtime, fifo) {
+        Ok(()) => eprintln!("comeback: control loop runs at real-time priority"),
+        Err(_) => {
+            if thread_priority::set_current_thread_priority(ThreadPriority::Max).is_err() {
+                eprintln!("comeback: could not raise the control loop's priority; it runs at normal priority");
+            }
+        }
+    }
+}
+
 /// Starts a simulated mission on its own thread.
 pub fn spawn_sim(
     scenario: Scenario,
@@ -133,6 +213,9 @@ pub fn spawn_sim(
     let handle = std::thread::Builder::new()
         .name("control-loop".into())
         .spawn(move || {
+            if opts.pace.is_some() {
+                raise_priority();
+            }
             if let Err(e) = mission::run_sim_with(&scenario, &config, &opts, &mut ends) {
                 let msg = e.to_string();
                 eprintln!("comeback: mission failed to start: {msg}");

@@ -61,13 +61,13 @@ async fn serve(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
         Ok(v) => v,
         Err(e) => return Exit::BadInput(format!("cannot start the control loop: {e}")),
     };
-    let state = AppState {
-        token: token.clone().into(),
-        live: live.clone(),
-        runs_dir: args.runs_dir.clone(),
-        maps_dir: args.maps_dir.clone(),
-        web_dir: args.web_dir.clone(),
-    };
+    let state = AppState::new(
+        &token,
+        live.clone(),
+        args.runs_dir.clone(),
+        args.maps_dir.clone(),
+        args.web_dir.clone(),
+    );
     println!("console: http://{addr}/?token={token}");
     let _ = std::io::stdout().flush();
     eprintln!("comeback: simulating at {speed}x real time; Ctrl-C stops the server");

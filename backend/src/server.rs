@@ -24,10 +24,33 @@ pub const MAX_BODY: usize = 1 << 20;
 pub struct AppState {
     pub token: Arc<str>,
     pub live: Live,
+    /// The latest telemetry as JSON, serialised once for all viewers.
+    pub telemetry_json: tokio::sync::watch::Receiver<Arc<str>>,
     pub runs_dir: PathBuf,
     pub maps_dir: PathBuf,
     /// Serve the console from this folder instead of the embedded copy.
     pub web_dir: Option<PathBuf>,
+}
+
+impl AppState {
+    /// Must be called inside a tokio runtime (it starts the serialiser).
+    pub fn new(
+        token: &str,
+        live: Live,
+        runs_dir: PathBuf,
+        maps_dir: PathBuf,
+        web_dir: Option<PathBuf>,
+    ) -> Self {
+        let telemetry_json = crate::live::spawn_telemetry_json(&live);
+        Self {
+            token: token.into(),
+            live,
+            telemetry_json,
+            runs_dir,
+            maps_dir,
+            web_dir,
+        }
+    }
 }
 
 pub fn app(state: AppState) -> Router {

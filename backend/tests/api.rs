@@ -29,13 +29,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn state(live: Live, runs_dir: PathBuf) -> AppState {
-    AppState {
-        token: TOKEN.into(),
-        live,
-        runs_dir,
-        maps_dir: repo("maps"),
-        web_dir: None,
-    }
+    AppState::new(TOKEN, live, runs_dir, repo("maps"), None)
 }
 
 async fn call(router: &Router, req: Request<Body>) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {

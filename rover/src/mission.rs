@@ -366,6 +366,7 @@ fn run_loop(
     let dt = 1.0 / config.controller.tick_hz;
     let mut ticks: u64 = 0;
     let mut overruns: u64 = 0;
+    let mut last_tick_ms = 0.0;
     let mut next_progress = opts.progress_every_s.unwrap_or(f64::INFINITY);
     let mut state = if opts.wait_for_start {
         LoopState::WaitingForStart
@@ -422,7 +423,11 @@ fn run_loop(
                 (LoopState::Running, _) => t.mission_state,
             };
             t.tick_overruns = overruns;
+            t.last_tick_ms = last_tick_ms;
             t.sim = Some(sim_telemetry(&s));
+            t.published_unix_ms = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64() * 1e3);
             hooks.publish(t);
         }
         if now >= next_progress {
@@ -437,6 +442,7 @@ fn run_loop(
                 t.distances.to_flag_m.map(|d| d.round())
             );
         }
+        last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
         if let Some(pace) = opts.pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {
                 overruns += 1;

@@ -16,9 +16,12 @@ use axum::response::Response;
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use serde_json::{json, Value};
+use std::sync::Arc;
 use std::time::Duration;
+use tokio::sync::broadcast;
 use tokio::sync::broadcast::error::RecvError;
 
+/// At most 20 snapshots a second per viewer.
 const TELEMETRY_EVERY: Duration = Duration::from_millis(50);
 
 pub async fn ws(ws: WebSocketUpgrade, State(state): State<AppState>) -> Response {
@@ -63,81 +66,79 @@ impl LogFilter {
     }
 }
 
-/// Records every viewer should hear about, subscribed or not.
-fn is_event(record: &Value) -> bool {
-    let msg = record["msg"].as_str().unwrap_or("");
-    let level = record["level"].as_str().unwrap_or("");
-    matches!(level, "warn" | "error")
-        || matches!(
-            msg,
-            "abstract behaviour change"
-                | "mission ends"
-                | "E-STOP latched"
-                | "E-STOP cleared"
-                | "cansat_acquired"
-                | "run starts"
-                | "run ends"
-        )
-}
-
 async fn client(socket: WebSocket, state: AppState) {
     let (mut tx, mut rx) = socket.split();
-    let mut telemetry = state.live.telemetry.clone();
+    let mut telemetry = state.telemetry_json.clone();
     telemetry.mark_changed();
-    let mut logs = state.live.logs.subscribe();
-    let mut filter: Option<LogFilter> = None;
-    let mut ticker = tokio::time::interval(TELEMETRY_EVERY);
-    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut events = state.live.events.subscribe();
+    // Subscribed to the log only once asked, so records wake no one else.
+    let mut logs: Option<(broadcast::Receiver<Arc<Value>>, LogFilter)> = None;
+    let mut last_sent = tokio::time::Instant::now() - TELEMETRY_EVERY;
     loop {
-        let outgoing = tokio::select! {
-            _ = ticker.tick() => {
-                if !telemetry.has_changed().unwrap_or(false) {
+        let outgoing: Vec<String> = tokio::select! {
+            changed = telemetry.changed() => {
+                if changed.is_err() {
+                    break;
+                }
+                // At most one snapshot per TELEMETRY_EVERY; the newest wins.
+                tokio::time::sleep_until(last_sent + TELEMETRY_EVERY).await;
+                last_sent = tokio::time::Instant::now();
+                let json = telemetry.borrow_and_update().clone();
+                vec![format!("{{\"type\":\"telemetry\",\"data\":{json}}}")]
+            }
+            event = events.recv() => match event {
+                Ok(record) => vec![json!({ "type": "event", "data": &*record }).to_string()],
+                Err(RecvError::Lagged(skipped)) => vec![lagged(skipped)],
+                Err(RecvError::Closed) => {
+                    events = state.live.events.subscribe();
                     continue;
                 }
-                let t = telemetry.borrow_and_update().clone();
-                match serde_json::to_value(&*t) {
-                    Ok(data) => vec![json!({ "type": "telemetry", "data": data })],
-                    Err(_) => continue,
-                }
-            }
-            record = logs.recv() => match record {
+            },
+            record = next_log(&mut logs) => match record {
                 Ok(record) => {
-                    let mut out = Vec::new();
-                    if filter.as_ref().is_some_and(|f| f.accepts(&record)) {
-                        out.push(json!({ "type": "log", "data": &*record }));
+                    if logs.as_ref().is_some_and(|(_, f)| f.accepts(&record)) {
+                        vec![json!({ "type": "log", "data": &*record }).to_string()]
+                    } else {
+                        continue;
                     }
-                    if is_event(&record) {
-                        out.push(json!({ "type": "event", "data": &*record }));
-                    }
-                    out
                 }
-                Err(RecvError::Lagged(skipped)) => vec![json!({ "type": "event", "data": { "msg": "log records skipped: this viewer fell behind", "skipped": skipped } })],
+                Err(RecvError::Lagged(skipped)) => vec![lagged(skipped)],
                 Err(RecvError::Closed) => {
-                    logs = state.live.logs.subscribe();
+                    logs = None;
                     continue;
                 }
             },
             incoming = rx.next() => match incoming {
                 Some(Ok(Message::Text(text))) => match serde_json::from_str::<ClientMessage>(&text) {
-                    Ok(ClientMessage::Subscribe { logs }) => {
-                        filter = Some(logs);
-                        vec![json!({ "type": "event", "data": { "msg": "subscribed" } })]
+                    Ok(ClientMessage::Subscribe { logs: filter }) => {
+                        logs = Some((state.live.logs.subscribe(), filter));
+                        vec![json!({ "type": "event", "data": { "msg": "subscribed" } }).to_string()]
                     }
-                    Err(e) => vec![json!({ "type": "event", "data": { "msg": "message not understood", "error": e.to_string() } })],
+                    Err(e) => vec![json!({ "type": "event", "data": { "msg": "message not understood", "error": e.to_string() } }).to_string()],
                 },
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(_)) => continue,
             },
         };
         for message in outgoing {
-            if tx
-                .send(Message::Text(message.to_string().into()))
-                .await
-                .is_err()
-            {
+            if tx.send(Message::Text(message.into())).await.is_err() {
                 return;
             }
         }
+    }
+}
+
+fn lagged(skipped: u64) -> String {
+    json!({ "type": "event", "data": { "msg": "log records skipped: this viewer fell behind", "skipped": skipped } }).to_string()
+}
+
+/// The next log record, or never when not subscribed.
+async fn next_log(
+    logs: &mut Option<(broadcast::Receiver<Arc<Value>>, LogFilter)>,
+) -> Result<Arc<Value>, RecvError> {
+    match logs {
+        Some((rx, _)) => rx.recv().await,
+        None => std::future::pending().await,
     }
 }
 

@@ -729,6 +729,8 @@ impl Controller {
             },
             estop: self.estop,
             tick_overruns: 0,
+            last_tick_ms: 0.0,
+            published_unix_ms: 0.0,
             sim: None,
             flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {

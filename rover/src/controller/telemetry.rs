@@ -29,6 +29,10 @@ pub struct Telemetry {
     pub flag: Option<[f64; 2]>,
     /// Ticks that took longer than their period since the run started.
     pub tick_overruns: u64,
+    /// Wall time the previous tick took to compute, ms.
+    pub last_tick_ms: f64,
+    /// Wall clock when this snapshot was published, ms since the Unix epoch.
+    pub published_unix_ms: f64,
     /// The simulator's truth (absent on a real rover).
     pub sim: Option<SimTelemetry>,
 }
