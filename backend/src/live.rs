@@ -174,9 +174,12 @@ pub fn spawn_telemetry_json(live: &Live) -> watch::Receiver<Arc<str>> {
                 Err(_) => continue,
             };
             if tx.send(json).is_err() {
-                break;
+                return;
             }
         }
+        // The mission ended: keep the last snapshot on offer, so viewers
+        // (and ones who connect later) still see how it ended.
+        tx.closed().await;
     });
     out
 }

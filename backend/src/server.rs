@@ -103,7 +103,10 @@ async fn index(
             }
             return r;
         }
-        return ApiError::unauthorized().into_response();
+        // A wrong token gets the page, which asks for the right one.
+        let mut page = serve_web(&state, "index.html").await;
+        *page.status_mut() = StatusCode::UNAUTHORIZED;
+        return page;
     }
     serve_web(&state, "index.html").await
 }

@@ -238,6 +238,8 @@ pub enum MissionCommand {
     Abort,
     Estop,
     EstopClear,
+    /// The operator's words, for the run log.
+    Note(String),
 }
 
 /// The loop's window onto whoever watches it (the HTTP server). The
@@ -395,6 +397,7 @@ fn run_loop(
                 MissionCommand::Abort => aborted = true,
                 MissionCommand::Estop => s.controller.set_estop(true),
                 MissionCommand::EstopClear => s.controller.set_estop(false),
+                MissionCommand::Note(note) => tracing::info!(target: "mission", note = %note, "operator note"),
                 other => {
                     tracing::info!(target: "mission", command = ?other, "command does not apply now")
                 }

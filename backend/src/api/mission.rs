@@ -1,34 +1,79 @@
 //! Mission control: `POST /api/mission/{start,pause,resume,abort}`,
 //! `POST /api/estop` (latched) and `POST /api/estop/clear`. Commands go to
 //! the control loop's channel; the reply says it was queued, and telemetry
-//! shows when the loop acted on it (within one tick).
+//! shows when the loop acted on it (within one tick). Every command takes
+//! an optional body `{"note": "..."}`: the operator's reason, written into
+//! the run log just before the command.
 
 use super::error::ApiError;
 use crate::server::AppState;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::Json;
 use rover::mission::MissionCommand;
+use serde::Deserialize;
 use serde_json::{json, Value};
 
-fn send(
-    state: &AppState,
-    cmd: MissionCommand,
-    name: &str,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CommandBody {
+    note: Option<String>,
+}
+
+const MAX_NOTE: usize = 500;
+
+type Reply = Result<(StatusCode, Json<Value>), ApiError>;
+
+fn parse_note(body: Result<Bytes, BytesRejection>) -> Result<Option<String>, ApiError> {
+    let bytes = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", "the body is larger than 1 MiB")
+        } else {
+            ApiError::bad_request(e.body_text())
+        }
+    })?;
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Ok(None);
+    }
+    let body: CommandBody = serde_json::from_slice(&bytes).map_err(|e| {
+        let message = e.to_string();
+        let field = message.split('`').nth(1).map(String::from);
+        let err = ApiError::bad_request(format!("body: {message}"));
+        match field {
+            Some(f) => err.with_field(f),
+            None => err,
+        }
+    })?;
+    match body.note {
+        Some(n) if n.chars().count() > MAX_NOTE => {
+            Err(ApiError::invalid("note", format!("at most {MAX_NOTE} characters")))
+        }
+        note => Ok(note),
+    }
+}
+
+fn send(state: &AppState, cmd: MissionCommand, name: &str, body: Result<Bytes, BytesRejection>) -> Reply {
+    let note = parse_note(body)?;
+    if state.live.run.borrow().summary.is_some() {
+        return Err(ApiError::conflict("the mission has ended; nothing to command"));
+    }
+    if let Some(note) = note {
+        state.live.command(MissionCommand::Note(format!("{name}: {note}")));
+    }
     if state.live.command(cmd) {
         Ok((StatusCode::ACCEPTED, Json(json!({ "queued": name }))))
     } else {
-        Err(ApiError::conflict(
-            "the mission has ended; nothing to command",
-        ))
+        Err(ApiError::conflict("the mission has ended; nothing to command"))
     }
 }
 
 pub async fn mission(
     State(state): State<AppState>,
     Path(action): Path<String>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+    body: Result<Bytes, BytesRejection>,
+) -> Reply {
     let cmd = match action.as_str() {
         "start" => MissionCommand::Start,
         "pause" => MissionCommand::Pause,
@@ -40,15 +85,13 @@ pub async fn mission(
             )))
         }
     };
-    send(&state, cmd, &action)
+    send(&state, cmd, &action, body)
 }
 
-pub async fn estop(State(state): State<AppState>) -> Result<(StatusCode, Json<Value>), ApiError> {
-    send(&state, MissionCommand::Estop, "estop")
+pub async fn estop(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Reply {
+    send(&state, MissionCommand::Estop, "estop", body)
 }
 
-pub async fn estop_clear(
-    State(state): State<AppState>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
-    send(&state, MissionCommand::EstopClear, "estop_clear")
+pub async fn estop_clear(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Reply {
+    send(&state, MissionCommand::EstopClear, "estop_clear", body)
 }

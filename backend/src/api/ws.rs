@@ -74,11 +74,14 @@ async fn client(socket: WebSocket, state: AppState) {
     // Subscribed to the log only once asked, so records wake no one else.
     let mut logs: Option<(broadcast::Receiver<Arc<Value>>, LogFilter)> = None;
     let mut last_sent = tokio::time::Instant::now() - TELEMETRY_EVERY;
+    let mut telemetry_done = false;
     loop {
         let outgoing: Vec<String> = tokio::select! {
-            changed = telemetry.changed() => {
+            changed = telemetry.changed(), if !telemetry_done => {
                 if changed.is_err() {
-                    break;
+                    // No more snapshots will come; keep serving logs and events.
+                    telemetry_done = true;
+                    continue;
                 }
                 // At most one snapshot per TELEMETRY_EVERY; the newest wins.
                 tokio::time::sleep_until(last_sent + TELEMETRY_EVERY).await;
