@@ -1,0 +1,143 @@
+// main.js: wires the console together. Checks the token (the server's
+// cookie) first: without one, shows how to get in. Then the WebSocket feeds
+// telemetry to the map, the panel, the controls and the plots (rendered once
+// per animation frame with the newest snapshot), logs to the log view and
+// events to the top bar.
+
+import { get, setUnauthorizedHandler } from "./api.js";
+import { Live } from "./live.js";
+import { MissionMap } from "./map.js";
+import { renderPanel } from "./panel.js";
+import { setupControls, renderControls } from "./controls.js";
+import { LogView } from "./log.js";
+import { Plots } from "./plots.js";
+import { setupRuns, refreshRuns } from "./runs.js";
+
+const $ = (id) => document.getElementById(id);
+const ENDED = (s) => s === "completed" || s.startsWith("ended");
+
+function needsToken(detail) {
+  $("needs-token").hidden = false;
+  $("needs-token-detail").textContent = detail ?? "";
+  document.body.classList.add("locked");
+}
+
+function setupTokenForm() {
+  $("token-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    const token = $("token-input").value.trim();
+    if (token) location.href = new URL(`./?token=${encodeURIComponent(token)}`, document.baseURI).href;
+  });
+}
+
+/**
+ * The map file telemetry names. telemetry.map.name is the map's own name
+ * ("White Lake, NV") while /api/maps/{name} takes the file's stem
+ * ("white_lake"), so look through the list for the file whose name and
+ * version match; a plain stem is tried first.
+ */
+async function findMapFile(m) {
+  if (/^[A-Za-z0-9_-]{1,64}$/.test(m.name)) {
+    try {
+      return await get(`maps/${m.name}`);
+    } catch {
+      // Fall through to the search below.
+    }
+  }
+  const { maps } = await get("maps");
+  let fallback = null;
+  for (const entry of maps.filter((e) => e.valid)) {
+    const file = await get(`maps/${encodeURIComponent(entry.name)}`);
+    if (file.name === m.name && file.version === m.version) return file;
+    if (file.name === m.name) fallback = file;
+  }
+  if (fallback) return fallback;
+  throw new Error(`no map file named ${JSON.stringify(m.name)} in /api/maps`);
+}
+
+function showConn(state) {
+  const el = $("conn-state");
+  el.textContent = state;
+  el.dataset.state = state;
+}
+
+async function start() {
+  setupTokenForm();
+  setUnauthorizedHandler((e) => needsToken(e.message));
+  let first;
+  try {
+    first = await get("telemetry");
+  } catch (e) {
+    if (e.status === 401) return;
+    showConn("offline");
+    $("control-status").textContent = e.message;
+    // The server may be starting or the link down: try again shortly.
+    setTimeout(start, 2000);
+    return;
+  }
+
+  const map = new MissionMap($("map"));
+  const plots = new Plots($("plots"));
+  setupControls();
+  setupRuns();
+  let latest = first;
+  let pending = true;
+  let mapKey = null;
+
+  async function loadMap(m) {
+    const key = `${m.name}@${m.version}`;
+    if (key === mapKey) return;
+    mapKey = key;
+    try {
+      map.showMapFile(await findMapFile(m));
+    } catch (e) {
+      mapKey = null;
+      $("control-status").textContent = `map ${m.name}: ${e.message}`;
+    }
+  }
+
+  function render() {
+    pending = false;
+    const t = latest;
+    renderPanel(t);
+    renderControls(t);
+    map.update(t);
+    if (t.map) loadMap(t.map);
+    live.setExpectTraffic(!ENDED(t.mission_state));
+  }
+
+  function schedule() {
+    if (pending) return;
+    pending = true;
+    // rAF pauses in hidden tabs; the timeout keeps a background tab current.
+    const id = setTimeout(render, 250);
+    requestAnimationFrame(() => {
+      clearTimeout(id);
+      if (pending) render();
+    });
+  }
+
+  const live = new Live({
+    onTelemetry: (t) => {
+      latest = t;
+      plots.push(t);
+      schedule();
+    },
+    onLog: (r) => logView.add(r),
+    onEvent: (ev) => {
+      const text = `${ev.component ? `${ev.component}: ` : ""}${ev.msg}`;
+      $("last-event").textContent = text;
+      $("last-event").dataset.level = ev.level ?? "info";
+      if (ev.msg === "run ends" || ev.msg === "run starts" || ev.msg === "mission ends") refreshRuns();
+    },
+    onState: showConn,
+    onAuthCheck: () => get("telemetry").catch(() => {}),
+  });
+  const logView = new LogView(live);
+  plots.push(first);
+  render();
+  live.connect();
+  window.comeback = { map, live, plots, get latest() { return latest; } };
+}
+
+start();

@@ -1,0 +1,207 @@
+// map.js: the mission map. No tile server (the field has no internet): a
+// plain background, graticule and scale bar, the active map file's no-go
+// zones and blocked cells, and the live picture — rover (arrow rotated to
+// its compass bearing) and trail, planned path and current waypoint, beacon
+// estimate and its history, the flag, and in simulation the true CanSat.
+// The rover's position is mirrored on #map as data-rover-lat/-lon for tests.
+
+import { addGraticule } from "./graticule.js";
+import { mapFileLayers } from "./mapfile.js";
+
+const TRAIL_MIN_STEP_M = 1;
+const TRAIL_MAX = 20000;
+const BEACON_HISTORY_MAX = 600;
+/** waypoint_attract passes an intermediate waypoint within this (its default). */
+const WAYPOINT_REACHED_M = 10;
+
+const ARROW_SVG = `<svg viewBox="-12 -12 24 24" width="28" height="28" aria-hidden="true">
+<path d="M0,-11 L8,9 L0,4 L-8,9 Z" fill="#1565c0" stroke="#fff" stroke-width="1.5"/></svg>`;
+
+function divIcon(cls, html, size) {
+  return L.divIcon({ className: cls, html, iconSize: [size, size], iconAnchor: [size / 2, size / 2] });
+}
+
+/** Index of the path vertex being steered for (approximate; see report). */
+function currentWaypoint(map, path, rover) {
+  if (path.length < 2) return path.length - 1;
+  const here = L.latLng(rover);
+  let best = 0;
+  let bestD = Infinity;
+  // Nearest segment, measured in screen-independent metres via projection.
+  const p = map.options.crs.project(here);
+  for (let i = 0; i + 1 < path.length; i += 1) {
+    const a = map.options.crs.project(L.latLng(path[i]));
+    const b = map.options.crs.project(L.latLng(path[i + 1]));
+    const d = L.LineUtil.pointToSegmentDistance(p, a, b);
+    if (d < bestD) {
+      bestD = d;
+      best = i + 1;
+    }
+  }
+  while (best + 1 < path.length && here.distanceTo(path[best]) <= WAYPOINT_REACHED_M) best += 1;
+  return best;
+}
+
+export class MissionMap {
+  constructor(el) {
+    this.el = el;
+    this.map = L.map(el, { zoomControl: true, minZoom: 3, maxZoom: 22, attributionControl: false, preferCanvas: false })
+      .setView([39.7905, -119.973], 15);
+    this.canvas = L.canvas({ padding: 0.5 });
+    L.control.scale({ metric: true, imperial: false, maxWidth: 160 }).addTo(this.map);
+    addGraticule(this.map);
+
+    this.mapLayers = L.layerGroup().addTo(this.map);
+    this.trail = L.polyline([], { color: "#1565c0", weight: 2, opacity: 0.7, interactive: false });
+    this.path = L.polyline([], { color: "#2e7d32", weight: 3, dashArray: "6 6", interactive: false });
+    this.waypoint = L.circleMarker([0, 0], { radius: 7, color: "#2e7d32", weight: 2, fillOpacity: 0.2 })
+      .bindTooltip("current waypoint (estimated from the path)");
+    this.beaconHistory = L.layerGroup();
+    this.beacon = L.circleMarker([0, 0], { radius: 8, color: "#e65100", weight: 3, fillColor: "#ff9800", fillOpacity: 0.6 })
+      .bindTooltip("");
+    this.flag = L.marker([0, 0], { icon: divIcon("flag-icon", '<span data-testid="flag">⚑</span>', 24), keyboard: false })
+      .bindTooltip("flag (end of the home route)");
+    this.cansatTruth = L.marker([0, 0], { icon: divIcon("cansat-truth", '<span id="cansat-truth"></span>', 16), keyboard: false })
+      .bindTooltip("CanSat, true position (simulation)");
+    this.roverTruth = L.circleMarker([0, 0], { radius: 3, color: "#555", weight: 1, fillOpacity: 0.8, interactive: false });
+    this.rover = L.marker([0, 0], {
+      icon: divIcon("rover-icon", `<div id="rover-marker" class="rover-arrow">${ARROW_SVG}</div>`, 28),
+      keyboard: false,
+      zIndexOffset: 1000,
+    }).bindTooltip("rover (estimate)");
+
+    this.overlays = {
+      zones: { label: "no-go zones", layer: L.layerGroup().addTo(this.map), on: true },
+      cells: { label: "blocked cells", layer: L.layerGroup().addTo(this.map), on: true },
+      path: { label: "planned path", layer: L.layerGroup([this.path]).addTo(this.map), on: true },
+      trail: { label: "rover trail", layer: L.layerGroup([this.trail]).addTo(this.map), on: true },
+      beacon: { label: "beacon + history", layer: L.layerGroup([this.beaconHistory]).addTo(this.map), on: true },
+      truth: { label: "true CanSat (sim)", layer: L.layerGroup(), on: false, simOnly: true },
+    };
+    this.addToggles();
+
+    this.lastTrail = null;
+    this.lastBeacon = null;
+    this.flagPos = null;
+    this.haveRover = false;
+    this.fitted = false;
+    this.follow = false;
+    this.loadedMap = null;
+  }
+
+  addToggles() {
+    const self = this;
+    const Toggles = L.Control.extend({
+      onAdd() {
+        const box = L.DomUtil.create("div", "leaflet-bar map-toggles");
+        box.id = "map-toggles";
+        L.DomEvent.disableClickPropagation(box);
+        for (const [key, o] of Object.entries(self.overlays)) {
+          const lab = L.DomUtil.create("label", o.simOnly ? "sim-only" : "", box);
+          lab.innerHTML = `<input type="checkbox" id="toggle-${key}" ${o.on ? "checked" : ""}> ${o.label}`;
+          lab.querySelector("input").addEventListener("change", (ev) => self.setOverlay(key, ev.target.checked));
+          if (o.simOnly) lab.hidden = true;
+        }
+        const f = L.DomUtil.create("label", "", box);
+        f.innerHTML = '<input type="checkbox" id="toggle-follow"> follow rover';
+        f.querySelector("input").addEventListener("change", (ev) => { self.follow = ev.target.checked; });
+        const fit = L.DomUtil.create("button", "", box);
+        fit.id = "map-fit";
+        fit.textContent = "fit map";
+        fit.addEventListener("click", () => self.fit());
+        return box;
+      },
+    });
+    new Toggles({ position: "topright" }).addTo(this.map);
+  }
+
+  setOverlay(key, on) {
+    const o = this.overlays[key];
+    o.on = on;
+    if (on) o.layer.addTo(this.map);
+    else o.layer.remove();
+  }
+
+  fit() {
+    this.map.invalidateSize();
+    if (this.bounds) this.map.fitBounds(this.bounds, { padding: [10, 10] });
+    else if (this.haveRover) this.map.setView(this.rover.getLatLng(), 16);
+  }
+
+  /** Draws a map file (GET /api/maps/{name}). */
+  showMapFile(m) {
+    const layers = mapFileLayers(m, this.canvas);
+    this.overlays.zones.layer.clearLayers().addLayer(layers.zones);
+    this.overlays.cells.layer.clearLayers().addLayer(layers.cells)
+      .addLayer(L.rectangle(layers.bounds, { color: "#8a8170", weight: 1, dashArray: "2 4", fill: false, interactive: false }));
+    this.el.dataset.blockedCells = String(layers.blockedCount);
+    this.el.dataset.mapName = m.name;
+    this.bounds = layers.bounds;
+    if (!this.fitted) {
+      this.fitted = true;
+      this.fit();
+    }
+  }
+
+  update(t) {
+    const r = t.rover;
+    if (r && Number.isFinite(r.lat) && Number.isFinite(r.lon)) {
+      const pos = L.latLng(r.lat, r.lon);
+      this.rover.setLatLng(pos);
+      if (!this.haveRover) {
+        this.rover.addTo(this.map);
+        this.haveRover = true;
+        if (!this.fitted && !this.bounds) this.map.setView(pos, 16);
+      }
+      const arrow = this.rover.getElement()?.querySelector(".rover-arrow");
+      if (arrow) arrow.style.transform = `rotate(${r.bearing_deg}deg)`;
+      this.el.dataset.roverLat = r.lat.toFixed(7);
+      this.el.dataset.roverLon = r.lon.toFixed(7);
+      this.el.dataset.roverBearing = r.bearing_deg.toFixed(1);
+      if (!this.lastTrail || this.lastTrail.distanceTo(pos) >= TRAIL_MIN_STEP_M) {
+        this.trail.addLatLng(pos);
+        this.lastTrail = pos;
+        const pts = this.trail.getLatLngs();
+        if (pts.length > TRAIL_MAX) this.trail.setLatLngs(pts.filter((_, i) => i % 2 === 0));
+      }
+      if (this.follow && !this.map.getBounds().pad(-0.2).contains(pos)) this.map.panTo(pos);
+    }
+
+    const path = t.planner?.path ?? [];
+    this.path.setLatLngs(path);
+    if (path.length && r) {
+      const i = currentWaypoint(this.map, path, [r.lat, r.lon]);
+      this.waypoint.setLatLng(path[i]);
+      if (this.overlays.path.on) this.waypoint.addTo(this.overlays.path.layer);
+      this.el.dataset.waypointIndex = String(i);
+    } else {
+      this.waypoint.remove();
+    }
+    // Telemetry has no flag position: the home route (behaviour 3) ends there.
+    if (t.active_behavior === 3 && path.length) this.flagPos = path[path.length - 1];
+    if (this.flagPos) this.flag.setLatLng(this.flagPos).addTo(this.map);
+
+    const b = t.beacon;
+    if (b && b.lat != null && b.lon != null) {
+      const pos = L.latLng(b.lat, b.lon);
+      this.beacon.setLatLng(pos).addTo(this.overlays.beacon.layer);
+      this.beacon.setTooltipContent(`beacon estimate ${b.state}, alt ${b.alt_m?.toFixed(0) ?? "?"} m, age ${b.age_s?.toFixed(1) ?? "?"} s`);
+      if (!this.lastBeacon || !this.lastBeacon.equals(pos)) {
+        this.beaconHistory.addLayer(L.circleMarker(pos, { radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
+        const layers = this.beaconHistory.getLayers();
+        if (layers.length > BEACON_HISTORY_MAX) this.beaconHistory.removeLayer(layers[0]);
+        this.lastBeacon = pos;
+      }
+      this.beacon.setStyle({ color: b.state === "GOOD" ? "#e65100" : "#999" });
+    }
+
+    const sim = t.sim;
+    if (sim) {
+      this.el.querySelectorAll(".sim-only").forEach((e) => { e.hidden = false; });
+      const truth = this.overlays.truth.layer;
+      if (sim.cansat) this.cansatTruth.setLatLng(sim.cansat).addTo(truth);
+      if (sim.rover) this.roverTruth.setLatLng(sim.rover).addTo(truth);
+      this.cansatTruth.setTooltipContent(`CanSat, true position: ${sim.cansat_landed ? "landed" : `${sim.cansat_alt_agl_m.toFixed(0)} m up`}${sim.cansat_in_basket ? ", in the basket" : ""}`);
+    }
+  }
+}
