@@ -15,6 +15,8 @@ import { setupRuns, refreshRuns } from "./runs.js";
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "completed" || s.startsWith("ended");
+const RENDER_MS = 200;
+const QUIET_MS = 2000;
 
 function needsToken(detail) {
   $("needs-token").hidden = false;
@@ -81,7 +83,7 @@ async function start() {
   setupControls();
   setupRuns();
   let latest = first;
-  let pending = true;
+  let pending = false;
   let mapKey = null;
 
   async function loadMap(m) {
@@ -106,19 +108,40 @@ async function start() {
     live.setExpectTraffic(!ENDED(t.mission_state));
   }
 
+  // At most RENDER_MS apart: telemetry comes at up to 20 Hz, but a field
+  // laptop (and the rover's own CPU, when the console runs beside it) has
+  // better things to do than repaint the map that often.
+  let lastRender = 0;
   function schedule() {
     if (pending) return;
     pending = true;
-    // rAF pauses in hidden tabs; the timeout keeps a background tab current.
-    const id = setTimeout(render, 250);
-    requestAnimationFrame(() => {
-      clearTimeout(id);
-      if (pending) render();
-    });
+    const wait = Math.max(0, lastRender + RENDER_MS - performance.now());
+    setTimeout(() => {
+      lastRender = performance.now();
+      render();
+    }, wait);
   }
+
+  // The WebSocket sends nothing once the mission thread has ended (and
+  // may miss its last frames): ask over HTTP when it has been quiet.
+  let lastTelemetry = Date.now();
+  setInterval(async () => {
+    if (Date.now() - lastTelemetry < QUIET_MS) return;
+    try {
+      const t = await get("telemetry");
+      if (t.t !== latest.t || t.mission_state !== latest.mission_state) {
+        latest = t;
+        plots.push(t);
+        schedule();
+      }
+    } catch {
+      // The connection badge already tells the story.
+    }
+  }, QUIET_MS);
 
   const live = new Live({
     onTelemetry: (t) => {
+      lastTelemetry = Date.now();
       latest = t;
       plots.push(t);
       schedule();

@@ -8,9 +8,10 @@
 import { addGraticule } from "./graticule.js";
 import { mapFileLayers } from "./mapfile.js";
 
-const TRAIL_MIN_STEP_M = 1;
+const TRAIL_MIN_STEP_M = 2;
 const TRAIL_MAX = 20000;
 const BEACON_HISTORY_MAX = 600;
+const BEACON_MIN_STEP_M = 2;
 /** waypoint_attract passes an intermediate waypoint within this (its default). */
 const WAYPOINT_REACHED_M = 10;
 
@@ -168,7 +169,11 @@ export class MissionMap {
     }
 
     const path = t.planner?.path ?? [];
-    this.path.setLatLngs(path);
+    const pathKey = JSON.stringify(path);
+    if (pathKey !== this.pathKey) {
+      this.pathKey = pathKey;
+      this.path.setLatLngs(path);
+    }
     if (path.length && r) {
       const i = currentWaypoint(this.map, path, [r.lat, r.lon]);
       this.waypoint.setLatLng(path[i]);
@@ -186,8 +191,8 @@ export class MissionMap {
       const pos = L.latLng(b.lat, b.lon);
       this.beacon.setLatLng(pos).addTo(this.overlays.beacon.layer);
       this.beacon.setTooltipContent(`beacon estimate ${b.state}, alt ${b.alt_m?.toFixed(0) ?? "?"} m, age ${b.age_s?.toFixed(1) ?? "?"} s`);
-      if (!this.lastBeacon || !this.lastBeacon.equals(pos)) {
-        this.beaconHistory.addLayer(L.circleMarker(pos, { radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
+      if (!this.lastBeacon || this.lastBeacon.distanceTo(pos) >= BEACON_MIN_STEP_M) {
+        this.beaconHistory.addLayer(L.circleMarker(pos, { renderer: this.canvas, radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
         const layers = this.beaconHistory.getLayers();
         if (layers.length > BEACON_HISTORY_MAX) this.beaconHistory.removeLayer(layers[0]);
         this.lastBeacon = pos;

@@ -6,7 +6,7 @@
 
 const MIN_DT_S = 0.5;
 const MAX_POINTS = 20000;
-const REDRAW_MS = 250;
+const REDRAW_MS = 1000;
 
 const CHARTS = [
   { key: "speed", title: "speed (m/s)", color: "#1565c0" },

@@ -1,0 +1,168 @@
+// console.test.mjs: one default long-game mission (White Lake) watched
+// through the console from start to end: connection, map, rover motion,
+// behaviours 1 then 3, E-STOP latch and clear, log view, plots, runs list,
+// and no tick overruns. Steps share one server and one page, in order.
+
+import { after, before, describe, test } from "node:test";
+import assert from "node:assert/strict";
+import { startServer } from "./support/server.mjs";
+import { openBrowser, screenshot, telemetry, until } from "./support/browser.mjs";
+
+const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 40);
+
+describe("mission console, default long-game mission", () => {
+  let server;
+  let browser;
+  let page;
+
+  before(async () => {
+    // Browser first: its start-up is heavy, and the control loop counts
+    // every tick that overruns its period (2.5 ms at 40x) once it runs.
+    browser = await openBrowser();
+    page = browser.page;
+    server = await startServer({ speed: SPEED, args: ["--wait-for-start"] });
+  });
+
+  after(async () => {
+    if (page) await screenshot(page, "console-final").catch(() => {});
+    await browser?.close();
+    await server?.stop();
+  });
+
+  test("the console link sets the cookie and the page connects", async () => {
+    await page.goto(server.url);
+    assert.equal(new URL(page.url()).search, "", "the token is dropped from the address bar");
+    await until(() => page.$eval("#conn-state", (e) => e.dataset.state === "connected"),
+      { what: "#conn-state connected" });
+    assert.equal(await page.$eval("#needs-token", (e) => e.hidden), true);
+    // --wait-for-start: the console's Start button sets it going.
+    await until(async () => (await page.textContent("#mission-state")) === "ready", { what: "mission ready" });
+    assert.equal(await page.isEnabled("#btn-start"), true);
+    assert.equal(await page.isEnabled("#btn-pause"), false);
+    await page.click("#btn-start");
+    await until(async () => (await page.textContent("#mission-state")) === "running", { what: "mission running" });
+    assert.equal(await page.isEnabled("#btn-start"), false);
+    // Page-side recorder of every behaviour the panel showed, so a short phase is not missed.
+    await page.evaluate(() => {
+      const el = document.getElementById("active-behavior");
+      window.__behaviors = [el.dataset.behavior];
+      new MutationObserver(() => {
+        const b = el.dataset.behavior;
+        if (window.__behaviors[window.__behaviors.length - 1] !== b) window.__behaviors.push(b);
+      }).observe(el, { attributes: true, attributeFilter: ["data-behavior"] });
+    });
+  });
+
+  test("the active map's zones and blocked cells are drawn", async () => {
+    const cells = await until(() => page.$eval("#map", (e) => Number(e.dataset.blockedCells || 0)),
+      { what: "blocked cells on #map" });
+    assert.ok(cells > 0, `blocked cells drawn: ${cells}`);
+    // The zone layer (an SVG path) exists and the graticule and scale bar are there.
+    assert.ok(await page.$$eval("#map .leaflet-overlay-pane path", (p) => p.length) > 0, "zone paths");
+    assert.ok(await page.$$eval("#map .grat-label", (l) => l.length) > 2, "graticule labels");
+    assert.ok(await page.$("#map .leaflet-control-scale"), "scale bar");
+    assert.ok(await page.$("#rover-marker"), "rover marker");
+  });
+
+  test("the rover marker moves", async () => {
+    const pos = () => page.$eval("#map", (e) => [Number(e.dataset.roverLat), Number(e.dataset.roverLon)]);
+    const start = await until(async () => {
+      const p = await pos();
+      return Number.isFinite(p[0]) && p[0] !== 0 ? p : null;
+    }, { what: "a rover position on #map" });
+    await until(async () => {
+      const [lat, lon] = await pos();
+      // About 5 m.
+      return Math.hypot(lat - start[0], (lon - start[1]) * Math.cos((lat * Math.PI) / 180)) > 4.5e-5;
+    }, { timeoutMs: 40000, what: "the rover marker to move 5 m" });
+  });
+
+  test("E-STOP stops the rover and clearing it lets it drive on", async () => {
+    // Wait until it really drives out (behaviour 1, commanded forward).
+    await until(async () => {
+      const t = await telemetry(page);
+      return t.active_behavior === 1 && t.rover?.speed_mps > 0.5;
+    }, { timeoutMs: 40000, everyMs: 250, what: "the rover driving out in behaviour 1" });
+    await page.click("#estop");
+    const stopped = await until(async () => {
+      const t = await telemetry(page);
+      return t.estop && Math.abs(t.rover?.speed_mps ?? 1) < 0.05 && t.actuator.speed === 0 ? t : null;
+    }, { timeoutMs: 10000, everyMs: 250, what: "estop true and speed ~0" });
+    assert.equal(stopped.estop, true);
+    await until(() => page.$eval("#estop-state", (e) => e.dataset.latched === "true"), { what: "panel shows E-STOP latched" });
+    assert.equal(await page.isEnabled("#btn-estop-clear"), true);
+    await screenshot(page, "console-estop", { fullPage: false });
+    // Latched: still stopped a moment later.
+    await new Promise((r) => setTimeout(r, 1000));
+    const still = await telemetry(page);
+    assert.equal(still.estop, true);
+    assert.ok(Math.abs(still.rover.speed_mps) < 0.05, `still stopped: ${still.rover.speed_mps}`);
+
+    await page.click("#btn-estop-clear");
+    await until(async () => {
+      const t = await telemetry(page);
+      return !t.estop && t.rover?.speed_mps > 0.3;
+    }, { timeoutMs: 10000, everyMs: 250, what: "estop cleared and the rover moving again" });
+    await until(() => page.$eval("#estop-state", (e) => e.dataset.latched === "false"), { what: "panel shows E-STOP clear" });
+  });
+
+  test("the log view shows subscribed records and pauses", async () => {
+    await page.selectOption("#log-level", "debug");
+    await page.check('[data-testid="logc-controller"]');
+    await until(() => page.$$eval('#log-view .log-line[data-component="controller"]:not([hidden])', (l) => l.length > 0),
+      { what: "controller lines in #log-view" });
+    const others = await page.$$eval("#log-view .log-line:not([hidden])", (l) => l.filter((x) => x.dataset.component !== "controller").length);
+    assert.equal(others, 0, "only the ticked component is shown");
+    await page.click("#log-pause");
+    const n = await page.$$eval("#log-view .log-line", (l) => l.length);
+    await new Promise((r) => setTimeout(r, 1000));
+    assert.equal(await page.$$eval("#log-view .log-line", (l) => l.length), n, "paused: no new lines");
+    assert.match(await page.textContent("#log-info"), /paused, \d+ new line/);
+    await page.click("#log-pause");
+    // Back to the default so the rest of the run is not flooded with debug lines.
+    await page.uncheck('[data-testid="logc-controller"]');
+    await page.selectOption("#log-level", "info");
+  });
+
+  test("the active behaviour goes 1 then 3 and the mission completes", async () => {
+    await until(async () => (await page.$eval("#active-behavior", (e) => e.dataset.behavior)) === "3",
+      { timeoutMs: 90000, everyMs: 200, what: "behaviour 3 (long game home)" });
+    // The flag is shown once the home route is known.
+    assert.ok(await page.$('[data-testid="flag"]'), "flag marker");
+    await until(async () => (await page.textContent("#mission-state")) === "completed",
+      { timeoutMs: 90000, everyMs: 200, what: "mission completed" });
+    const seen = await page.evaluate(() => window.__behaviors.filter((b) => b !== ""));
+    const i1 = seen.indexOf("1");
+    const i3 = seen.indexOf("3");
+    assert.ok(i1 >= 0 && i3 > i1, `behaviours seen in order 1 then 3: ${seen.join(",")}`);
+  });
+
+  test("no tick overruns, plots filled, runs list links to the log", async () => {
+    const t = await telemetry(page);
+    await screenshot(page, "console-completed");
+    if (t.tick_overruns !== 0) {
+      // Say when and how long, from the run log: CPU contention shows here.
+      const overruns = await page.evaluate(async () => {
+        const { runs } = await (await fetch("api/runs")).json();
+        const text = await (await fetch(`api/runs/${runs[0].id}/log.jsonl`)).text();
+        return text.split("\n").filter((l) => l.includes("tick overran"))
+          .map((l) => JSON.parse(l)).map((r) => `t=${r.t} took ${r.took_ms.toFixed(1)} ms`);
+      });
+      assert.fail(`tick_overruns ${t.tick_overruns} (period ${(100 / SPEED).toFixed(2)} ms): ${overruns.join("; ")}`);
+    }
+    assert.equal(await page.textContent("#tick-overruns"), "0");
+    const points = await page.$eval("#plots", (e) => Number(e.dataset.points || 0));
+    assert.ok(points > 50, `plot points: ${points}`);
+    assert.equal(await page.$$eval("#plots .uplot", (p) => p.length), 3);
+    await page.click("#runs-refresh");
+    const href = await until(() => page.$eval("#runs tbody", (b) => b.querySelector("a")?.href ?? null), { what: "a run log link" });
+    const res = await page.evaluate(async (u) => {
+      const r = await fetch(u);
+      const text = await r.text();
+      return { status: r.status, first: text.split("\n")[0] };
+    }, href);
+    assert.equal(res.status, 200);
+    assert.equal(JSON.parse(res.first).msg, "run starts");
+    assert.deepEqual(browser.errors, [], "no page errors");
+  });
+});
