@@ -9,6 +9,10 @@ import { startServer } from "./support/server.mjs";
 import { openBrowser, screenshot, telemetry, until } from "./support/browser.mjs";
 
 const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 40);
+/** Real milliseconds to allow for `s` seconds of mission time, with room to spare. */
+/** Tick overruns tolerated (0 unless told otherwise: a shared CI box may need more). */
+const MAX_OVERRUNS = Number(process.env.COMEBACK_TEST_MAX_OVERRUNS ?? 0);
+const mission = (s) => Math.ceil((s / SPEED) * 1000 * 1.5) + 10000;
 
 describe("mission console, default long-game mission", () => {
   let server;
@@ -74,7 +78,7 @@ describe("mission console, default long-game mission", () => {
       const [lat, lon] = await pos();
       // About 5 m.
       return Math.hypot(lat - start[0], (lon - start[1]) * Math.cos((lat * Math.PI) / 180)) > 4.5e-5;
-    }, { timeoutMs: 40000, what: "the rover marker to move 5 m" });
+    }, { timeoutMs: mission(900), what: "the rover marker to move 5 m" });
   });
 
   test("E-STOP stops the rover and clearing it lets it drive on", async () => {
@@ -82,7 +86,7 @@ describe("mission console, default long-game mission", () => {
     await until(async () => {
       const t = await telemetry(page);
       return t.active_behavior === 1 && t.rover?.speed_mps > 0.5;
-    }, { timeoutMs: 40000, everyMs: 250, what: "the rover driving out in behaviour 1" });
+    }, { timeoutMs: mission(900), everyMs: 250, what: "the rover driving out in behaviour 1" });
     await page.click("#estop");
     const stopped = await until(async () => {
       const t = await telemetry(page);
@@ -126,11 +130,11 @@ describe("mission console, default long-game mission", () => {
 
   test("the active behaviour goes 1 then 3 and the mission completes", async () => {
     await until(async () => (await page.$eval("#active-behavior", (e) => e.dataset.behavior)) === "3",
-      { timeoutMs: 90000, everyMs: 200, what: "behaviour 3 (long game home)" });
+      { timeoutMs: mission(1500), everyMs: 250, what: "behaviour 3 (long game home)" });
     // The flag is shown once the home route is known.
     assert.ok(await page.$('[data-testid="flag"]'), "flag marker");
     await until(async () => (await page.textContent("#mission-state")) === "completed",
-      { timeoutMs: 90000, everyMs: 200, what: "mission completed" });
+      { timeoutMs: mission(1500), everyMs: 250, what: "mission completed" });
     const seen = await page.evaluate(() => window.__behaviors.filter((b) => b !== ""));
     const i1 = seen.indexOf("1");
     const i3 = seen.indexOf("3");
@@ -140,7 +144,7 @@ describe("mission console, default long-game mission", () => {
   test("no tick overruns, plots filled, runs list links to the log", async () => {
     const t = await telemetry(page);
     await screenshot(page, "console-completed");
-    if (t.tick_overruns !== 0) {
+    if (t.tick_overruns > MAX_OVERRUNS) {
       // Say when and how long, from the run log: CPU contention shows here.
       const overruns = await page.evaluate(async () => {
         const { runs } = await (await fetch("api/runs")).json();
@@ -148,7 +152,7 @@ describe("mission console, default long-game mission", () => {
         return text.split("\n").filter((l) => l.includes("tick overran"))
           .map((l) => JSON.parse(l)).map((r) => `t=${r.t} took ${r.took_ms.toFixed(1)} ms`);
       });
-      assert.fail(`tick_overruns ${t.tick_overruns} (period ${(100 / SPEED).toFixed(2)} ms): ${overruns.join("; ")}`);
+      assert.fail(`tick_overruns ${t.tick_overruns} > ${MAX_OVERRUNS} (period ${(100 / SPEED).toFixed(2)} ms): ${overruns.join("; ")}`);
     }
     assert.equal(await page.textContent("#tick-overruns"), "0");
     const points = await page.$eval("#plots", (e) => Number(e.dataset.points || 0));
