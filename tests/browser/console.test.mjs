@@ -66,6 +66,11 @@ describe("mission console, default long-game mission", () => {
     assert.ok(await page.$$eval("#map .grat-label", (l) => l.length) > 2, "graticule labels");
     assert.ok(await page.$("#map .leaflet-control-scale"), "scale bar");
     assert.ok(await page.$("#rover-marker"), "rover marker");
+    // Simulation truth: the CanSat toggle appears, and shows the true CanSat.
+    await page.waitForSelector("#toggle-truth", { state: "visible" });
+    assert.equal(await page.$("#cansat-truth"), null, "truth hidden by default");
+    await page.check("#toggle-truth");
+    await page.waitForSelector("#cansat-truth", { state: "attached" });
   });
 
   test("the rover marker moves", async () => {

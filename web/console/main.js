@@ -19,6 +19,7 @@ const RENDER_MS = 200;
 const QUIET_MS = 2000;
 
 function needsToken(detail) {
+  showConn("no token");
   $("needs-token").hidden = false;
   $("needs-token-detail").textContent = detail ?? "";
   document.body.classList.add("locked");
