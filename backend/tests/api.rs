@@ -504,36 +504,74 @@ async fn command_bodies_are_checked_400_413_422() {
             .expect("req")
     };
     let (s, _, body) = call(&router, post(b"{\"note\": \"dog on the playa\"}".to_vec())).await;
-    assert_eq!(s, StatusCode::ACCEPTED, "{}", String::from_utf8_lossy(&body));
-    assert_eq!(format!("{:?}", ends.commands.try_recv().expect("note")), "Note(\"estop: dog on the playa\")");
-    assert_eq!(format!("{:?}", ends.commands.try_recv().expect("estop")), "Estop");
+    assert_eq!(
+        s,
+        StatusCode::ACCEPTED,
+        "{}",
+        String::from_utf8_lossy(&body)
+    );
+    assert_eq!(
+        format!("{:?}", ends.commands.try_recv().expect("note")),
+        "Note(\"estop: dog on the playa\")"
+    );
+    assert_eq!(
+        format!("{:?}", ends.commands.try_recv().expect("estop")),
+        "Estop"
+    );
 
     let (s, _, body) = call(&router, post(b"{\"note\": ".to_vec())).await;
-    assert_eq!((s, error_code(&body)), (StatusCode::BAD_REQUEST, "bad_request".into()));
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::BAD_REQUEST, "bad_request".into())
+    );
     let (s, _, body) = call(&router, post(b"{\"nope\": 1}".to_vec())).await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
     assert_eq!(json(&body)["error"]["field"], "nope");
     let (s, _, body) = call(&router, post(b"{\"note\": 7}".to_vec())).await;
-    assert_eq!(s, StatusCode::BAD_REQUEST, "wrong type: {}", String::from_utf8_lossy(&body));
+    assert_eq!(
+        s,
+        StatusCode::BAD_REQUEST,
+        "wrong type: {}",
+        String::from_utf8_lossy(&body)
+    );
     let long = format!("{{\"note\": \"{}\"}}", "x".repeat(501));
     let (s, _, body) = call(&router, post(long.into_bytes())).await;
-    assert_eq!((s, error_code(&body)), (StatusCode::UNPROCESSABLE_ENTITY, "invalid".into()));
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::UNPROCESSABLE_ENTITY, "invalid".into())
+    );
     assert_eq!(json(&body)["error"]["field"], "note");
     let (s, _, body) = call(&router, post(vec![b' '; 2 << 20])).await;
-    assert_eq!((s, error_code(&body)), (StatusCode::PAYLOAD_TOO_LARGE, "too_large".into()));
-    assert!(ends.commands.try_recv().is_err(), "refused bodies send nothing");
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::PAYLOAD_TOO_LARGE, "too_large".into())
+    );
+    assert!(
+        ends.commands.try_recv().is_err(),
+        "refused bodies send nothing"
+    );
 
     // After the mission ended, commands are a conflict.
-    ends.run.send_modify(|r| r.summary = Some(std::sync::Arc::new(finished_summary())));
+    ends.run
+        .send_modify(|r| r.summary = Some(std::sync::Arc::new(finished_summary())));
     let (s, _, body) = call(&router, post(Vec::new())).await;
-    assert_eq!((s, error_code(&body)), (StatusCode::CONFLICT, "conflict".into()));
+    assert_eq!(
+        (s, error_code(&body)),
+        (StatusCode::CONFLICT, "conflict".into())
+    );
 }
 
 fn finished_summary() -> rover::mission::Summary {
-    let scenario = rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario");
-    let config = rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml")).expect("config");
+    let scenario =
+        rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario");
+    let config =
+        rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
+            .expect("config");
     let mut cfg = config.clone();
     cfg.tasks.behaviors = Some(vec![3]);
-    let opts = SimOptions { runs_dir: scratch("summary-runs"), ..SimOptions::default() };
+    let opts = SimOptions {
+        runs_dir: scratch("summary-runs"),
+        ..SimOptions::default()
+    };
     rover::mission::run_sim(&scenario, &cfg, &opts).expect("runs")
 }

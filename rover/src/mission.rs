@@ -397,7 +397,9 @@ fn run_loop(
                 MissionCommand::Abort => aborted = true,
                 MissionCommand::Estop => s.controller.set_estop(true),
                 MissionCommand::EstopClear => s.controller.set_estop(false),
-                MissionCommand::Note(note) => tracing::info!(target: "mission", note = %note, "operator note"),
+                MissionCommand::Note(note) => {
+                    tracing::info!(target: "mission", note = %note, "operator note")
+                }
                 other => {
                     tracing::info!(target: "mission", command = ?other, "command does not apply now")
                 }

@@ -29,7 +29,11 @@ type Reply = Result<(StatusCode, Json<Value>), ApiError>;
 fn parse_note(body: Result<Bytes, BytesRejection>) -> Result<Option<String>, ApiError> {
     let bytes = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", "the body is larger than 1 MiB")
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "too_large",
+                "the body is larger than 1 MiB",
+            )
         } else {
             ApiError::bad_request(e.body_text())
         }
@@ -47,25 +51,37 @@ fn parse_note(body: Result<Bytes, BytesRejection>) -> Result<Option<String>, Api
         }
     })?;
     match body.note {
-        Some(n) if n.chars().count() > MAX_NOTE => {
-            Err(ApiError::invalid("note", format!("at most {MAX_NOTE} characters")))
-        }
+        Some(n) if n.chars().count() > MAX_NOTE => Err(ApiError::invalid(
+            "note",
+            format!("at most {MAX_NOTE} characters"),
+        )),
         note => Ok(note),
     }
 }
 
-fn send(state: &AppState, cmd: MissionCommand, name: &str, body: Result<Bytes, BytesRejection>) -> Reply {
+fn send(
+    state: &AppState,
+    cmd: MissionCommand,
+    name: &str,
+    body: Result<Bytes, BytesRejection>,
+) -> Reply {
     let note = parse_note(body)?;
     if state.live.run.borrow().summary.is_some() {
-        return Err(ApiError::conflict("the mission has ended; nothing to command"));
+        return Err(ApiError::conflict(
+            "the mission has ended; nothing to command",
+        ));
     }
     if let Some(note) = note {
-        state.live.command(MissionCommand::Note(format!("{name}: {note}")));
+        state
+            .live
+            .command(MissionCommand::Note(format!("{name}: {note}")));
     }
     if state.live.command(cmd) {
         Ok((StatusCode::ACCEPTED, Json(json!({ "queued": name }))))
     } else {
-        Err(ApiError::conflict("the mission has ended; nothing to command"))
+        Err(ApiError::conflict(
+            "the mission has ended; nothing to command",
+        ))
     }
 }
 
@@ -92,6 +108,9 @@ pub async fn estop(State(state): State<AppState>, body: Result<Bytes, BytesRejec
     send(&state, MissionCommand::Estop, "estop", body)
 }
 
-pub async fn estop_clear(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Reply {
+pub async fn estop_clear(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Reply {
     send(&state, MissionCommand::EstopClear, "estop_clear", body)
 }
