@@ -206,24 +206,47 @@ fn raise_priority() {
     }
 }
 
-/// Starts a simulated mission on its own thread.
-pub fn spawn_sim(
-    scenario: Scenario,
+/// Starts a mission on the real rover's devices on its own thread.
+pub fn spawn_hardware(
+    mission: mission::HardwareMission,
     config: RoverConfig,
     opts: SimOptions,
+) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
+    spawn_loop(true, move |ends| {
+        mission::run_hardware_with(&mission, &config, &opts, ends).map(|_| ())
+    })
+}
+
+/// Runs `body` on the control-loop thread (at raised priority when the
+/// loop keeps to real time); a failure to start the mission is kept for
+/// `/api/config` and printed.
+fn spawn_loop(
+    paced: bool,
+    body: impl FnOnce(&mut LiveEnds) -> Result<(), mission::MissionError> + Send + 'static,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     let (live, mut ends) = Live::idle();
     let handle = std::thread::Builder::new()
         .name("control-loop".into())
         .spawn(move || {
-            if opts.pace.is_some() {
+            if paced {
                 raise_priority();
             }
-            if let Err(e) = mission::run_sim_with(&scenario, &config, &opts, &mut ends) {
+            if let Err(e) = body(&mut ends) {
                 let msg = e.to_string();
                 eprintln!("comeback: mission failed to start: {msg}");
                 ends.run.send_modify(|r| r.error = Some(msg));
             }
         })?;
     Ok((live, handle))
+}
+
+/// Starts a simulated mission on its own thread.
+pub fn spawn_sim(
+    scenario: Scenario,
+    config: RoverConfig,
+    opts: SimOptions,
+) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
+    spawn_loop(opts.pace.is_some(), move |ends| {
+        mission::run_sim_with(&scenario, &config, &opts, ends).map(|_| ())
+    })
 }

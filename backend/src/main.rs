@@ -6,6 +6,7 @@
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
 mod plan_cmd;
+mod run_cmd;
 mod serve_cmd;
 mod sim_cmd;
 
@@ -27,6 +28,8 @@ struct Cli {
 enum Command {
     /// Run a simulated mission.
     Sim(sim_cmd::SimArgs),
+    /// Run the mission on the rover's real devices, serving the console.
+    Run(run_cmd::RunArgs),
     /// Plan a path on a map file or a Moving AI benchmark grid.
     Plan(plan_cmd::PlanArgs),
 }
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
     };
     let exit = match cli.command {
         Some(Command::Sim(args)) => sim_cmd::run(args),
+        Some(Command::Run(args)) => run_cmd::run(args),
         Some(Command::Plan(args)) => plan_cmd::run(args),
         None => sim_cmd::run_default(),
     };

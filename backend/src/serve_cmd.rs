@@ -1,7 +1,8 @@
-//! `comeback sim` without `--headless`: the mission on its control-loop
-//! thread, paced to `--speed` times real time, and the ground station
-//! served beside it. Prints `console: http://HOST:PORT/?token=TOKEN` once
-//! listening; keeps serving after the mission ends, until Ctrl-C.
+//! Serving a mission: `comeback sim` without `--headless` (paced to
+//! `--speed` times real time) and `comeback run` (the real rover, in real
+//! time). The mission runs on its control-loop thread and the ground
+//! station is served beside it. Prints `console: http://HOST:PORT/?token=TOKEN`
+//! once listening; keeps serving after the mission ends, until Ctrl-C.
 
 use crate::sim_cmd::{print_summary, SimArgs};
 use crate::Exit;
@@ -9,12 +10,59 @@ use axum::serve::ListenerExt;
 use backend::live;
 use backend::{app, AppState};
 use rover::controller::config::RoverConfig;
-use rover::mission::{MissionCommand, SimOptions};
+use rover::mission::{HardwareMission, MissionCommand, SimOptions};
 use rover::sim::Scenario;
 use std::io::Write;
+use std::path::PathBuf;
 use std::time::Duration;
 
+/// What to serve.
+pub enum Served {
+    Sim(Box<Scenario>),
+    Hardware(HardwareMission),
+}
+
+/// The serving side of `sim` and `run`.
+#[derive(Debug, Clone)]
+pub struct ServeOptions {
+    pub bind: String,
+    pub token: Option<String>,
+    pub web_dir: Option<PathBuf>,
+    pub maps_dir: PathBuf,
+    pub runs_dir: PathBuf,
+    pub json: bool,
+    pub speed: f64,
+    pub seed: Option<u64>,
+    pub log_level: tracing::Level,
+    pub wait_for_start: bool,
+}
+
+impl ServeOptions {
+    pub fn from_sim(args: &SimArgs) -> Self {
+        Self {
+            bind: args.bind.clone(),
+            token: args.token.clone(),
+            web_dir: args.web_dir.clone(),
+            maps_dir: args.maps_dir.clone(),
+            runs_dir: args.runs_dir.clone(),
+            json: args.json,
+            speed: args.speed.unwrap_or(1.0),
+            seed: args.seed,
+            log_level: args.log_level,
+            wait_for_start: args.wait_for_start,
+        }
+    }
+}
+
 pub fn serve_sim(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
+    serve_blocking(
+        Served::Sim(Box::new(scenario)),
+        config,
+        ServeOptions::from_sim(&args),
+    )
+}
+
+pub fn serve_blocking(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -23,10 +71,10 @@ pub fn serve_sim(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit
         Ok(r) => r,
         Err(e) => return Exit::BadInput(format!("cannot start the server runtime: {e}")),
     };
-    runtime.block_on(serve(scenario, config, args))
+    runtime.block_on(serve(served, config, args))
 }
 
-async fn serve(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
+async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
     let listener = match tokio::net::TcpListener::bind(&args.bind).await {
         Ok(l) => l,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.bind)),
@@ -48,7 +96,7 @@ async fn serve(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
             "--token: use at least 8 printable characters, without ';' or ','".into(),
         );
     }
-    let speed = args.speed.unwrap_or(1.0);
+    let speed = args.speed;
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
@@ -57,7 +105,14 @@ async fn serve(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
         progress_every_s: None,
         wait_for_start: args.wait_for_start,
     };
-    let (live, handle) = match live::spawn_sim(scenario, config, opts) {
+    let spawned = match served {
+        Served::Hardware(_) if speed != 1.0 => {
+            return Exit::BadInput("a real rover runs in real time only".into())
+        }
+        Served::Sim(scenario) => live::spawn_sim(*scenario, config, opts),
+        Served::Hardware(mission) => live::spawn_hardware(mission, config, opts),
+    };
+    let (live, handle) = match spawned {
         Ok(v) => v,
         Err(e) => return Exit::BadInput(format!("cannot start the control loop: {e}")),
     };
@@ -70,7 +125,7 @@ async fn serve(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
     );
     println!("console: http://{addr}/?token={token}");
     let _ = std::io::stdout().flush();
-    eprintln!("comeback: simulating at {speed}x real time; Ctrl-C stops the server");
+    eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");
     let listener = listener.tap_io(|tcp| {
         let _ = tcp.set_nodelay(true);
     });

@@ -276,3 +276,87 @@ fn plan_with_no_path_exits_1_with_an_error_object() {
     assert!(v["cost"].is_null());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Reads `GET path` from a served console with the token, over a plain socket.
+fn http_get(base: &str, token: &str, path: &str) -> String {
+    use std::io::{Read, Write};
+    let addr = base.trim_start_matches("http://");
+    let mut s = std::net::TcpStream::connect(addr).expect("connects");
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {token}\r\nConnection: close\r\n\r\n").expect("writes");
+    let mut out = String::new();
+    s.read_to_string(&mut out).expect("reads");
+    out
+}
+
+#[test]
+fn run_serves_the_console_and_reports_devices_it_could_not_open() {
+    use std::io::BufRead;
+    let runs = scratch("run");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_comeback"))
+        .args([
+            "run",
+            "--config",
+            "configs/gps_cmps_beacon.toml",
+            "--map",
+            "maps/white_lake.json",
+        ])
+        .args([
+            "--flag",
+            "39.79055,-119.97285",
+            "--bind",
+            "127.0.0.1:0",
+            "--runs-dir",
+            runs.to_str().expect("utf8"),
+        ])
+        .current_dir(repo(""))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("starts");
+    let mut stdout = std::io::BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    stdout.read_line(&mut line).expect("console line");
+    let url = line
+        .trim()
+        .strip_prefix("console: ")
+        .unwrap_or_else(|| panic!("console line: {line:?}"))
+        .to_string();
+    let (base, token) = url.split_once("/?token=").expect("token in the link");
+    let mut config = String::new();
+    for _ in 0..50 {
+        config = http_get(base, token, "/api/config");
+        if config.starts_with("HTTP/1.1 200") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(config.starts_with("HTTP/1.1 200"), "{config}");
+    assert!(
+        config.contains("the sim driver needs a simulated world"),
+        "{config}"
+    );
+    assert!(config.contains("nothing_to_do"), "{config}");
+    let _ = std::fs::remove_dir_all(&runs);
+}
+
+#[test]
+fn run_refuses_bad_arguments() {
+    let out = comeback(&[
+        "run",
+        "--config",
+        "configs/gps_cmps_beacon.toml",
+        "--flag",
+        "100,0",
+    ]);
+    assert_bad_input(&out, &["--flag"]);
+    let out = comeback(&[
+        "run",
+        "--config",
+        "configs/nope.toml",
+        "--flag",
+        "39.7,-119.9",
+    ]);
+    assert_bad_input(&out, &["configs/nope.toml"]);
+}

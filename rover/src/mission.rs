@@ -157,9 +157,101 @@ fn sim_blobfinder(
     )?))
 }
 
+/// What the team tells a real rover about the field (a simulated one gets
+/// the same from its scenario).
+#[derive(Debug, Clone)]
+pub struct HardwareMission {
+    pub map: Option<PathBuf>,
+    pub flag: LatLon,
+    pub ground_alt_m: f64,
+    pub time_limit_s: f64,
+}
+
+/// Opens the configured devices through their hardware drivers. A device
+/// that fails to open is reported and left out; self-configuration goes on
+/// without it (thesis 3.2.3).
+pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
+    let robot = Robot::default();
+    let mut problems = Vec::new();
+    for (kind, entry) in &config.devices {
+        let problem = if entry.driver == "sim" {
+            format!("{kind}: the sim driver needs a simulated world (use `comeback sim`)")
+        } else {
+            format!("{kind}: no driver {:?} in this build", entry.driver)
+        };
+        problems.push(problem);
+    }
+    for p in &problems {
+        tracing::warn!(target: "robot", problem = %p, "device not opened");
+    }
+    (robot, problems)
+}
+
+pub fn setup_hardware(
+    mission: &HardwareMission,
+    config: &RoverConfig,
+) -> Result<MissionSetup, MissionError> {
+    let map = match &mission.map {
+        None => None,
+        Some(path) => Some(Arc::new(
+            Map::load(path).map_err(|e| MissionError::Input(e.to_string()))?,
+        )),
+    };
+    let zone = match &map {
+        Some(m) => m.zone,
+        None => {
+            UtmZone::of(mission.flag).map_err(|e| MissionError::Input(format!("--flag: {e}")))?
+        }
+    };
+    let flag = zone
+        .to_point(mission.flag)
+        .map_err(|e| MissionError::Input(format!("--flag: {e}")))?;
+    let (robot, open_problems) = open_hardware_robot(config);
+    let tasks = self_config::infer(&Resources {
+        devices: robot.present().into_iter().collect(),
+        requested: config.tasks.clone(),
+        map_loaded: map.is_some(),
+        flag_known: true,
+    });
+    let map_name = mission
+        .map
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .map(String::from);
+    let controller = Controller::new(
+        config,
+        tasks,
+        Mission {
+            zone,
+            flag: Some(flag),
+            ground_alt_m: mission.ground_alt_m,
+            map: map.clone(),
+            map_name,
+            seed: 0,
+        },
+    );
+    Ok(MissionSetup {
+        world: None,
+        estimated_path: Vec::new(),
+        time_limit_s: mission.time_limit_s,
+        robot,
+        controller,
+        map,
+        zone,
+        seed: 0,
+        open_problems,
+    })
+}
+
 /// Everything a control loop needs, built from scenario + config.
-pub struct SimSetup {
-    pub world: SimWorld,
+pub struct MissionSetup {
+    /// The simulated world, in simulation; none on a real rover.
+    pub world: Option<SimWorld>,
+    /// Where the rover believed it was, sampled like the sim's true path
+    /// (the only record of the path a real rover has).
+    pub estimated_path: Vec<Point>,
+    pub time_limit_s: f64,
     pub robot: Robot,
     pub controller: Controller,
     pub map: Option<Arc<Map>>,
@@ -168,9 +260,9 @@ pub struct SimSetup {
     pub open_problems: Vec<String>,
 }
 
-impl std::fmt::Debug for SimSetup {
+impl std::fmt::Debug for MissionSetup {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimSetup")
+        f.debug_struct("MissionSetup")
             .field("seed", &self.seed)
             .finish_non_exhaustive()
     }
@@ -180,7 +272,7 @@ pub fn setup_sim(
     scenario: &Scenario,
     config: &RoverConfig,
     seed: u64,
-) -> Result<SimSetup, MissionError> {
+) -> Result<MissionSetup, MissionError> {
     let map = load_scenario_map(scenario)?;
     let start = LatLon::new(scenario.start.lat, scenario.start.lon);
     let zone = match &map {
@@ -217,8 +309,10 @@ pub fn setup_sim(
             seed,
         },
     );
-    Ok(SimSetup {
-        world,
+    Ok(MissionSetup {
+        world: Some(world),
+        estimated_path: Vec::new(),
+        time_limit_s: scenario.time_limit_s,
         robot,
         controller,
         map,
@@ -298,12 +392,41 @@ pub fn run_sim_with(
     hooks: &mut dyn MissionHooks,
 ) -> Result<Summary, MissionError> {
     let seed = opts.seed.unwrap_or(scenario.seed);
-    let (run_id, dir) = new_run_dir(&opts.runs_dir, &scenario.name, seed).map_err(|source| {
-        MissionError::RunDir {
+    run_mission_with(&scenario.name, seed, config, opts, hooks, || {
+        setup_sim(scenario, config, seed)
+    })
+}
+
+/// Runs a mission on the rover's real devices, in real time.
+pub fn run_hardware_with(
+    mission: &HardwareMission,
+    config: &RoverConfig,
+    opts: &SimOptions,
+    hooks: &mut dyn MissionHooks,
+) -> Result<Summary, MissionError> {
+    let opts = SimOptions {
+        pace: Some(1.0),
+        ..opts.clone()
+    };
+    run_mission_with(&config.name, 0, config, &opts, hooks, || {
+        setup_hardware(mission, config)
+    })
+}
+
+/// The run directory and log around one mission's loop.
+fn run_mission_with(
+    label: &str,
+    seed: u64,
+    config: &RoverConfig,
+    opts: &SimOptions,
+    hooks: &mut dyn MissionHooks,
+    setup: impl FnOnce() -> Result<MissionSetup, MissionError>,
+) -> Result<Summary, MissionError> {
+    let (run_id, dir) =
+        new_run_dir(&opts.runs_dir, label, seed).map_err(|source| MissionError::RunDir {
             path: opts.runs_dir.display().to_string(),
             source,
-        }
-    })?;
+        })?;
     let clock = MissionClock::default();
     let log_path = dir.join("log.jsonl");
     let mut layer =
@@ -319,17 +442,9 @@ pub fn run_sim_with(
     hooks.run_started(&run_id, &log_path);
     let subscriber = tracing_subscriber::registry().with(layer.clone());
     let result = tracing::subscriber::with_default(subscriber, || {
-        tracing::info!(target: "mission", run_id = %run_id, seed, scenario = %scenario.name, config = %config.name, "run starts");
-        let setup = setup_sim(scenario, config, seed)?;
-        Ok(run_loop(
-            setup,
-            scenario,
-            config,
-            opts,
-            &clock,
-            run_id.clone(),
-            hooks,
-        ))
+        tracing::info!(target: "mission", run_id = %run_id, seed, label, config = %config.name, "run starts");
+        let setup = setup()?;
+        Ok(run_loop(setup, config, opts, &clock, run_id.clone(), hooks))
     });
     layer.flush();
     if let Ok(summary) = &result {
@@ -350,8 +465,7 @@ enum LoopState {
 }
 
 fn run_loop(
-    mut s: SimSetup,
-    scenario: &Scenario,
+    mut s: MissionSetup,
     config: &RoverConfig,
     opts: &SimOptions,
     clock: &MissionClock,
@@ -409,7 +523,9 @@ fn run_loop(
         if aborted {
             s.controller.abort();
         }
-        s.world.step_to(now);
+        if let Some(world) = &s.world {
+            world.step_to(now);
+        }
         let sensors = s.robot.sense(now);
         let health = s.robot.health(now);
         let out = s.controller.tick(&sensors, &health);
@@ -429,7 +545,7 @@ fn run_loop(
             };
             t.tick_overruns = overruns;
             t.last_tick_ms = last_tick_ms;
-            t.sim = Some(sim_telemetry(&s));
+            t.sim = s.world.as_ref().map(|w| sim_telemetry(w, s.zone));
             t.published_unix_ms = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
@@ -457,36 +573,32 @@ fn run_loop(
         if let Some(reason) = out.end {
             break reason;
         }
-        if now >= scenario.time_limit_s {
-            tracing::warn!(target: "mission", limit_s = scenario.time_limit_s, "time limit reached");
+        if let Some(pose) = s.controller.pose() {
+            let moved = s
+                .estimated_path
+                .last()
+                .is_none_or(|p| p.distance(pose.position) >= 1.0);
+            if moved || ticks % 5 == 0 {
+                s.estimated_path.push(pose.position);
+            }
+        }
+        if now >= s.time_limit_s {
+            tracing::warn!(target: "mission", limit_s = s.time_limit_s, "time limit reached");
             break EndReason::Timeout;
         }
     };
     let mission_time_s = ticks.saturating_sub(1) as f64 * dt;
-    // Let the rover come to rest under the stop command before measuring.
-    for k in 1..=30 {
-        let t = mission_time_s + k as f64 * 0.1;
-        s.world.step_to(t);
-        s.robot.drive(crate::devices::DriveCommand::STOP, t);
-    }
-    let truth = s.world.truth();
-    if let Some(pose) = s.controller.pose() {
-        tracing::info!(
-            target: "mission",
-            localization_error_m = pose.position.distance(truth.rover),
-            estimated_to_flag_m = pose.position.distance(truth.flag),
-            "final position: estimate vs truth"
-        );
-    }
-    let entered_no_go = s
-        .map
-        .as_ref()
-        .is_some_and(|m| path_enters_no_go(m, &s.world.rover_path()));
+    s.robot
+        .drive(crate::devices::DriveCommand::STOP, mission_time_s);
+    let end = match s.world.clone() {
+        Some(world) => sim_end(&mut s, world, mission_time_s),
+        None => estimated_end(&s),
+    };
     // A rover that can drive up and pick up must really hold the CanSat;
     // partial missions (no arm, no drive) succeed by completing their task.
     let tasks = s.controller.tasks();
     let truth_required = tasks.pickup_with_arm && tasks.short_game;
-    let success = reason.is_success() && (!truth_required || truth.cansat_carried);
+    let success = reason.is_success() && (!truth_required || end.cansat_in_basket);
     if reason.is_success() && !success {
         tracing::warn!(target: "mission", "the controller finished but the CanSat is not in the basket");
     }
@@ -497,11 +609,11 @@ fn run_loop(
         reason,
         mission_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
-        stop_distance_to_flag_m: Some(truth.rover.distance(truth.flag)),
-        distance_travelled_m: truth.distance_m,
-        entered_no_go,
+        stop_distance_to_flag_m: end.stop_distance_to_flag_m,
+        distance_travelled_m: end.distance_travelled_m,
+        entered_no_go: end.entered_no_go,
         cansat_acquired: s.controller.cansat_acquired(),
-        cansat_in_basket: truth.cansat_carried,
+        cansat_in_basket: end.cansat_in_basket,
         pickup_attempts: s.controller.pickup_attempts(),
         phases: s.controller.phases().to_vec(),
         ticks,
@@ -511,10 +623,59 @@ fn run_loop(
     summary
 }
 
+/// How the mission ended, as far as it can be known.
+struct EndState {
+    stop_distance_to_flag_m: Option<f64>,
+    distance_travelled_m: f64,
+    entered_no_go: bool,
+    cansat_in_basket: bool,
+}
+
+/// In simulation: the world's truth, once the rover has come to rest.
+fn sim_end(s: &mut MissionSetup, world: SimWorld, mission_time_s: f64) -> EndState {
+    for k in 1..=30 {
+        let t = mission_time_s + f64::from(k) * 0.1;
+        world.step_to(t);
+        s.robot.drive(crate::devices::DriveCommand::STOP, t);
+    }
+    let truth = world.truth();
+    if let Some(pose) = s.controller.pose() {
+        tracing::info!(
+            target: "mission",
+            localization_error_m = pose.position.distance(truth.rover),
+            estimated_to_flag_m = pose.position.distance(truth.flag),
+            "final position: estimate vs truth"
+        );
+    }
+    EndState {
+        stop_distance_to_flag_m: Some(truth.rover.distance(truth.flag)),
+        distance_travelled_m: truth.distance_m,
+        entered_no_go: s
+            .map
+            .as_ref()
+            .is_some_and(|m| path_enters_no_go(m, &world.rover_path())),
+        cansat_in_basket: truth.cansat_carried,
+    }
+}
+
+/// On a real rover: what its own estimates and the basket sensor say.
+fn estimated_end(s: &MissionSetup) -> EndState {
+    let path = &s.estimated_path;
+    let flag = s.controller.telemetry(Vec::new()).distances.to_flag_m;
+    EndState {
+        stop_distance_to_flag_m: flag,
+        distance_travelled_m: path.windows(2).fold(0.0, |d, w| d + w[0].distance(w[1])),
+        entered_no_go: s.map.as_ref().is_some_and(|m| path_enters_no_go(m, path)),
+        cansat_in_basket: s.controller.cansat_acquired()
+            && s.controller.tasks().verification
+                == crate::controller::self_config::Verification::Basket,
+    }
+}
+
 /// The simulator's truth, for the console's "show the real CanSat" toggle.
-fn sim_telemetry(s: &SimSetup) -> SimTelemetry {
-    let truth = s.world.truth();
-    let ll = |p: Point| s.zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
+fn sim_telemetry(world: &SimWorld, zone: UtmZone) -> SimTelemetry {
+    let truth = world.truth();
+    let ll = |p: Point| zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
     SimTelemetry {
         rover: ll(truth.rover),
         cansat: ll(truth.cansat),
