@@ -578,7 +578,7 @@ fn run_loop(
                 .estimated_path
                 .last()
                 .is_none_or(|p| p.distance(pose.position) >= 1.0);
-            if moved || ticks % 5 == 0 {
+            if moved || ticks.is_multiple_of(5) {
                 s.estimated_path.push(pose.position);
             }
         }
