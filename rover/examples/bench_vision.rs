@@ -143,6 +143,12 @@ fn main() {
             line["ratio"] = round(ours_ms / opencv_ms).into();
             line["opencv_blobs"] = theirs.len().into();
             line["same_blobs"] = same_blobs(&ours.blobs.blobs, &theirs).into();
+            // The largest blob of each, to show how far apart they are.
+            let first = |b: Option<&Blob>| {
+                b.map(|b| serde_json::json!([round(b.centroid_x), round(b.centroid_y), b.area]))
+            };
+            line["ours_first"] = first(ours.blobs.blobs.first()).into();
+            line["opencv_first"] = first(theirs.first()).into();
             line["opencv_threads"] = opencv::core::get_num_threads().unwrap_or(0).into();
         }
         println!("{line}");

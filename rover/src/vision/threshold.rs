@@ -43,9 +43,9 @@ impl Thresholds {
             // (A ground of the patch's own colour cannot be excluded.)
             if dr <= hr && dg <= hg && dr.max(dg) > 0.05 {
                 if dr >= dg {
-                    hr = 0.6 * dr;
+                    hr = 0.75 * dr;
                 } else {
-                    hg = 0.6 * dg;
+                    hg = 0.75 * dg;
                 }
             }
         }
