@@ -56,12 +56,12 @@ export class MissionMap {
     this.trail = L.polyline([], { color: "#1565c0", weight: 2, opacity: 0.7, interactive: false });
     this.path = L.polyline([], { color: "#2e7d32", weight: 3, dashArray: "6 6", interactive: false });
     this.waypoint = L.circleMarker([0, 0], { radius: 7, color: "#2e7d32", weight: 2, fillOpacity: 0.2 })
-      .bindTooltip("current waypoint (estimated from the path)");
+      .bindTooltip("current waypoint");
     this.beaconHistory = L.layerGroup();
     this.beacon = L.circleMarker([0, 0], { radius: 8, color: "#e65100", weight: 3, fillColor: "#ff9800", fillOpacity: 0.6 })
       .bindTooltip("");
     this.flag = L.marker([0, 0], { icon: divIcon("flag-icon", '<span data-testid="flag">⚑</span>', 24), keyboard: false })
-      .bindTooltip("flag (end of the home route)");
+      .bindTooltip("flag");
     this.cansatTruth = L.marker([0, 0], { icon: divIcon("cansat-truth", '<span id="cansat-truth"></span>', 16), keyboard: false })
       .bindTooltip("CanSat, true position (simulation)");
     this.roverTruth = L.circleMarker([0, 0], { radius: 3, color: "#555", weight: 1, fillOpacity: 0.8, interactive: false });
@@ -174,16 +174,19 @@ export class MissionMap {
       this.pathKey = pathKey;
       this.path.setLatLngs(path);
     }
-    if (path.length && r) {
-      const i = currentWaypoint(this.map, path, [r.lat, r.lon]);
-      this.waypoint.setLatLng(path[i]);
+    // The waypoint steered for comes in telemetry; older servers sent only
+    // the path, so fall back to the nearest leg then.
+    const wp = t.planner?.waypoint ?? (path.length && r ? path[currentWaypoint(this.map, path, [r.lat, r.lon])] : null);
+    if (wp) {
+      this.waypoint.setLatLng(wp);
       if (this.overlays.path.on) this.waypoint.addTo(this.overlays.path.layer);
+      const i = path.findIndex((p) => p[0] === wp[0] && p[1] === wp[1]);
       this.el.dataset.waypointIndex = String(i);
     } else {
       this.waypoint.remove();
     }
-    // Telemetry has no flag position: the home route (behaviour 3) ends there.
-    if (t.active_behavior === 3 && path.length) this.flagPos = path[path.length - 1];
+    if (t.flag) this.flagPos = t.flag;
+    else if (t.active_behavior === 3 && path.length) this.flagPos = path[path.length - 1];
     if (this.flagPos) this.flag.setLatLng(this.flagPos).addTo(this.map);
 
     const b = t.beacon;
