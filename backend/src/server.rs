@@ -64,7 +64,17 @@ pub fn app(state: AppState) -> Router {
         .route("/runs", get(api::runs::list))
         .route("/runs/{id}/log.jsonl", get(api::runs::log))
         .route("/maps", get(api::maps::list))
-        .route("/maps/{name}", get(api::maps::get))
+        .route("/maps/preview", post(api::map_edit::preview))
+        .route("/maps/import", post(api::map_edit::import))
+        .route(
+            "/maps/{name}",
+            get(api::maps::get)
+                .put(api::map_edit::put)
+                .delete(api::map_edit::delete),
+        )
+        .route("/maps/{name}/activate", post(api::map_edit::activate))
+        .route("/maps/{name}/export", get(api::map_edit::export))
+        .route("/plan", post(api::map_edit::plan))
         .fallback(api_not_found)
         .route_layer(axum::middleware::from_fn_with_state(
             state.clone(),

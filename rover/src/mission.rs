@@ -334,6 +334,8 @@ pub enum MissionCommand {
     EstopClear,
     /// The operator's words, for the run log.
     Note(String),
+    /// A new no-go map to plan on from the next tick (name as in the API).
+    SetMap(Arc<Map>, String),
 }
 
 /// The loop's window onto whoever watches it (the HTTP server). The

@@ -3,6 +3,7 @@
 
 pub mod auth;
 pub mod error;
+pub mod map_edit;
 pub mod maps;
 pub mod mission;
 pub mod names;

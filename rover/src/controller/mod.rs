@@ -138,6 +138,8 @@ pub struct Controller {
     phases: Vec<Phase>,
     needed_missing_since: Option<f64>,
     estop: bool,
+    /// The team asked for A* (self-configuration may have found no map yet).
+    requested_astar: bool,
     hold: bool,
     aborted: bool,
     end: Option<EndReason>,
@@ -205,6 +207,7 @@ impl Controller {
             phases: Vec::new(),
             needed_missing_since: None,
             estop: false,
+            requested_astar: cfg.tasks.astar,
             hold: false,
             aborted: false,
             end: None,
@@ -256,6 +259,24 @@ impl Controller {
             }
         }
         self.estop = latched;
+    }
+
+    /// Swaps the no-go map while the mission runs (the Map Tool's
+    /// "activate"): the planner re-plans on it at the next tick.
+    pub fn set_map(&mut self, map: Arc<Map>, name: String) {
+        tracing::info!(target: "controller", map = %name, version = map.version, blocked_cells = map.grid.blocked_count(), "map activated: re-planning");
+        if self.mission.map.as_ref().is_none_or(|m| m.zone != map.zone) {
+            tracing::warn!(target: "controller", "the new map's UTM zone differs from the mission's: positions keep the mission's zone");
+        }
+        self.mission.map = Some(map.clone());
+        self.mission.map_name = Some(name);
+        if self.requested_astar && self.tasks.localization {
+            if !self.tasks.planner {
+                tracing::info!(target: "self_config", "a map arrived: A* now plans around its no-go zones");
+            }
+            self.tasks.planner = true;
+        }
+        self.astar.set_map(self.tasks.planner.then_some(map));
     }
 
     /// Holds the rover still (a paused or not yet started mission).

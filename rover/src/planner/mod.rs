@@ -13,11 +13,13 @@
 
 pub mod astar;
 pub mod grid;
+pub mod interchange;
 pub mod map_file;
 pub mod movingai;
 pub mod rasterize;
 pub mod route;
 pub mod smooth;
+pub mod zone_check;
 
 pub use astar::{astar, path_cost, GridPath, PlanError, SearchWorkspace};
 pub use grid::{Cell, Grid, GridError};
@@ -26,3 +28,4 @@ pub use movingai::{MovingAiError, Scenario};
 pub use rasterize::rasterize_zone;
 pub use route::{plan, plan_with, Route, RouteError};
 pub use smooth::{segment_clear, smooth_path, CellPoint};
+pub use zone_check::{check_zones, ZoneProblem};

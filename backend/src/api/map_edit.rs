@@ -1,0 +1,352 @@
+//! The A* Map Tool's API: preview the blocked cells of zones drawn in the
+//! browser, save and delete map files, plan on a map, make a map the one
+//! the running controller uses, and import/export GeoJSON and `.plan`.
+//! Every cell the browser previews comes from the same Rust rasteriser that
+//! writes the file, so the preview is exactly what the planner will see.
+
+use super::error::ApiError;
+use super::names::check_name;
+use crate::server::AppState;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use base64::Engine as _;
+use rover::geo::LatLon;
+use rover::mission::MissionCommand;
+use rover::planner::{self, check_zones, interchange, Bounds, Map, RouteError, Zone};
+use serde::Deserialize;
+use serde_json::{json, Value};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// The Map Tool's map: zones as GeoJSON, the bounds rectangle, the cell size.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapBody {
+    #[serde(default)]
+    pub title: Option<String>,
+    pub zones: Value,
+    pub bounds: Bounds,
+    pub cell_m: f64,
+}
+
+fn parse<T: serde::de::DeserializeOwned>(
+    body: Result<Bytes, BytesRejection>,
+) -> Result<T, ApiError> {
+    let bytes = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "too_large",
+                "the body is larger than 1 MiB",
+            )
+        } else {
+            ApiError::bad_request(e.body_text())
+        }
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        let message = e.to_string();
+        let field = message.split('`').nth(1).map(String::from);
+        let err = ApiError::bad_request(format!("body: {message}"));
+        match field {
+            Some(f) => err.with_field(f),
+            None => err,
+        }
+    })
+}
+
+/// A 422 with one entry per offending zone.
+fn zone_errors(problems: Vec<planner::ZoneProblem>) -> Response {
+    let first = problems
+        .first()
+        .map(|p| format!("zone {:?}: {}", p.name, p.message))
+        .unwrap_or_default();
+    let body = json!({
+        "error": { "code": "invalid", "message": first, "field": "zones" },
+        "zones": problems,
+    });
+    (StatusCode::UNPROCESSABLE_ENTITY, Json(body)).into_response()
+}
+
+/// Validates and rasterises: every zone checked, all problems reported.
+fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
+    let features = body
+        .zones
+        .get("features")
+        .and_then(Value::as_array)
+        .ok_or_else(|| {
+            ApiError::invalid("zones", "must be a GeoJSON FeatureCollection").into_response()
+        })?;
+    let mut zones: Vec<Zone> = Vec::new();
+    let mut problems = Vec::new();
+    for (index, f) in features.iter().enumerate() {
+        match Zone::from_feature(f, &format!("zones[{index}]")) {
+            Ok(z) => zones.push(z),
+            Err((field, message)) => {
+                let name = f["properties"]["name"].as_str().unwrap_or("").to_string();
+                problems.push(planner::ZoneProblem {
+                    index,
+                    name,
+                    message: format!("{field}: {message}"),
+                });
+            }
+        }
+    }
+    if !problems.is_empty() {
+        return Err(zone_errors(problems));
+    }
+    let (problems, warnings) = check_zones(&zones, &body.bounds);
+    if !problems.is_empty() {
+        return Err(zone_errors(problems));
+    }
+    let title = body.title.clone().unwrap_or_else(|| name.to_string());
+    let map = Map::build(&title, zones, body.bounds, body.cell_m).map_err(|e| {
+        let field = e.field().unwrap_or("map").to_string();
+        ApiError::invalid(&field, e.to_string()).into_response()
+    })?;
+    Ok((map, warnings))
+}
+
+fn summary(map: &Map, warnings: &[String]) -> Value {
+    json!({
+        "width": map.grid.width(),
+        "height": map.grid.height(),
+        "cell_m": map.cell_m,
+        "utm_zone": map.zone.number,
+        "utm_letter": map.zone.letter.to_string(),
+        "origin": { "easting": map.origin.x, "northing": map.origin.y },
+        "blocked": base64::engine::general_purpose::STANDARD.encode(map.grid.to_bytes()),
+        "blocked_cells": map.grid.blocked_count(),
+        "total_cells": map.grid.len(),
+        "version": map.version,
+        "warnings": warnings,
+    })
+}
+
+pub async fn preview(body: Result<Bytes, BytesRejection>) -> Response {
+    let body: MapBody = match parse(body) {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    match build("preview", &body) {
+        Ok((map, warnings)) => Json(summary(&map, &warnings)).into_response(),
+        Err(r) => r,
+    }
+}
+
+pub async fn put(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+    Query(q): Query<HashMap<String, String>>,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    if let Err(e) = check_name("map", &name) {
+        return e.into_response();
+    }
+    let body: MapBody = match parse(body) {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    let (mut map, warnings) = match build(&name, &body) {
+        Ok(v) => v,
+        Err(r) => return r,
+    };
+    let path = state.maps_dir.join(format!("{name}.json"));
+    let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
+    let existing = Map::load(&path).ok();
+    let existed = path.exists();
+    if existed && !overwrite {
+        return ApiError::conflict(format!(
+            "map {name:?} exists; PUT with ?overwrite=true to replace it"
+        ))
+        .into_response();
+    }
+    // Versions only go up, so the controller and the console can tell a re-save.
+    map.version = existing.map_or(1, |m| m.version + 1);
+    if let Err(e) = write_atomically(&state.maps_dir, &name, &map.to_json()) {
+        return ApiError::internal(format!("writing map {name}: {e}")).into_response();
+    }
+    let status = if existed {
+        StatusCode::OK
+    } else {
+        StatusCode::CREATED
+    };
+    let mut out = summary(&map, &warnings);
+    out["name"] = json!(name);
+    (status, Json(out)).into_response()
+}
+
+/// Temporary file in the same folder, then rename: a reader sees the old
+/// file or the new one, never half of one.
+fn write_atomically(dir: &std::path::Path, name: &str, text: &str) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let tmp = dir.join(format!(".{name}.json.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, dir.join(format!("{name}.json")))
+}
+
+pub async fn delete(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    check_name("map", &name)?;
+    let path = state.maps_dir.join(format!("{name}.json"));
+    match std::fs::remove_file(&path) {
+        Ok(()) => Ok(StatusCode::NO_CONTENT),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(ApiError::not_found(format!("no map {name:?}")))
+        }
+        Err(e) => Err(ApiError::internal(format!("deleting map {name}: {e}"))),
+    }
+}
+
+fn load(state: &AppState, name: &str) -> Result<Map, ApiError> {
+    check_name("map", name)?;
+    let path = state.maps_dir.join(format!("{name}.json"));
+    if !path.is_file() {
+        return Err(ApiError::not_found(format!("no map {name:?}")));
+    }
+    Map::load(&path).map_err(|e| ApiError::invalid("map", e.to_string()))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanBody {
+    map: String,
+    from: [f64; 2],
+    to: [f64; 2],
+}
+
+/// Budget for planning from the Map Tool, in expanded nodes.
+const TOOL_BUDGET_NODES: usize = 4_000_000;
+
+pub async fn plan(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<Value>, ApiError> {
+    let body: PlanBody = parse(body)?;
+    let map = load(&state, &body.map)?;
+    let point = |field: &str, p: [f64; 2]| {
+        let ll = LatLon::new(p[0], p[1]);
+        ll.validate()
+            .and_then(|_| map.zone.to_point(ll))
+            .map_err(|e| ApiError::invalid(field, e.to_string()))
+    };
+    let (from, to) = (point("from", body.from)?, point("to", body.to)?);
+    let ll = |p: rover::geo::Point| map.zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
+    match planner::plan(&map, from, to, TOOL_BUDGET_NODES) {
+        Ok(route) => Ok(Json(json!({
+            "waypoints": route.waypoints.iter().filter_map(|p| ll(*p)).collect::<Vec<_>>(),
+            "length_m": route.cost_m,
+            "grid_length_m": route.grid_cost_m,
+            "start_moved": route.start_moved.and_then(|c| ll(map.cell_center(c))),
+            "goal_moved": route.goal_moved.and_then(|c| ll(map.cell_center(c))),
+            "expanded": route.expanded,
+        }))),
+        Err(e) => {
+            let (code, field) = match e {
+                RouteError::StartOffMap(_) => ("start_off_map", "from"),
+                RouteError::GoalOffMap(_) => ("goal_off_map", "to"),
+                RouteError::NoPath { .. } | RouteError::NoFreeCell => ("no_path", "to"),
+                RouteError::BudgetExhausted { .. } => ("budget_exhausted", "map"),
+            };
+            Err(
+                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, code, e.to_string())
+                    .with_field(field),
+            )
+        }
+    }
+}
+
+pub async fn activate(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let map = load(&state, &name)?;
+    let version = map.version;
+    if state.live.run.borrow().summary.is_some()
+        || !state
+            .live
+            .command(MissionCommand::SetMap(Arc::new(map), name.clone()))
+    {
+        return Err(ApiError::conflict("no mission is running to take the map"));
+    }
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({ "activated": name, "version": version })),
+    ))
+}
+
+pub async fn import(
+    Query(q): Query<HashMap<String, String>>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<Value>, ApiError> {
+    let bytes = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "too_large",
+                "the file is larger than 1 MiB",
+            )
+        } else {
+            ApiError::bad_request(e.body_text())
+        }
+    })?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|_| ApiError::bad_request("the file is not UTF-8 text"))?;
+    let format = q.get("format").map(String::as_str).unwrap_or_else(|| {
+        if text.contains("\"fileType\"") {
+            "plan"
+        } else {
+            "geojson"
+        }
+    });
+    let imported = match format {
+        "geojson" => interchange::import_geojson(text),
+        "plan" => interchange::import_plan(text),
+        other => {
+            return Err(
+                ApiError::bad_request(format!("format {other:?}: use geojson or plan"))
+                    .with_field("format"),
+            )
+        }
+    }
+    .map_err(|m| {
+        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid", m).with_field("file")
+    })?;
+    Ok(Json(json!({
+        "zones": planner::map_file::zones_to_geojson(&imported.zones),
+        "bounds": imported.bounds,
+        "warnings": imported.warnings,
+    })))
+}
+
+pub async fn export(
+    State(state): State<AppState>,
+    Path(name): Path<String>,
+    Query(q): Query<HashMap<String, String>>,
+) -> Result<Response, ApiError> {
+    let map = load(&state, &name)?;
+    let (body, ext) = match q.get("format").map(String::as_str).unwrap_or("geojson") {
+        "geojson" => (interchange::export_geojson(&map), "geojson"),
+        "plan" => (interchange::export_plan(&map).0, "plan"),
+        other => {
+            return Err(
+                ApiError::bad_request(format!("format {other:?}: use geojson or plan"))
+                    .with_field("format"),
+            )
+        }
+    };
+    let disposition = format!("attachment; filename=\"{name}.{ext}\"");
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/json".to_string()),
+            (header::CONTENT_DISPOSITION, disposition),
+        ],
+        body.to_string(),
+    )
+        .into_response())
+}
