@@ -324,7 +324,7 @@ pub fn setup_sim(
 
 /// What the ground station may ask of a running mission. Commands are
 /// drained at the top of each tick; the loop never waits for them.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub enum MissionCommand {
     Start,
     Pause,
@@ -336,6 +336,22 @@ pub enum MissionCommand {
     Note(String),
     /// A new no-go map to plan on from the next tick (name as in the API).
     SetMap(Arc<Map>, String),
+}
+
+impl std::fmt::Debug for MissionCommand {
+    /// Short forms for the log: a map is named, not dumped.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MissionCommand::Start => f.write_str("Start"),
+            MissionCommand::Pause => f.write_str("Pause"),
+            MissionCommand::Resume => f.write_str("Resume"),
+            MissionCommand::Abort => f.write_str("Abort"),
+            MissionCommand::Estop => f.write_str("Estop"),
+            MissionCommand::EstopClear => f.write_str("EstopClear"),
+            MissionCommand::Note(n) => write!(f, "Note({n:?})"),
+            MissionCommand::SetMap(m, name) => write!(f, "SetMap({name} v{})", m.version),
+        }
+    }
 }
 
 /// The loop's window onto whoever watches it (the HTTP server). The
@@ -516,6 +532,9 @@ fn run_loop(
                 MissionCommand::Note(note) => {
                     tracing::info!(target: "mission", note = %note, "operator note")
                 }
+                // The summary's no-go check stays on the map the run began
+                // with: the path before the swap was planned on it.
+                MissionCommand::SetMap(map, name) => s.controller.set_map(map, name),
                 other => {
                     tracing::info!(target: "mission", command = ?other, "command does not apply now")
                 }
