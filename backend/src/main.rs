@@ -5,6 +5,7 @@
 //!
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
+mod map_cmd;
 mod plan_cmd;
 mod run_cmd;
 mod serve_cmd;
@@ -32,6 +33,8 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Plan a path on a map file or a Moving AI benchmark grid.
     Plan(plan_cmd::PlanArgs),
+    /// Build or check map files.
+    Map(map_cmd::MapArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
         Some(Command::Sim(args)) => sim_cmd::run(args),
         Some(Command::Run(args)) => run_cmd::run(args),
         Some(Command::Plan(args)) => plan_cmd::run(args),
+        Some(Command::Map(args)) => map_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

@@ -360,3 +360,64 @@ fn run_refuses_bad_arguments() {
     ]);
     assert_bad_input(&out, &["configs/nope.toml"]);
 }
+
+#[test]
+fn map_build_and_check_share_the_rasteriser_and_refuse_bad_zones() {
+    let dir = scratch("mapcli");
+    let zones = dir.join("zones.geojson");
+    std::fs::write(&zones, r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"name":"pond","kind":"polygon","margin_m":0},"geometry":{"type":"Polygon","coordinates":[[[-119.97,39.79],[-119.96,39.79],[-119.96,39.80],[-119.97,39.79]]]}}]}"#).expect("write");
+    let out = dir.join("pond.json");
+    let o = comeback(&[
+        "map",
+        "build",
+        "--zones",
+        zones.to_str().expect("utf8"),
+        "--bounds",
+        "39.78,-119.99,39.81,-119.95",
+        "--cell",
+        "70",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let built = stdout_json(&o);
+    let o = comeback(&["map", "check", out.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(0));
+    let checked = stdout_json(&o);
+    assert_eq!(built["blocked_cells"], checked["blocked_cells"]);
+    assert!(built["blocked_cells"].as_u64().expect("n") > 50);
+    // Again without --overwrite: refused, file untouched.
+    let o = comeback(&[
+        "map",
+        "build",
+        "--zones",
+        zones.to_str().expect("utf8"),
+        "--bounds",
+        "39.78,-119.99,39.81,-119.95",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_bad_input(&o, &["--overwrite"]);
+    // A self-crossing polygon is refused by name.
+    std::fs::write(&zones, r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"name":"bowtie","kind":"polygon","margin_m":0},"geometry":{"type":"Polygon","coordinates":[[[-119.97,39.79],[-119.96,39.80],[-119.96,39.79],[-119.97,39.80],[-119.97,39.79]]]}}]}"#).expect("write");
+    let o = comeback(&[
+        "map",
+        "build",
+        "--zones",
+        zones.to_str().expect("utf8"),
+        "--bounds",
+        "39.78,-119.99,39.81,-119.95",
+        "--out",
+        dir.join("b.json").to_str().expect("utf8"),
+    ]);
+    assert_bad_input(&o, &["bowtie", "crosses itself"]);
+    assert!(!dir.join("b.json").exists());
+    let o = comeback(&["map", "check", "maps/nope.json"]);
+    assert_bad_input(&o, &["maps/nope.json"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -302,15 +302,29 @@ async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
     let maps = scratch("live");
     let (scenario, config) = (
         rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario"),
-        rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml")).expect("config"),
+        rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
+            .expect("config"),
     );
-    let opts = rover::mission::SimOptions { runs_dir: scratch("live-runs"), pace: Some(40.0), ..Default::default() };
+    let opts = rover::mission::SimOptions {
+        runs_dir: scratch("live-runs"),
+        pace: Some(40.0),
+        ..Default::default()
+    };
     let (live, handle) = backend::live::spawn_sim(scenario, config, opts).expect("spawn");
-    let router = app(AppState::new(TOKEN, live.clone(), scratch("live-runs2"), maps.clone(), None));
+    let router = app(AppState::new(
+        TOKEN,
+        live.clone(),
+        scratch("live-runs2"),
+        maps.clone(),
+        None,
+    ));
     // Wait for the rover to be on its way (the beacon GOOD, a plan made).
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while live.telemetry.borrow().planner.status != "ok" {
-        assert!(std::time::Instant::now() < deadline, "the mission never planned");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the mission never planned"
+        );
         tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }
     // A new no-go square on the way, saved and activated.
@@ -326,16 +340,40 @@ async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
     let map = rover::planner::Map::load(maps.join("rerouted.json")).expect("saved map");
     loop {
         let t = live.telemetry.borrow().clone();
-        if t.map.as_ref().is_some_and(|m| m.name == "rerouted") && t.planner.age_s.is_some_and(|a| a < t.t - t0) {
-            assert!(t.t - t0 <= 1.0 + 0.2, "re-planned {:.2} s of mission time after the activation", t.t - t0);
+        if t.map.as_ref().is_some_and(|m| m.name == "rerouted")
+            && t.planner.age_s.is_some_and(|a| a < t.t - t0)
+        {
+            assert!(
+                t.t - t0 <= 1.0 + 0.2,
+                "re-planned {:.2} s of mission time after the activation",
+                t.t - t0
+            );
             // Every leg of the new route stays out of the new cells.
-            let pts: Vec<rover::geo::Point> = t.planner.path.iter().map(|p| map.zone.to_point(rover::geo::LatLon::new(p[0], p[1])).expect("utm")).collect();
+            let pts: Vec<rover::geo::Point> = t
+                .planner
+                .path
+                .iter()
+                .map(|p| {
+                    map.zone
+                        .to_point(rover::geo::LatLon::new(p[0], p[1]))
+                        .expect("utm")
+                })
+                .collect();
             for w in pts.windows(2) {
-                assert!(!map.segment_crosses_blocked(w[0], w[1]), "the route crosses the new zone");
+                assert!(
+                    !map.segment_crosses_blocked(w[0], w[1]),
+                    "the route crosses the new zone"
+                );
             }
             break;
         }
-        assert!(t.t - t0 < 5.0, "no re-plan on the new map: map {:?} planner {:?} t {} t0 {t0}", t.map, t.planner.age_s, t.t);
+        assert!(
+            t.t - t0 < 5.0,
+            "no re-plan on the new map: map {:?} planner {:?} t {} t0 {t0}",
+            t.map,
+            t.planner.age_s,
+            t.t
+        );
         tokio::time::sleep(std::time::Duration::from_millis(10)).await;
     }
     live.command(rover::mission::MissionCommand::Abort);
