@@ -1,17 +1,18 @@
 //! The run log: `runs/<run_id>/log.jsonl`, one JSON object per tracing
 //! record with `t` (mission clock, s), `wall` (RFC 3339), `level`,
 //! `component` (the record's target: controller, waypoint_attract, ...),
-//! `msg` and the record's fields. Flushed at least once a second of wall
-//! time and when the log is dropped, so a download while the run goes on
-//! sees recent records and a crash loses at most a second.
+//! `msg` and the record's fields. A writer thread of its own does the
+//! file I/O, so a slow disk never stalls a control tick; it flushes at
+//! least twice a second and when the log closes, so a download while the
+//! run goes on sees recent records and a crash loses under a second.
 
 use serde_json::{Map, Value};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, SystemTime};
 use tracing::field::{Field, Visit};
 use tracing::{Event, Level, Subscriber};
 use tracing_subscriber::layer::Context;
@@ -31,10 +32,51 @@ impl MissionClock {
     }
 }
 
-struct Sink {
-    out: BufWriter<File>,
-    last_flush: Instant,
-    line: Vec<u8>,
+enum LogMsg {
+    Line(Vec<u8>),
+    Flush(mpsc::Sender<()>),
+}
+
+/// The writer thread's inbox; dropping the last handle ends the thread
+/// after it has written and flushed everything sent.
+struct Writer {
+    tx: Mutex<mpsc::Sender<LogMsg>>,
+}
+
+const FLUSH_EVERY: Duration = Duration::from_millis(500);
+
+fn spawn_writer(file: File) -> std::io::Result<mpsc::Sender<LogMsg>> {
+    let (tx, rx) = mpsc::channel::<LogMsg>();
+    std::thread::Builder::new()
+        .name("run-log".into())
+        .spawn(move || {
+            let mut out = BufWriter::with_capacity(1 << 16, file);
+            let mut dirty = false;
+            loop {
+                match rx.recv_timeout(FLUSH_EVERY) {
+                    Ok(LogMsg::Line(line)) => {
+                        let _ = out.write_all(&line);
+                        dirty = true;
+                    }
+                    Ok(LogMsg::Flush(ack)) => {
+                        let _ = out.flush();
+                        dirty = false;
+                        let _ = ack.send(());
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if dirty {
+                            let _ = out.flush();
+                            dirty = false;
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        let _ = out.flush();
+                        return;
+                    }
+                }
+            }
+        })?;
+    Ok(tx)
 }
 
 /// Receives each run-log record as it is written (the ground station's
@@ -44,7 +86,7 @@ pub type LogTap = Arc<dyn Fn(&Value) + Send + Sync>;
 /// A tracing layer that writes the run log.
 #[derive(Clone)]
 pub struct RunLogLayer {
-    sink: Arc<Mutex<Sink>>,
+    writer: Arc<Writer>,
     clock: MissionClock,
     max_level: Level,
     tap: Option<LogTap>,
@@ -63,11 +105,9 @@ impl RunLogLayer {
     pub fn create(path: &Path, clock: MissionClock, max_level: Level) -> std::io::Result<Self> {
         let file = File::create(path)?;
         Ok(Self {
-            sink: Arc::new(Mutex::new(Sink {
-                out: BufWriter::with_capacity(1 << 16, file),
-                last_flush: Instant::now(),
-                line: Vec::with_capacity(512),
-            })),
+            writer: Arc::new(Writer {
+                tx: Mutex::new(spawn_writer(file)?),
+            }),
             clock,
             max_level,
             tap: None,
@@ -80,17 +120,16 @@ impl RunLogLayer {
         self
     }
 
+    /// Waits (a few seconds at most) until everything sent is on disk.
     pub fn flush(&self) {
-        if let Ok(mut sink) = self.sink.lock() {
-            let _ = sink.out.flush();
-            sink.last_flush = Instant::now();
+        let (ack_tx, ack_rx) = mpsc::channel();
+        if self.send(LogMsg::Flush(ack_tx)) {
+            let _ = ack_rx.recv_timeout(Duration::from_secs(5));
         }
     }
-}
 
-impl Drop for Sink {
-    fn drop(&mut self) {
-        let _ = self.out.flush();
+    fn send(&self, msg: LogMsg) -> bool {
+        self.writer.tx.lock().is_ok_and(|tx| tx.send(msg).is_ok())
     }
 }
 
@@ -170,18 +209,10 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
         if let Some(tap) = &self.tap {
             tap(&record);
         }
-        let Ok(mut sink) = self.sink.lock() else {
-            return;
-        };
-        let sink = &mut *sink;
-        sink.line.clear();
-        if serde_json::to_writer(&mut sink.line, &record).is_ok() {
-            sink.line.push(b'\n');
-            let _ = sink.out.write_all(&sink.line);
-        }
-        if sink.last_flush.elapsed() >= Duration::from_millis(500) {
-            let _ = sink.out.flush();
-            sink.last_flush = Instant::now();
+        let mut line = Vec::with_capacity(256);
+        if serde_json::to_writer(&mut line, &record).is_ok() {
+            line.push(b'\n');
+            self.send(LogMsg::Line(line));
         }
     }
 }
