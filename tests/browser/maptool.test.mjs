@@ -1,0 +1,230 @@
+// maptool.test.mjs: the A* Map Tool against a running simulation. Opens
+// White Lake, draws a polygon with Geoman (clicking points on the map,
+// snapping off) across the direct route from the rover to the CanSat area,
+// watches the preview's blocked-cell count rise, saves it under a new name
+// (and answers the 409 with "overwrite"), previews an A* path on it,
+// makes it the active map and checks that the running mission re-plans:
+// telemetry names the new map and its planner path stays out of the new
+// cells (decoded from GET /api/maps/{name}). Steps share one server and one
+// page, in order; the server is killed by pid at the end, also on failure.
+
+import { after, before, describe, test } from "node:test";
+import assert from "node:assert/strict";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import { REPO, startServer } from "./support/server.mjs";
+import { openBrowser, screenshot, telemetry, until } from "./support/browser.mjs";
+import { gridOf, newlyBlocked, pathHits } from "./support/grid.mjs";
+
+const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 20);
+const NEW_MAP = "white_lake_detour";
+// White Lake (maps/README.md): rover start/flag and the CanSat landing area.
+const ROVER = [39.7905, -119.973];
+const CANSAT = [39.7975, -119.966];
+
+/** A band across the direct route, 35 % of the way out: 500 m long, 80 m thick. */
+function band() {
+  const kx = 111320 * Math.cos((ROVER[0] * Math.PI) / 180);
+  const ky = 110950;
+  const d = [(CANSAT[1] - ROVER[1]) * kx, (CANSAT[0] - ROVER[0]) * ky];
+  const len = Math.hypot(...d);
+  const u = [d[0] / len, d[1] / len]; // along the route (east, north)
+  const v = [u[1], -u[0]]; // across it
+  const c = [ROVER[1] * kx + 0.35 * d[0], ROVER[0] * ky + 0.35 * d[1]];
+  const at = (a, b) => [(c[1] + a * u[1] + b * v[1]) / ky, (c[0] + a * u[0] + b * v[0]) / kx];
+  return [at(-40, -250), at(40, -250), at(40, 250), at(-40, 250)];
+}
+
+/** Page fetch of an API path (the page has the cookie). */
+function api(page, method, p, body) {
+  return page.evaluate(async ([m, url, b]) => {
+    const r = await fetch(`api/${url}`, { method: m, headers: b ? { "Content-Type": "application/json" } : {}, body: b ? JSON.stringify(b) : undefined });
+    const text = await r.text();
+    return { status: r.status, json: text ? JSON.parse(text) : null };
+  }, [method, p, body]);
+}
+
+describe("A* Map Tool", () => {
+  let server;
+  let browser;
+  let page;
+  let mapsDir;
+  let before_cells;
+  let oldPath;
+
+  before(async () => {
+    mapsDir = fs.mkdtempSync(path.join(os.tmpdir(), "comeback-maps-"));
+    fs.copyFileSync(path.join(REPO, "maps/white_lake.json"), path.join(mapsDir, "white_lake.json"));
+    browser = await openBrowser();
+    page = browser.page;
+    // Held until the test starts it, so the rover is still near its start
+    // when the new map arrives (at 20x it covers the band's distance in ~10 s).
+    server = await startServer({ speed: SPEED, args: ["--maps-dir", mapsDir, "--wait-for-start"] });
+  });
+
+  after(async () => {
+    if (page) await screenshot(page, "maptool-final", { fullPage: false }).catch(() => {});
+    await browser?.close();
+    await server?.stop();
+    if (mapsDir) fs.rmSync(mapsDir, { recursive: true, force: true });
+  });
+
+  test("the console link's cookie opens the Map Tool, which lists the maps", async () => {
+    await page.goto(server.url);
+    await page.goto(new URL("map-tool.html", server.base).href);
+    await until(() => page.evaluate(() => document.body.dataset.ready === "true"), { what: "Map Tool ready" });
+    assert.equal(await page.$eval("#needs-token", (e) => e.hidden), true);
+    const options = await page.$$eval("#open-select option", (o) => o.map((x) => x.value));
+    assert.deepEqual(options, ["white_lake"]);
+    assert.ok(await page.$("#map .leaflet-control-scale"), "scale bar");
+    assert.ok(await page.$$eval("#map .grat-label", (l) => l.length) > 2, "graticule labels");
+    for (const id of ["tool-polygon", "tool-line", "tool-circle", "tool-edit", "tool-drag", "tool-remove"]) {
+      assert.ok(await page.$(`[data-testid="${id}"]`), `Geoman button ${id}`);
+    }
+    assert.equal(await page.evaluate(() => window.maptool.map.pm.getGlobalOptions().snappable), false, "snapping off");
+  });
+
+  test("opening white_lake loads its zone, bounds, cell size and preview", async () => {
+    await page.selectOption("#open-select", "white_lake");
+    await page.click('[data-testid="open"]');
+    await until(() => page.evaluate(() => document.body.dataset.opened === "white_lake"), { what: "white_lake opened" });
+    assert.equal(await page.inputValue("#cell-size"), "70");
+    assert.equal(await page.$$eval("#zone-list .zone-row", (r) => r.length), 1);
+    assert.equal(await page.inputValue('[data-testid="zone-0-name"]'), "no-go line");
+    assert.equal(await page.inputValue('[data-testid="zone-0-width"]'), "10");
+    assert.equal(await page.inputValue('[data-testid="zone-0-margin"]'), "15");
+    const file = JSON.parse(fs.readFileSync(path.join(mapsDir, "white_lake.json"), "utf8"));
+    const expected = gridOf(file).blocked.reduce((a, b) => a + b, 0);
+    before_cells = await until(async () => {
+      const s = await page.$eval("#preview-status", (e) => e.dataset.state);
+      if (s === "error") throw new Error(`preview: ${await page.textContent("#preview-status")}`);
+      const n = await page.$eval("#preview-cells", (e) => e.dataset.blockedCells);
+      return s === "ok" && n ? Number(n) : null;
+    }, { timeoutMs: 15000, what: "a preview of white_lake" });
+    // The preview is the planner's own rasterisation of the same zones.
+    assert.equal(before_cells, expected, "preview cells = the file's cells");
+    assert.equal(await page.$eval("#dirty", (e) => e.hidden), true, "just opened: nothing unsaved");
+    await screenshot(page, "maptool-opened", { fullPage: false });
+  });
+
+  test("a polygon drawn with Geoman across the route raises the blocked-cell count", async () => {
+    await page.click('[data-testid="tool-polygon"]');
+    assert.equal(await page.evaluate(() => window.maptool.map.pm.globalDrawModeEnabled()), true, "draw mode on");
+    const box = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y }; });
+    const pts = await page.evaluate((ll) => ll.map((p) => window.maptool.map.latLngToContainerPoint(p)), band());
+    for (const p of [...pts, pts[0]]) {
+      await page.mouse.click(box.x + p.x, box.y + p.y);
+      await new Promise((r) => setTimeout(r, 150));
+    }
+    await until(async () => (await page.$$eval("#zone-list .zone-row", (r) => r.length)) === 2, { what: "a second zone row" });
+    assert.equal(await page.evaluate(() => window.maptool.map.pm.globalDrawModeEnabled()), false, "draw mode ended");
+    assert.equal(await page.$eval('[data-testid="zone-1"]', (e) => e.dataset.kind), "polygon");
+    await page.fill('[data-testid="zone-1-name"]', "detour band");
+    await page.fill('[data-testid="zone-1-margin"]', "10");
+    const after_cells = await until(async () => {
+      const s = await page.$eval("#preview-status", (e) => e.dataset.state);
+      if (s === "error") throw new Error(`preview: ${await page.textContent("#preview-status")}`);
+      const n = Number(await page.$eval("#preview-cells", (e) => e.dataset.blockedCells || 0));
+      return s === "ok" && n > before_cells ? n : null;
+    }, { timeoutMs: 15000, what: "the preview's count to rise" });
+    // 500 m x 80 m + 10 m margin on 70 m cells: well over a dozen cells.
+    assert.ok(after_cells - before_cells >= 12, `cells ${before_cells} -> ${after_cells}`);
+    assert.equal(await page.$eval("#dirty", (e) => e.hidden), false, "unsaved badge");
+    const fc = await page.evaluate(() => window.maptool.zones.toFeatureCollection());
+    assert.deepEqual(fc.features[1].properties, { name: "detour band", kind: "polygon", margin_m: 10 });
+    assert.equal(fc.features[1].geometry.coordinates[0].length, 5, "4 corners, closed ring");
+    await screenshot(page, "maptool-drawn", { fullPage: false });
+  });
+
+  test("save under a new name; a second save asks before overwriting", async () => {
+    await page.fill('[data-testid="save-title"]', NEW_MAP);
+    await page.fill('[data-testid="save-name"]', NEW_MAP);
+    await page.click('[data-testid="save"]');
+    await until(async () => {
+      const s = await page.$eval("#save-status", (e) => e.dataset.state);
+      if (s === "error") throw new Error(`save: ${await page.textContent("#save-status")}`);
+      return s === "ok";
+    }, { what: "saved" });
+    assert.ok(fs.existsSync(path.join(mapsDir, `${NEW_MAP}.json`)), "the file is in --maps-dir");
+    assert.equal(await page.$eval("#dirty", (e) => e.hidden), true, "saved: nothing unsaved");
+    const v1 = JSON.parse(fs.readFileSync(path.join(mapsDir, `${NEW_MAP}.json`), "utf8")).version;
+    await page.click('[data-testid="save"]');
+    await page.waitForSelector("#overwrite-bar", { state: "visible" });
+    await page.click('[data-testid="overwrite"]');
+    await until(async () => (await page.$eval("#save-status", (e) => e.dataset.state)) === "ok", { what: "overwritten" });
+    const saved = JSON.parse(fs.readFileSync(path.join(mapsDir, `${NEW_MAP}.json`), "utf8"));
+    assert.equal(saved.version, v1 + 1, "version bumped on overwrite");
+    assert.equal(saved.zones.features.length, 2);
+    assert.equal(saved.cell_m, 70);
+    const options = await page.$$eval("#open-select option", (o) => o.map((x) => x.value));
+    assert.ok(options.includes(NEW_MAP), `listed: ${options}`);
+  });
+
+  test("path preview on the saved map goes around the band", async () => {
+    await page.click('[data-testid="pick-start-goal"]');
+    const box = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y }; });
+    const pts = await page.evaluate((ll) => ll.map((p) => window.maptool.map.latLngToContainerPoint(p)), [ROVER, CANSAT]);
+    for (const p of pts) await page.mouse.click(box.x + p.x, box.y + p.y);
+    const length = await until(async () => {
+      const s = await page.$eval("#plan-status", (e) => e.dataset.state);
+      if (s === "error") throw new Error(`plan: ${await page.textContent("#plan-status")}`);
+      const l = await page.$eval("#plan-length", (e) => e.dataset.lengthM);
+      return s === "ok" && l ? Number(l) : null;
+    }, { what: "a planned path" });
+    // The straight line is about 980 m; around the band and the line it is longer.
+    assert.ok(length > 1000 && length < 3000, `length ${length}`);
+    assert.match(await page.textContent("#plan-which"), new RegExp(`maps/${NEW_MAP}\\.json`));
+    await screenshot(page, "maptool-path", { fullPage: false });
+  });
+
+  test("making it the active map: the running mission re-plans around the new cells", async () => {
+    const started = await api(page, "POST", "mission/start");
+    assert.ok(started.status < 300, `mission/start: ${JSON.stringify(started)}`);
+    const t0 = await until(async () => {
+      const t = await telemetry(page);
+      return t.mission_state === "running" && t.planner?.path?.length >= 2 ? t : null;
+    }, { timeoutMs: 15000, what: "a running mission with a planned path" });
+    oldPath = t0.planner.path;
+    await page.click('[data-testid="activate"]');
+    await until(async () => {
+      const s = await page.$eval("#activate-status", (e) => e.dataset.state);
+      if (s === "error") throw new Error(`activate: ${await page.textContent("#activate-status")}`);
+      return s === "ok";
+    }, { what: "activation sent" });
+
+    const file = (await api(page, "GET", `maps/${NEW_MAP}`)).json;
+    const oldFile = (await api(page, "GET", "maps/white_lake")).json;
+    const grid = gridOf(file);
+    const fresh = newlyBlocked(gridOf(oldFile), grid);
+    assert.ok(fresh.some((v) => v), "the new map blocks new cells");
+    const oldHits = pathHits(grid, fresh, oldPath);
+    let last;
+    const t = await until(async () => {
+      last = await telemetry(page);
+      const m = last.map;
+      const named = m && (m.name === NEW_MAP || m.name === file.name);
+      const p = last.planner?.path ?? [];
+      return named && p.length >= 2 && pathHits(grid, grid.blocked, p).length === 0 ? last : null;
+    }, { timeoutMs: 15000, everyMs: 200, what: `telemetry on ${NEW_MAP} with a path clear of its cells` })
+      .catch((e) => {
+        throw new Error(`${e.message}; last map ${JSON.stringify(last?.map)}, path ${JSON.stringify(last?.planner?.path)}, `
+          + `hits ${JSON.stringify(pathHits(grid, grid.blocked, last?.planner?.path ?? []))}`);
+      });
+    assert.equal(t.map.version, file.version, "the saved version is the one running");
+    // The page shows it too.
+    await until(() => page.$eval("#active-map", (e, names) => names.includes(e.dataset.name), [NEW_MAP, file.name]),
+      { what: "#active-map names the new map" });
+    if (oldHits.length) {
+      assert.notDeepEqual(t.planner.path, oldPath, "the path changed");
+    } else {
+      console.log("# note: the path before activation did not cross the band either");
+    }
+    console.log(`# re-planned: ${oldPath.length} -> ${t.planner.path.length} waypoints; old path crossed the new cells ${oldHits.length} time(s)`);
+    await screenshot(page, "maptool-activated", { fullPage: false });
+  });
+
+  test("no page errors", () => {
+    assert.deepEqual(browser.errors.filter((e) => !/status of 4\d\d/.test(e)), []);
+  });
+});
