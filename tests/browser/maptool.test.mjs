@@ -23,7 +23,15 @@ const NEW_MAP = "white_lake_detour";
 const ROVER = [39.7905, -119.973];
 const CANSAT = [39.7975, -119.966];
 
-/** A band across the direct route, 35 % of the way out: 500 m long, 80 m thick. */
+/** Real milliseconds to allow for `s` seconds of mission time, with room to spare. */
+const mission = (s) => Math.ceil((s / SPEED) * 1000 * 1.5) + 10000;
+
+/**
+ * A band across the direct route, 62 % of the way out (beyond White Lake's
+ * own line at 50 %): 800 m long, 80 m thick. The rover holds still until
+ * the beacon is GOOD (~560 s of mission time) and then needs ~130 s to get
+ * here, so the new map arrives well before it.
+ */
 function band() {
   const kx = 111320 * Math.cos((ROVER[0] * Math.PI) / 180);
   const ky = 110950;
@@ -31,9 +39,9 @@ function band() {
   const len = Math.hypot(...d);
   const u = [d[0] / len, d[1] / len]; // along the route (east, north)
   const v = [u[1], -u[0]]; // across it
-  const c = [ROVER[1] * kx + 0.35 * d[0], ROVER[0] * ky + 0.35 * d[1]];
+  const c = [ROVER[1] * kx + 0.62 * d[0], ROVER[0] * ky + 0.62 * d[1]];
   const at = (a, b) => [(c[1] + a * u[1] + b * v[1]) / ky, (c[0] + a * u[0] + b * v[0]) / kx];
-  return [at(-40, -250), at(40, -250), at(40, 250), at(-40, 250)];
+  return [at(-40, -400), at(40, -400), at(40, 400), at(-40, 400)];
 }
 
 /** Page fetch of an API path (the page has the cookie). */
@@ -59,7 +67,7 @@ describe("A* Map Tool", () => {
     browser = await openBrowser();
     page = browser.page;
     // Held until the test starts it, so the rover is still near its start
-    // when the new map arrives (at 20x it covers the band's distance in ~10 s).
+    // when the new map arrives.
     server = await startServer({ speed: SPEED, args: ["--maps-dir", mapsDir, "--wait-for-start"] });
   });
 
@@ -128,8 +136,8 @@ describe("A* Map Tool", () => {
       const n = Number(await page.$eval("#preview-cells", (e) => e.dataset.blockedCells || 0));
       return s === "ok" && n > before_cells ? n : null;
     }, { timeoutMs: 15000, what: "the preview's count to rise" });
-    // 500 m x 80 m + 10 m margin on 70 m cells: well over a dozen cells.
-    assert.ok(after_cells - before_cells >= 12, `cells ${before_cells} -> ${after_cells}`);
+    // 800 m x 80 m + 10 m margin on 70 m cells: well over a dozen cells.
+    assert.ok(after_cells - before_cells >= 20, `cells ${before_cells} -> ${after_cells}`);
     assert.equal(await page.$eval("#dirty", (e) => e.hidden), false, "unsaved badge");
     const fc = await page.evaluate(() => window.maptool.zones.toFeatureCollection());
     assert.deepEqual(fc.features[1].properties, { name: "detour band", kind: "polygon", margin_m: 10 });
@@ -184,7 +192,7 @@ describe("A* Map Tool", () => {
     const t0 = await until(async () => {
       const t = await telemetry(page);
       return t.mission_state === "running" && t.planner?.path?.length >= 2 ? t : null;
-    }, { timeoutMs: 15000, what: "a running mission with a planned path" });
+    }, { timeoutMs: mission(700), everyMs: 100, what: "a running mission with a planned path (beacon GOOD)" });
     oldPath = t0.planner.path;
     await page.click('[data-testid="activate"]');
     await until(async () => {

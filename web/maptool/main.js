@@ -74,7 +74,8 @@ async function start() {
     if (cell === null) return "cell size: a number of metres from 1 to 500";
     const body = { zones: zones.toFeatureCollection(), bounds: b, cell_m: cell };
     const title = $("save-title").value.trim() || $("save-name").value.trim();
-    if (title) body.name = title;
+    // The map file's own name ("White Lake, NV"); the file name is in the URL.
+    if (title) body.title = title;
     return body;
   }
 
