@@ -232,6 +232,50 @@ describe("A* Map Tool", () => {
     await screenshot(page, "maptool-activated", { fullPage: false });
   });
 
+  test("a zone the server refuses shows its message next to it", async () => {
+    await page.fill('[data-testid="zone-1-name"]', "");
+    const msg = await until(async () => {
+      const e = await page.$('[data-testid="zone-1-error"]:not([hidden])');
+      return e ? e.textContent() : null;
+    }, { what: "an error on zone 1's row" });
+    assert.match(msg, /name/);
+    assert.equal(await page.$eval("#preview-status", (e) => e.dataset.state), "error");
+    assert.equal(await page.$eval('[data-testid="zone-0-error"]', (e) => e.hidden), true, "zone 0 is fine");
+    await screenshot(page, "maptool-zone-error", { fullPage: false });
+    await page.fill('[data-testid="zone-1-name"]', "detour band");
+    await until(async () => (await page.$eval("#preview-status", (e) => e.dataset.state)) === "ok", { what: "preview ok again" });
+    assert.equal(await page.$eval('[data-testid="zone-1-error"]', (e) => e.hidden), true);
+  });
+
+  test("import a QGroundControl .plan and export the saved map", async () => {
+    const plan = {
+      fileType: "Plan", version: 1, groundStation: "QGroundControl",
+      mission: { items: [], plannedHomePosition: [39.7905, -119.973, 1230], version: 2, firmwareType: 12, vehicleType: 10, cruiseSpeed: 5, hoverSpeed: 5 },
+      rallyPoints: { points: [], version: 2 },
+      geoFence: {
+        version: 2,
+        polygons: [],
+        circles: [{ inclusion: false, version: 1, circle: { center: [39.7950, -119.9780], radius: 60 } }],
+      },
+    };
+    const file = path.join(mapsDir, "fence.plan");
+    fs.writeFileSync(file, JSON.stringify(plan));
+    await page.setInputFiles('[data-testid="import-file"]', file);
+    await until(async () => (await page.$$eval("#zone-list .zone-row", (r) => r.length)) === 3, { what: "an imported third zone" });
+    assert.equal(await page.$eval('[data-testid="zone-2"]', (e) => e.dataset.kind), "circle");
+    assert.equal(Number(await page.inputValue('[data-testid="zone-2-radius"]')), 60);
+    assert.match(await page.textContent("#transfer-status"), /imported 1 zone/);
+    const [download] = await Promise.all([
+      page.waitForEvent("download"),
+      page.click('[data-testid="export-geojson"]'),
+    ]);
+    const text = fs.readFileSync(await download.path(), "utf8");
+    const fc = JSON.parse(text);
+    assert.equal(fc.type, "FeatureCollection");
+    assert.equal(fc.features.length, 2, "the saved map's zones (the import is not saved)");
+    assert.match(download.suggestedFilename(), new RegExp(`^${NEW_MAP}\\.geojson$`));
+  });
+
   test("no page errors", () => {
     assert.deepEqual(browser.errors.filter((e) => !/status of 4\d\d/.test(e)), []);
   });

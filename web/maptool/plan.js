@@ -116,7 +116,11 @@ export class PathPreview {
       this.result("error", e.code === "no_path" ? `no path: ${e.message}` : `plan failed: ${e.message}`);
       return;
     }
-    this.path.setLatLngs(r.waypoints ?? []);
+    // The waypoints start after the start (the rover is already there): draw from it.
+    const first = r.start_moved ?? from;
+    const wps = r.waypoints ?? [];
+    const same = wps.length && Math.abs(wps[0][0] - first[0]) < 1e-7 && Math.abs(wps[0][1] - first[1]) < 1e-7;
+    this.path.setLatLngs(same ? wps : [first, ...wps]);
     this.moved.clearLayers();
     const notes = [];
     for (const [which, moved, asked] of [["start", r.start_moved, from], ["goal", r.goal_moved, to]]) {

@@ -50,7 +50,8 @@ export class ZoneList {
     kind.textContent = z.kind;
     const name = field("", `zone-${i}-name`, z.name, { title: "zone name" });
     name.input.className = "zone-name";
-    name.input.addEventListener("input", () => this.zones.setProp(layer, "name", name.input.value.trim() || z.name));
+    // An empty name goes to the server too: its 422 then shows on this row.
+    name.input.addEventListener("input", () => this.zones.setProp(layer, "name", name.input.value.trim()));
     const show = document.createElement("button");
     show.textContent = "show";
     show.title = "zoom to this zone";
