@@ -2,7 +2,6 @@
 //! with 400 for bodies that do not parse (unknown fields, wrong types), 422
 //! for well-formed but invalid values, 401, 404, 409 and 413.
 
-use axum::extract::rejection::JsonRejection;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -68,35 +67,6 @@ impl IntoResponse for ApiError {
     }
 }
 
-/// Maps axum's JSON rejections onto our error body. The message of a serde
-/// error names the field ("unknown field `x`", "missing field `y`",
-/// "invalid type ... at line 1 column 9").
-impl From<JsonRejection> for ApiError {
-    fn from(r: JsonRejection) -> Self {
-        match r {
-            JsonRejection::BytesRejection(e) if e.status() == StatusCode::PAYLOAD_TOO_LARGE => {
-                ApiError::new(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    "too_large",
-                    "the body is larger than 1 MiB",
-                )
-            }
-            JsonRejection::MissingJsonContentType(_) => {
-                ApiError::bad_request("expected a JSON body (Content-Type: application/json)")
-            }
-            other => {
-                let message = other.body_text();
-                let field = field_in(&message);
-                let e = ApiError::bad_request(message);
-                match field {
-                    Some(f) => e.with_field(f),
-                    None => e,
-                }
-            }
-        }
-    }
-}
-
 /// The field a serde message names, between backticks.
 fn field_in(message: &str) -> Option<String> {
     let start = message.find('`')? + 1;
@@ -104,10 +74,35 @@ fn field_in(message: &str) -> Option<String> {
     Some(message[start..start + len].to_string())
 }
 
-/// A JSON body extractor whose rejection is an `ApiError`.
-#[derive(Debug, Clone, Copy, Default, axum::extract::FromRequest)]
-#[from_request(via(axum::Json), rejection(ApiError))]
-pub struct ApiJson<T>(pub T);
+/// The raw body, or 413 past the limit / 400 when it could not be read.
+pub fn body_bytes(
+    body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
+) -> Result<axum::body::Bytes, ApiError> {
+    body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "too_large",
+                "the body is larger than 1 MiB",
+            )
+        } else {
+            ApiError::bad_request(e.body_text())
+        }
+    })
+}
+
+/// Parses a JSON body: 400 naming the field for unknown fields, wrong
+/// types and bad syntax.
+pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    serde_json::from_slice(bytes).map_err(|e| {
+        let message = e.to_string();
+        let err = ApiError::bad_request(format!("body: {message}"));
+        match field_in(&message) {
+            Some(f) => err.with_field(f),
+            None => err,
+        }
+    })
+}
 
 #[cfg(test)]
 mod tests {

@@ -4,7 +4,7 @@
 //! Every cell the browser previews comes from the same Rust rasteriser that
 //! writes the file, so the preview is exactly what the planner will see.
 
-use super::error::ApiError;
+use super::error::{body_bytes, parse_json, ApiError};
 use super::names::check_name;
 use crate::server::AppState;
 use axum::body::Bytes;
@@ -36,26 +36,7 @@ pub struct MapBody {
 fn parse<T: serde::de::DeserializeOwned>(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<T, ApiError> {
-    let bytes = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "too_large",
-                "the body is larger than 1 MiB",
-            )
-        } else {
-            ApiError::bad_request(e.body_text())
-        }
-    })?;
-    serde_json::from_slice(&bytes).map_err(|e| {
-        let message = e.to_string();
-        let field = message.split('`').nth(1).map(String::from);
-        let err = ApiError::bad_request(format!("body: {message}"));
-        match field {
-            Some(f) => err.with_field(f),
-            None => err,
-        }
-    })
+    parse_json(&body_bytes(body)?)
 }
 
 /// A 422 with one entry per offending zone.

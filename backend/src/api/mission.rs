@@ -5,7 +5,7 @@
 //! an optional body `{"note": "..."}`: the operator's reason, written into
 //! the run log just before the command.
 
-use super::error::ApiError;
+use super::error::{body_bytes, parse_json, ApiError};
 use crate::server::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
@@ -27,29 +27,11 @@ const MAX_NOTE: usize = 500;
 type Reply = Result<(StatusCode, Json<Value>), ApiError>;
 
 fn parse_note(body: Result<Bytes, BytesRejection>) -> Result<Option<String>, ApiError> {
-    let bytes = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "too_large",
-                "the body is larger than 1 MiB",
-            )
-        } else {
-            ApiError::bad_request(e.body_text())
-        }
-    })?;
+    let bytes = body_bytes(body)?;
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Ok(None);
     }
-    let body: CommandBody = serde_json::from_slice(&bytes).map_err(|e| {
-        let message = e.to_string();
-        let field = message.split('`').nth(1).map(String::from);
-        let err = ApiError::bad_request(format!("body: {message}"));
-        match field {
-            Some(f) => err.with_field(f),
-            None => err,
-        }
-    })?;
+    let body: CommandBody = parse_json(&bytes)?;
     match body.note {
         Some(n) if n.chars().count() > MAX_NOTE => Err(ApiError::invalid(
             "note",
