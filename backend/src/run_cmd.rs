@@ -4,7 +4,7 @@
 //! without it. The rover holds still until the console sends start, unless
 //! `--start-now`.
 
-use crate::serve_cmd::{serve_blocking, ServeOptions, Served};
+use crate::serve_cmd::{serve_blocking, ServeOptions, Served, ServerArgs};
 use crate::Exit;
 use clap::Args;
 use rover::controller::config::RoverConfig;
@@ -28,14 +28,8 @@ pub struct RunArgs {
     pub ground_alt_m: f64,
     #[arg(long, default_value_t = 7200.0)]
     pub time_limit_s: f64,
-    #[arg(long, default_value = "127.0.0.1:8080")]
-    pub bind: String,
-    #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
-    pub token: Option<String>,
-    #[arg(long)]
-    pub web_dir: Option<PathBuf>,
-    #[arg(long, default_value = "maps")]
-    pub maps_dir: PathBuf,
+    #[command(flatten)]
+    pub server: ServerArgs,
     #[arg(long, default_value = "runs")]
     pub runs_dir: PathBuf,
     /// Print the summary as one JSON line when the mission ends.
@@ -76,10 +70,7 @@ pub fn run(args: RunArgs) -> Exit {
         time_limit_s: args.time_limit_s,
     };
     let serve = ServeOptions {
-        bind: args.bind,
-        token: args.token,
-        web_dir: args.web_dir,
-        maps_dir: args.maps_dir,
+        server: args.server,
         runs_dir: args.runs_dir,
         json: args.json,
         speed: 1.0,

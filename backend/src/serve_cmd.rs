@@ -22,13 +22,28 @@ pub enum Served {
     Hardware(HardwareMission),
 }
 
+/// The command-line options of the ground-station server, shared by
+/// `sim` and `run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServerArgs {
+    /// Where the console is served; port 0 picks a free one.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub bind: String,
+    /// The console's access token (default: COMEBACK_TOKEN, else a random one).
+    #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Serve the console from this folder instead of the copy built in.
+    #[arg(long)]
+    pub web_dir: Option<PathBuf>,
+    /// The map files the ground station lists and edits.
+    #[arg(long, default_value = "maps")]
+    pub maps_dir: PathBuf,
+}
+
 /// The serving side of `sim` and `run`.
 #[derive(Debug, Clone)]
 pub struct ServeOptions {
-    pub bind: String,
-    pub token: Option<String>,
-    pub web_dir: Option<PathBuf>,
-    pub maps_dir: PathBuf,
+    pub server: ServerArgs,
     pub runs_dir: PathBuf,
     pub json: bool,
     pub speed: f64,
@@ -40,10 +55,7 @@ pub struct ServeOptions {
 impl ServeOptions {
     pub fn from_sim(args: &SimArgs) -> Self {
         Self {
-            bind: args.bind.clone(),
-            token: args.token.clone(),
-            web_dir: args.web_dir.clone(),
-            maps_dir: args.maps_dir.clone(),
+            server: args.server.clone(),
             runs_dir: args.runs_dir.clone(),
             json: args.json,
             speed: args.speed.unwrap_or(1.0),
@@ -75,15 +87,16 @@ pub fn serve_blocking(served: Served, config: RoverConfig, args: ServeOptions) -
 }
 
 async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
-    let listener = match tokio::net::TcpListener::bind(&args.bind).await {
+    let listener = match tokio::net::TcpListener::bind(&args.server.bind).await {
         Ok(l) => l,
-        Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.bind)),
+        Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
     };
     let addr = match listener.local_addr() {
         Ok(a) => a,
-        Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.bind)),
+        Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
     };
     let token = args
+        .server
         .token
         .clone()
         .unwrap_or_else(backend::api::auth::new_token);
@@ -102,7 +115,6 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         runs_dir: args.runs_dir.clone(),
         log_level: args.log_level,
         pace: Some(speed),
-        progress_every_s: None,
         wait_for_start: args.wait_for_start,
     };
     let spawned = match served {
@@ -120,8 +132,8 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         &token,
         live.clone(),
         args.runs_dir.clone(),
-        args.maps_dir.clone(),
-        args.web_dir.clone(),
+        args.server.maps_dir.clone(),
+        args.server.web_dir.clone(),
     );
     println!("console: http://{addr}/?token={token}");
     let _ = std::io::stdout().flush();

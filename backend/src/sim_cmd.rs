@@ -1,6 +1,7 @@
 //! `comeback sim`: load a scenario and a rover configuration, run the
 //! mission in the simulated world, print the summary.
 
+use crate::serve_cmd::ServerArgs;
 use crate::Exit;
 use clap::Args;
 use rover::controller::config::TaskRequest;
@@ -34,18 +35,9 @@ pub struct SimArgs {
     /// Times faster than real time (without --headless).
     #[arg(long)]
     pub speed: Option<f64>,
-    /// Where the console is served (without --headless); port 0 picks a free one.
-    #[arg(long, default_value = "127.0.0.1:8080")]
-    pub bind: String,
-    /// The console's access token (default: COMEBACK_TOKEN, else a random one).
-    #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
-    pub token: Option<String>,
-    /// Serve the console from this folder instead of the copy built in.
-    #[arg(long)]
-    pub web_dir: Option<PathBuf>,
-    /// The map files the ground station lists.
-    #[arg(long, default_value = "maps")]
-    pub maps_dir: PathBuf,
+    /// The console (without --headless).
+    #[command(flatten)]
+    pub server: ServerArgs,
     /// Hold the rover until the console sends start.
     #[arg(long)]
     pub wait_for_start: bool,
@@ -60,22 +52,17 @@ pub struct SimArgs {
 /// `cargo run --release` with no arguments: the default mission, paced.
 pub fn run_default() -> Exit {
     eprintln!("comeback: no command given: running the default simulated mission ({DEFAULT_SCENARIO}, {DEFAULT_CONFIG}) at {DEFAULT_DEMO_SPEED}x real time; `comeback --help` lists commands");
-    run(SimArgs {
-        headless: false,
-        scenario: DEFAULT_SCENARIO.into(),
-        config: DEFAULT_CONFIG.into(),
-        seed: None,
-        json: false,
-        runs_dir: "runs".into(),
-        speed: Some(DEFAULT_DEMO_SPEED),
-        bind: "127.0.0.1:8080".into(),
-        token: std::env::var("COMEBACK_TOKEN").ok(),
-        web_dir: None,
-        maps_dir: "maps".into(),
-        wait_for_start: false,
-        tasks: None,
-        log_level: tracing::Level::DEBUG,
-    })
+    /// `comeback sim --speed 10`, with every other option at its default.
+    #[derive(clap::Parser)]
+    struct Default {
+        #[command(flatten)]
+        sim: SimArgs,
+    }
+    let speed = DEFAULT_DEMO_SPEED.to_string();
+    match <Default as clap::Parser>::try_parse_from(["comeback", "--speed", speed.as_str()]) {
+        Ok(d) => run(d.sim),
+        Err(e) => Exit::BadInput(e.to_string()),
+    }
 }
 
 pub fn run(args: SimArgs) -> Exit {
@@ -102,7 +89,6 @@ pub fn run(args: SimArgs) -> Exit {
         runs_dir: args.runs_dir,
         log_level: args.log_level,
         pace: None,
-        progress_every_s: None,
         wait_for_start: false,
     };
     let summary = match mission::run_sim(&scenario, &config, &opts) {

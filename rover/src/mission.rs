@@ -42,8 +42,6 @@ pub struct SimOptions {
     pub log_level: tracing::Level,
     /// Keep to `pace` times real time (None: as fast as possible).
     pub pace: Option<f64>,
-    /// Print a progress line to stderr every this many mission seconds.
-    pub progress_every_s: Option<f64>,
     /// Hold the rover until the ground station sends `start`.
     pub wait_for_start: bool,
 }
@@ -55,7 +53,6 @@ impl Default for SimOptions {
             runs_dir: PathBuf::from("runs"),
             log_level: tracing::Level::DEBUG,
             pace: None,
-            progress_every_s: None,
             wait_for_start: false,
         }
     }
@@ -501,7 +498,6 @@ fn run_loop(
     let mut ticks: u64 = 0;
     let mut overruns: u64 = 0;
     let mut last_tick_ms = 0.0;
-    let mut next_progress = opts.progress_every_s.unwrap_or(f64::INFINITY);
     let mut state = if opts.wait_for_start {
         LoopState::WaitingForStart
     } else {
@@ -572,18 +568,6 @@ fn run_loop(
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
             hooks.publish(t);
         }
-        if now >= next_progress {
-            next_progress += opts.progress_every_s.unwrap_or(f64::INFINITY);
-            let t = s.controller.telemetry(Vec::new());
-            eprintln!(
-                "t={:>6.0}s behaviour {:?} beacon {} to_cansat {:?} to_flag {:?}",
-                now,
-                t.active_behavior,
-                t.beacon.state,
-                t.distances.to_cansat_m.map(|d| d.round()),
-                t.distances.to_flag_m.map(|d| d.round())
-            );
-        }
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
         if let Some(pace) = opts.pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {
@@ -594,7 +578,8 @@ fn run_loop(
         if let Some(reason) = out.end {
             break reason;
         }
-        if let Some(pose) = s.controller.pose() {
+        // A real rover's only record of its path (the sim has the truth).
+        if let Some(pose) = s.controller.pose().filter(|_| s.world.is_none()) {
             let moved = s
                 .estimated_path
                 .last()
@@ -682,7 +667,11 @@ fn sim_end(s: &mut MissionSetup, world: SimWorld, mission_time_s: f64) -> EndSta
 /// On a real rover: what its own estimates and the basket sensor say.
 fn estimated_end(s: &MissionSetup) -> EndState {
     let path = &s.estimated_path;
-    let flag = s.controller.telemetry(Vec::new()).distances.to_flag_m;
+    let flag = s
+        .controller
+        .pose()
+        .zip(s.controller.flag())
+        .map(|(p, f)| p.position.distance(f));
     EndState {
         stop_distance_to_flag_m: flag,
         distance_travelled_m: path.windows(2).fold(0.0, |d, w| d + w[0].distance(w[1])),

@@ -248,10 +248,9 @@ pub async fn activate(
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
     let map = load(&state, &name)?;
     let version = map.version;
-    if state.live.run.borrow().summary.is_some()
-        || !state
-            .live
-            .command(MissionCommand::SetMap(Arc::new(map), name.clone()))
+    if !state
+        .live
+        .command(MissionCommand::SetMap(Arc::new(map), name.clone()))
     {
         return Err(ApiError::conflict("no mission is running to take the map"));
     }

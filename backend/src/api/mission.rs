@@ -48,11 +48,8 @@ fn send(
     body: Result<Bytes, BytesRejection>,
 ) -> Reply {
     let note = parse_note(body)?;
-    if state.live.run.borrow().summary.is_some() {
-        return Err(ApiError::conflict(
-            "the mission has ended; nothing to command",
-        ));
-    }
+    // The note goes first; after the mission ended `command` refuses it
+    // like the command that follows.
     if let Some(note) = note {
         state
             .live

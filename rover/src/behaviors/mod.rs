@@ -13,19 +13,3 @@ pub mod pose_estimator;
 pub mod sonar_wander;
 pub mod waypoint_attract;
 pub mod waypoint_tracker;
-
-use crate::geo::Vector2;
-use serde::Serialize;
-
-/// What one primitive behaviour reported this tick, for fusion and telemetry.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct BehaviorReport {
-    pub name: &'static str,
-    /// Whether it was part of the active abstract behaviour this tick.
-    pub active: bool,
-    pub trajectory: Vector2,
-    /// Its weight in the active abstract behaviour (0 when not part of it).
-    pub weight: f64,
-    /// Its own state, in its own words (tracking state, data state, ...).
-    pub state: String,
-}

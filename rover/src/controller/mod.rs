@@ -29,7 +29,7 @@ use config::{ControllerParams, RoverConfig, Weights};
 use preconditions::Preconditions;
 use self_config::{Acquisition, Tasks, Verification};
 use serde::Serialize;
-use short_game::{ShortGameOutput, ShortGamePhase};
+use short_game::ShortGamePhase;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
@@ -94,6 +94,14 @@ impl TickOutput {
             end,
         }
     }
+}
+
+/// What the active abstract behaviour asks of the drive this tick.
+enum BehaviorOutput {
+    /// A fused trajectory, turned into speed and turn.
+    Trajectory(Vector2),
+    /// A command fusion cannot express (backing straight up).
+    Direct(DriveCommand),
 }
 
 /// Where the current route comes from (logged when it changes).
@@ -240,6 +248,11 @@ impl Controller {
         self.pose
     }
 
+    /// The flag the rover returns to, in the mission's UTM frame.
+    pub fn flag(&self) -> Option<Point> {
+        self.mission.flag
+    }
+
     pub fn tracker(&self) -> &WaypointTracker {
         &self.waypoint_tracker
     }
@@ -361,9 +374,9 @@ impl Controller {
         let output = match behavior {
             AbstractBehavior::LongGameOut => {
                 let goal = self.waypoint_tracker.goal().map(|e| e.position);
-                ShortGameOutput::Trajectory(self.long_game(behavior, goal, sensors, now))
+                BehaviorOutput::Trajectory(self.long_game(behavior, goal, sensors, now))
             }
-            AbstractBehavior::LongGameHome => ShortGameOutput::Trajectory(self.long_game(
+            AbstractBehavior::LongGameHome => BehaviorOutput::Trajectory(self.long_game(
                 behavior,
                 self.mission.flag,
                 sensors,
@@ -373,8 +386,8 @@ impl Controller {
         };
         self.reports = self.behavior_reports(behavior);
         let (trajectory, wanted) = match output {
-            ShortGameOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
-            ShortGameOutput::Direct(cmd) => (Vector2::ZERO, cmd),
+            BehaviorOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
+            BehaviorOutput::Direct(cmd) => (Vector2::ZERO, cmd),
         };
         self.fused = trajectory;
         let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
@@ -805,7 +818,8 @@ mod tests {
         RoverConfig::from_toml(text, "gps_cmps_beacon.toml").expect("shipped config")
     }
 
-    fn controller(flag: Point) -> Controller {
+    /// A long-game rover (drive, GPS, compass, beacon) with the shipped config.
+    fn controller_with(flag: Point, map: Option<Arc<Map>>) -> Controller {
         let cfg = config();
         let tasks = infer(&Resources {
             devices: [
@@ -817,21 +831,23 @@ mod tests {
             .into_iter()
             .collect(),
             requested: cfg.tasks.clone(),
-            map_loaded: false,
+            map_loaded: map.is_some(),
             flag_known: true,
         });
-        Controller::new(
-            &cfg,
-            tasks,
-            Mission {
-                zone: ZONE,
-                flag: Some(flag),
-                ground_alt_m: GROUND,
-                map: None,
-                map_name: None,
-                seed: 1,
-            },
-        )
+        let zone = map.as_ref().map_or(ZONE, |m| m.zone);
+        let mission = Mission {
+            zone,
+            flag: Some(flag),
+            ground_alt_m: GROUND,
+            map,
+            map_name: None,
+            seed: 1,
+        };
+        Controller::new(&cfg, tasks, mission)
+    }
+
+    fn controller(flag: Point) -> Controller {
+        controller_with(flag, None)
     }
 
     fn sensors(now: f64, at: Point, bearing_deg: f64, beacon: Option<(Point, f64)>) -> Sensors {
@@ -987,34 +1003,8 @@ mod tests {
         }
         let start = map.from_cell_coords((2.5, 2.5));
         let cansat = map.from_cell_coords((f64::from(wall_x) + 5.5, 2.5));
-        let cfg = config();
-        let tasks = infer(&Resources {
-            devices: [
-                DeviceKind::Drive,
-                DeviceKind::Gps,
-                DeviceKind::Compass,
-                DeviceKind::Beacon,
-            ]
-            .into_iter()
-            .collect(),
-            requested: cfg.tasks.clone(),
-            map_loaded: true,
-            flag_known: true,
-        });
-        assert!(tasks.planner);
-        let zone = map.zone;
-        let mut c = Controller::new(
-            &cfg,
-            tasks,
-            Mission {
-                zone,
-                flag: Some(start),
-                ground_alt_m: GROUND,
-                map: Some(Arc::new(map)),
-                map_name: None,
-                seed: 1,
-            },
-        );
+        let mut c = controller_with(start, Some(Arc::new(map)));
+        assert!(c.tasks().planner);
         c.tick(&sensors(0.0, start, 90.0, Some((cansat, 10.0))), &[]);
         c.tick(&sensors(0.1, start, 90.0, None), &[]);
         let t = c.telemetry(Vec::new());

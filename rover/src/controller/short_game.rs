@@ -6,7 +6,7 @@
 //! assumes it acquired; without a drive it tracks in place.
 
 use super::self_config::{Acquisition, Verification};
-use super::{abstract_fuse, Controller};
+use super::{abstract_fuse, BehaviorOutput, Controller};
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
 use crate::controller::abstract_behaviors::AbstractBehavior;
@@ -40,13 +40,6 @@ impl ShortGamePhase {
     }
 }
 
-/// What the short game asks of the actuators this tick.
-pub(super) enum ShortGameOutput {
-    Trajectory(Vector2),
-    /// A command that fusion cannot express (backing straight up).
-    Direct(DriveCommand),
-}
-
 impl Controller {
     pub(super) fn start_short_game(&mut self, now: f64) {
         self.short_phase = ShortGamePhase::Tracking { since: now };
@@ -54,7 +47,7 @@ impl Controller {
         self.arm_pickup.reset();
     }
 
-    pub(super) fn short_game(&mut self, sensors: &Sensors, now: f64) -> ShortGameOutput {
+    pub(super) fn short_game(&mut self, sensors: &Sensors, now: f64) -> BehaviorOutput {
         let camera = if self.tasks.acquisition == Acquisition::ArmInPlace {
             Vector2::ZERO
         } else {
@@ -72,7 +65,7 @@ impl Controller {
         self.out_camera = camera;
         self.out_attract = attract;
         self.out_wander = Vector2::ZERO;
-        let hold = ShortGameOutput::Trajectory(Vector2::ZERO);
+        let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
         let c = self.params.clone();
         match self.short_phase {
             ShortGamePhase::Tracking { since } => {
@@ -91,7 +84,7 @@ impl Controller {
                         &[("camera_attract", camera), ("waypoint_attract", attract)],
                         self.weights_for(AbstractBehavior::ShortGame),
                     );
-                    return ShortGameOutput::Trajectory(Vector2::new(
+                    return BehaviorOutput::Trajectory(Vector2::new(
                         fused.magnitude.min(self.camera_attract.speed_limit()),
                         fused.direction,
                     ));
@@ -166,7 +159,7 @@ impl Controller {
                     self.start_short_game(now);
                     return hold;
                 }
-                ShortGameOutput::Direct(DriveCommand {
+                BehaviorOutput::Direct(DriveCommand {
                     speed: -0.15,
                     turn: 0.0,
                 })

@@ -91,10 +91,6 @@ impl Frame {
         let i = (y as usize * self.width as usize + x as usize) * 3;
         Some([self.pixels[i], self.pixels[i + 1], self.pixels[i + 2]])
     }
-
-    pub fn into_pixels(self) -> Vec<u8> {
-        self.pixels
-    }
 }
 
 #[cfg(test)]
