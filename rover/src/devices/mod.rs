@@ -145,6 +145,79 @@ pub trait Sonar: Send {
 /// captures only when asked, so a camera nobody watches costs nothing.
 pub trait Camera: Send {
     fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError>;
+
+    /// Which of `CameraControls` this camera can apply.
+    fn supported_controls(&self) -> CameraControlSupport {
+        CameraControlSupport::default()
+    }
+
+    /// Applies the controls that are `Some`; `None` leaves a control as the
+    /// device has it. A camera without controls accepts only "change nothing".
+    fn set_controls(&mut self, controls: &CameraControls) -> Result<(), DeviceError> {
+        let unsupported = controls.unsupported_by(self.supported_controls());
+        if unsupported.is_empty() {
+            Ok(())
+        } else {
+            Err(DeviceError::new(
+                "camera",
+                DeviceErrorKind::Fault,
+                format!("this camera has no {} control", unsupported.join(", ")),
+            ))
+        }
+    }
+}
+
+/// Camera settings from a calibration profile (the V4L2 controls a field
+/// team touches as the light changes). `None` means "leave it to the camera".
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraControls {
+    /// Sensor gain as a fraction of the device's range, 0..=1.
+    pub gain: Option<f64>,
+    /// Manual exposure time in milliseconds (auto exposure when `None`).
+    pub exposure_ms: Option<f64>,
+    /// Hold the white balance where it is (auto white balance off).
+    pub white_balance_lock: Option<bool>,
+}
+
+/// Which controls a camera has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct CameraControlSupport {
+    pub gain: bool,
+    pub exposure: bool,
+    pub white_balance_lock: bool,
+}
+
+impl CameraControls {
+    /// Checks ranges; the error names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if let Some(g) = self.gain {
+            if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+                return Err(("gain", format!("must be in 0..=1, got {g}")));
+            }
+        }
+        if let Some(e) = self.exposure_ms {
+            if !(e.is_finite() && e > 0.0 && e <= 10_000.0) {
+                return Err(("exposure_ms", format!("must be in (0, 10000], got {e}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The names of the requested controls `support` lacks.
+    pub fn unsupported_by(&self, support: CameraControlSupport) -> Vec<&'static str> {
+        let mut missing = Vec::new();
+        if self.gain.is_some() && !support.gain {
+            missing.push("gain");
+        }
+        if self.exposure_ms.is_some() && !support.exposure {
+            missing.push("exposure");
+        }
+        if self.white_balance_lock.is_some() && !support.white_balance_lock {
+            missing.push("white_balance_lock");
+        }
+        missing
+    }
 }
 
 /// The basket sensor: true when the CanSat is in the basket (thesis 4.2
@@ -157,4 +230,44 @@ pub trait Basket: Send {
 pub trait Arm: Send {
     fn command(&mut self, cmd: ArmCommand, now: MissionTime) -> Result<(), DeviceError>;
     fn status(&mut self, now: MissionTime) -> Result<Option<Reading<ArmPosition>>, DeviceError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Fixed;
+    impl Camera for Fixed {
+        fn capture(&mut self, _now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError> {
+            Ok(None)
+        }
+    }
+
+    #[test]
+    fn a_camera_without_controls_refuses_them_by_name() {
+        let mut cam = Fixed;
+        assert!(cam.set_controls(&CameraControls::default()).is_ok());
+        let e = cam
+            .set_controls(&CameraControls {
+                gain: Some(0.5),
+                white_balance_lock: Some(true),
+                ..CameraControls::default()
+            })
+            .unwrap_err();
+        assert!(e.message.contains("gain, white_balance_lock"), "{e}");
+    }
+
+    #[test]
+    fn control_ranges_are_checked() {
+        let bad_gain = CameraControls {
+            gain: Some(1.5),
+            ..CameraControls::default()
+        };
+        assert_eq!(bad_gain.validate().unwrap_err().0, "gain");
+        let bad_exposure = CameraControls {
+            exposure_ms: Some(0.0),
+            ..CameraControls::default()
+        };
+        assert_eq!(bad_exposure.validate().unwrap_err().0, "exposure_ms");
+    }
 }
