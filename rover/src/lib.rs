@@ -5,6 +5,7 @@
 pub mod behaviors;
 pub mod controller;
 pub mod devices;
+pub mod drivers;
 pub mod geo;
 pub mod mission;
 pub mod planner;
