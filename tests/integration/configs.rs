@@ -53,3 +53,19 @@ fn gps_cmps_alone_drives_home_to_the_flag() {
     assert_eq!(s.outcome, "success", "{s:?}");
     assert!(s.phases.iter().all(|p| p.behavior == 3), "{s:?}");
 }
+
+#[test]
+fn the_opencv_hardware_config_names_the_webcam_and_keeps_the_vision() {
+    let hw = config("opencv_blob_hardware");
+    let cam = &hw.devices[&rover::devices::DeviceKind::Blobfinder];
+    assert_eq!(
+        (cam.driver.as_str(), cam.port.as_deref()),
+        ("opencv", Some("/dev/video0"))
+    );
+    assert_eq!(hw.devices.len(), 1, "the camera alone");
+    // The field's camera is the simulated one's: same vision, same weights.
+    let sim = config("opencv_blob");
+    assert_eq!(hw.vision, sim.vision);
+    assert_eq!(hw.weights, sim.weights);
+    assert_eq!(hw.camera_attract, sim.camera_attract);
+}

@@ -65,9 +65,10 @@ pub struct RoverConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DeviceEntry {
-    /// `sim` (the simulated world); hardware drivers come later.
+    /// `sim` (the simulated world) or a hardware driver (`KNOWN_DRIVERS`).
     pub driver: String,
-    /// Serial port path, for hardware drivers.
+    /// Serial port path, for hardware drivers; the `opencv` camera takes a
+    /// V4L2 node (`/dev/video0`), a camera number or a video file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub port: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -182,7 +183,9 @@ pub const COMPOSITION_1: &[&str] = &["waypoint_attract", "sonar_wander"];
 pub const COMPOSITION_2: &[&str] = &["waypoint_attract", "camera_attract"];
 pub const COMPOSITION_3: &[&str] = &["waypoint_attract", "sonar_wander"];
 
-pub const KNOWN_DRIVERS: &[&str] = &["sim"];
+/// `opencv` is the V4L2 camera of `drivers::opencv_camera` (cargo feature
+/// `opencv`; a build without it reports the device as not opened).
+pub const KNOWN_DRIVERS: &[&str] = &["sim", "opencv"];
 
 impl Weights {
     pub fn weight(map: &BTreeMap<String, f64>, name: &str) -> f64 {
