@@ -524,12 +524,10 @@ impl Drop for TempDir {
     }
 }
 
+/// A device entry as a config file gives it.
 fn entry(port: Option<&str>) -> DeviceEntry {
-    DeviceEntry {
-        driver: "opencv".into(),
-        port: port.map(String::from),
-        baud: None,
-    }
+    let port = port.map(|p| format!("port = {p:?}\n")).unwrap_or_default();
+    toml::from_str(&format!("driver = \"opencv\"\n{port}")).expect("device entry")
 }
 
 const FRAMES: u64 = 30;
