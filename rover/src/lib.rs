@@ -1,10 +1,11 @@
 //! Comeback's rover library: everything that runs on the robot except HTTP.
-//! Devices and the simulated world behind them, the thesis's primitive
+//! Devices, their hardware drivers and the simulated world behind them, the thesis's primitive
 //! behaviours, the controller that fuses them, and the path planner.
 
 pub mod behaviors;
 pub mod controller;
 pub mod devices;
+pub mod drivers;
 pub mod geo;
 pub mod mission;
 pub mod planner;

@@ -164,19 +164,27 @@ pub struct HardwareMission {
     pub time_limit_s: f64,
 }
 
-/// Opens the configured devices through their hardware drivers. A device
-/// that fails to open is reported and left out; self-configuration goes on
-/// without it (thesis 3.2.3).
+/// Opens the configured devices through their hardware drivers
+/// (`crate::drivers`). A device that fails to open is reported and left
+/// out; self-configuration goes on without it (thesis 3.2.3). Each opened
+/// device runs on its own thread and reopens itself after a failure.
 pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
-    let robot = Robot::default();
+    let mut robot = Robot::default();
     let mut problems = Vec::new();
     for (kind, entry) in &config.devices {
-        let problem = if entry.driver == "sim" {
-            format!("{kind}: the sim driver needs a simulated world (use `comeback sim`)")
-        } else {
-            format!("{kind}: no driver {:?} in this build", entry.driver)
-        };
-        problems.push(problem);
+        if entry.driver == "sim" {
+            problems.push(format!(
+                "{kind}: the sim driver needs a simulated world (use `comeback sim`)"
+            ));
+            continue;
+        }
+        match crate::drivers::open_device(*kind, entry, &config.vision) {
+            Ok(opened) => {
+                tracing::info!(target: "robot", device = %kind, driver = %entry.driver, port = %opened.description, "device opened");
+                opened.install(&mut robot);
+            }
+            Err(e) => problems.push(format!("{kind}: {}", e.message)),
+        }
     }
     for p in &problems {
         tracing::warn!(target: "robot", problem = %p, "device not opened");

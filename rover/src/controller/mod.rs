@@ -969,6 +969,7 @@ mod tests {
             status: DeviceStatus::Failed,
             age_s: None,
             error: Some("port gone".into()),
+            link: None,
         }];
         let mut end = None;
         for i in 0..1300 {

@@ -4,8 +4,10 @@
 //! gives the behaviours nothing, never a panic).
 
 use super::*;
+use crate::drivers::link_stats::{LinkStats, LinkStatsSnapshot};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Everything sensed in one tick. A field is `None` when the device does not
 /// exist, failed this tick, or had nothing fresh.
@@ -44,6 +46,9 @@ pub struct DeviceHealth {
     pub age_s: Option<f64>,
     /// The last error, when failed.
     pub error: Option<String>,
+    /// What its link carried (hardware devices): good and refused
+    /// messages, the error rate, timeouts, reopens, device values.
+    pub link: Option<LinkStatsSnapshot>,
 }
 
 #[derive(Debug, Clone)]
@@ -105,6 +110,7 @@ impl HealthTracker {
             status,
             age_s,
             error: self.last_error.clone(),
+            link: None,
         }
     }
 }
@@ -132,6 +138,8 @@ pub struct Robot {
     pub arm: Option<Box<dyn Arm>>,
     pub basket: Option<Box<dyn Basket>>,
     health: BTreeMap<DeviceKind, HealthTracker>,
+    /// The link counters of hardware devices, for telemetry.
+    links: BTreeMap<DeviceKind, Arc<LinkStats>>,
     /// Whether anyone needs camera frames this tick (rendering or capturing
     /// them costs; the blobfinder is read only on demand).
     blobfinder_wanted: bool,
@@ -201,6 +209,12 @@ impl Robot {
         }
     }
 
+    /// Shows `stats` (a hardware device's link counters) in the health of
+    /// `kind`; the device traits stay as they are.
+    pub fn attach_link_stats(&mut self, kind: DeviceKind, stats: Arc<LinkStats>) {
+        self.links.insert(kind, stats);
+    }
+
     /// Asks for camera frames (or stops asking) from the next `sense` on.
     pub fn want_blobfinder(&mut self, wanted: bool) {
         self.blobfinder_wanted = wanted;
@@ -233,7 +247,9 @@ impl Robot {
             .into_iter()
             .map(|k| {
                 let idle = k == DeviceKind::Blobfinder && camera_idle;
-                self.tracker(k).health(k, now, idle)
+                let mut h = self.tracker(k).health(k, now, idle);
+                h.link = self.links.get(&k).map(|l| l.snapshot());
+                h
             })
             .collect()
     }
