@@ -5,6 +5,7 @@
 //!
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
+mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
 mod run_cmd;
@@ -35,6 +36,8 @@ enum Command {
     Plan(plan_cmd::PlanArgs),
     /// Build or check map files.
     Map(map_cmd::MapArgs),
+    /// Decode a recorded NMEA capture into one JSON line per fix.
+    GpsDecode(gps_decode_cmd::GpsDecodeArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => run_cmd::run(args),
         Some(Command::Plan(args)) => plan_cmd::run(args),
         Some(Command::Map(args)) => map_cmd::run(args),
+        Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

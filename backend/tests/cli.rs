@@ -421,3 +421,76 @@ fn map_build_and_check_share_the_rasteriser_and_refuse_bad_zones() {
     assert_bad_input(&o, &["maps/nope.json"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `gps-decode` on every GPSD capture: its JSON lines agree with GPSD's own
+/// decoding to 1e-6 degree, and the damaged sentences are counted on stderr.
+#[test]
+fn gps_decode_agrees_with_gpsd_on_every_capture() {
+    use rover::drivers::nmea_decode::{compare_with_gpsd, DecodedFix};
+    let dir = repo("../shared/testdata/nmea");
+    let mut total = 0;
+    for entry in std::fs::read_dir(&dir).expect("testdata") {
+        let path = entry.expect("entry").path();
+        if path.extension().and_then(|e| e.to_str()) != Some("log") {
+            continue;
+        }
+        let out = comeback(&["gps-decode", path.to_str().expect("utf8")]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{}: {err}", path.display());
+        let fixes: Vec<DecodedFix> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+            .collect();
+        let log = std::fs::read(&path).expect("log");
+        let chk = std::fs::read(path.with_extension("log.chk")).expect("chk");
+        let compared = compare_with_gpsd(&log, &chk, &fixes)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(compared >= 1, "{}: nothing compared", path.display());
+        total += compared;
+        assert!(err.contains("refused"), "{err}");
+        if path.ends_with("garmin48.log") {
+            assert!(err.contains("no_checksum 1"), "the cut checksum: {err}");
+        }
+    }
+    assert!(total >= 50, "{total} fixes compared");
+}
+
+#[test]
+fn gps_decode_reads_stdin_and_prints_rfc3339_once_the_date_is_known() {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_comeback"))
+        .arg("gps-decode")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawns");
+    let mut capture = b"$GPGGA,093802,5213.1439,N,02100.6511,E,2,10,0.9,137.2,M,36.2,M,,*43\r\n\
+                   $GPRMC,093803,A,5213.1439,N,02100.6511,E,000.0,226.0,160305,004.2,E,D*14\r\n\
+                   $GPGGA,093803,5213.1439,N,02100.6511,E,2,10,0.9,137.2,M,36.2,M,,*44\r\n"
+        .to_vec();
+    capture.extend(b"\xff\xfegarbage\r\n");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(&capture)
+        .expect("write");
+    let out = child.wait_with_output().expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    assert_eq!(lines.len(), 2, "the GGA with a bad checksum is refused");
+    assert_eq!(lines[0]["time"], "09:38:02.000");
+    assert_eq!(lines[0]["source"], "GGA");
+    assert_eq!(lines[0]["alt_m"], 137.2);
+    assert_eq!(lines[1]["time"], "2005-03-16T09:38:03.000Z");
+    assert_eq!(lines[1]["source"], "RMC");
+    assert!((lines[1]["lat"].as_f64().expect("lat") - 52.219065).abs() < 1e-9);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("checksum 1"), "{err}");
+    let o = comeback(&["gps-decode", "nope.log"]);
+    assert_bad_input(&o, &["nope.log"]);
+}

@@ -111,7 +111,13 @@ export function renderPanel(t) {
     const li = devices.children[i];
     li.className = `device ${d.status}`;
     li.dataset.status = d.status;
-    setText(li, `${d.name} (${d.kind}) ${d.status}${d.age_s != null ? ` ${d.age_s.toFixed(1)} s` : ""}${d.error ? `: ${d.error}` : ""}`);
-    li.title = d.error ?? "";
+    // Hardware devices carry their link's counters: the share of refused
+    // messages over the latest hundred, and the latest refusal on hover.
+    const link = d.link;
+    const rate = link ? `, ${(link.error_rate * 100).toFixed(0)}% refused` : "";
+    setText(li, `${d.name} (${d.kind}) ${d.status}${d.age_s != null ? ` ${d.age_s.toFixed(1)} s` : ""}${rate}${d.error ? `: ${d.error}` : ""}`);
+    li.title = [d.error, link?.last_refusal, link ? `${link.good} good, ${link.refused} refused, ${link.timeouts} timeouts, ${link.reopens} reopens` : null]
+      .filter(Boolean)
+      .join("\n");
   });
 }

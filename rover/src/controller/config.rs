@@ -556,6 +556,52 @@ waypoint_attract = 1.0
     }
 
     #[test]
+    fn hardware_entries_are_checked_field_by_field() {
+        let hw = |extra: &str| {
+            MINIMAL.replace(
+                "driver = \"sim\"",
+                &format!("driver = \"nmea_gps\"\nport = \"/dev/ttyS1\"\n{extra}"),
+            )
+        };
+        let cfg = RoverConfig::from_toml(
+            &hw("baud = 4800\ndata_bits = 8\nparity = \"none\"\nstop_bits = 1\ntimeout_ms = 3000"),
+            "c.toml",
+        )
+        .expect("valid");
+        let gps = &cfg.devices[&DeviceKind::Gps];
+        assert_eq!(
+            (gps.baud, gps.data_bits, gps.timeout_ms),
+            (Some(4800), Some(8), Some(3000))
+        );
+        let cases = [
+            (hw("parity = \"mark\""), "devices.gps.parity"),
+            (hw("data_bits = 9"), "devices.gps.data_bits"),
+            (hw("stop_bits = 3"), "devices.gps.stop_bits"),
+            (hw("baud = 0"), "devices.gps.baud"),
+            (hw("timeout_ms = 0"), "devices.gps.timeout_ms"),
+            (hw("").replace("port = \"/dev/ttyS1\"\n", ""), "devices.gps.port"),
+            (hw("").replace("nmea_gps", "ax2550"), "devices.gps.driver"),
+            (
+                MINIMAL.replace(
+                    "[devices.gps]\ndriver = \"sim\"",
+                    "[devices.blobfinder]\ndriver = \"frame_stream\"\nport = \"/tmp/c.sock\"\nbaud = 9600",
+                ),
+                "devices.blobfinder.baud",
+            ),
+        ];
+        for (text, field) in cases {
+            let e = RoverConfig::from_toml(&text, "c.toml").expect_err(field);
+            assert!(e.to_string().contains(field), "{field}: {e}");
+        }
+        let e = RoverConfig::from_toml(&hw("").replace("nmea_gps", "ax2550"), "c.toml")
+            .expect_err("wrong kind");
+        assert!(
+            e.to_string().contains("nmea_gps"),
+            "names the fitting driver: {e}"
+        );
+    }
+
+    #[test]
     fn errors_name_the_file_and_the_field() {
         let unknown_device = MINIMAL.replace("devices.gps", "devices.lidar");
         let e = RoverConfig::from_toml(&unknown_device, "c.toml").expect_err("unknown kind");

@@ -259,3 +259,42 @@ impl Robot {
         self.has(kind) && self.tracker(kind).last_error.is_some()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drivers::link_stats::Refusal;
+
+    struct Silent;
+    impl Gps for Silent {
+        fn read(&mut self, _now: MissionTime) -> Result<Option<Reading<GpsFix>>, DeviceError> {
+            Ok(None)
+        }
+    }
+
+    #[test]
+    fn a_device_link_shows_its_error_rate_in_health() {
+        let mut robot = Robot {
+            gps: Some(Box::new(Silent)),
+            ..Robot::default()
+        };
+        let stats = Arc::new(LinkStats::new());
+        robot.attach_link_stats(DeviceKind::Gps, Arc::clone(&stats));
+        for _ in 0..3 {
+            stats.good();
+        }
+        stats.refuse(Refusal::Checksum, "*00");
+        let health = robot.health(1.0);
+        let gps = health.iter().find(|h| h.kind == DeviceKind::Gps).unwrap();
+        let link = gps.link.as_ref().expect("the gps has a link");
+        assert_eq!((link.good, link.refused), (3, 1));
+        assert_eq!(link.error_rate, 0.25);
+        let compass = health
+            .iter()
+            .find(|h| h.kind == DeviceKind::Compass)
+            .unwrap();
+        assert!(compass.link.is_none());
+        let json = serde_json::to_value(gps).unwrap();
+        assert_eq!(json["link"]["refused_by_reason"]["checksum"], 1);
+    }
+}

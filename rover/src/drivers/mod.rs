@@ -30,9 +30,9 @@ pub mod link_stats;
 pub mod nmea;
 pub mod nmea_decode;
 pub mod nmea_gps;
+// Another helper's driver; rustfmt resolves cfg'd-out modules too, so it
+// skips this one until the file is merged (drop the skip then).
 #[cfg(feature = "opencv")]
-// Skipped by rustfmt until the file is merged (rustfmt resolves cfg-d out
-// modules); drop the skip then.
 #[rustfmt::skip]
 pub mod opencv_camera;
 pub mod serial;
@@ -449,6 +449,55 @@ mod tests {
         drop(robot);
         drop(slave);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_flooded_gps_port_raises_counters_and_still_takes_the_next_fix() {
+        use rand::{Rng, SeedableRng};
+        let seed: u64 = rand::rng().random();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (mut master, slave) = TTYPort::pair().unwrap();
+        let opened = open_device(
+            DeviceKind::Gps,
+            &DeviceEntry {
+                timeout_ms: None,
+                ..entry("nmea_gps", &slave.name().unwrap())
+            },
+            &VisionConfig::default(),
+        )
+        .unwrap();
+        let stats = Arc::clone(opened.link.as_ref().unwrap());
+        let mut robot = Robot::default();
+        opened.install(&mut robot);
+        // Random bytes, 7E1-looking bytes and an endless line, while the
+        // control loop keeps reading.
+        let mut flood: Vec<u8> = (0..20_000).map(|_| rng.random()).collect();
+        flood.extend(test_transport::as_7e1_read_as_8n1(&gga()));
+        flood.push(b'$');
+        flood.extend(vec![b'9'; 20_000]);
+        flood.extend(b"\r\n");
+        for chunk in flood.chunks(4096) {
+            master.write_all(chunk).unwrap();
+            let _ = robot.sense(0.0);
+        }
+        wait_for("the flood counted", || {
+            let s = stats.snapshot();
+            (s.refused_by_reason.contains_key("too_long") && s.bytes_discarded > 0).then_some(())
+        });
+        let fix = wait_for("a fix after the flood", || {
+            let _ = master.write_all(&gga());
+            robot.gps.as_mut().unwrap().read(1.0).ok().flatten()
+        });
+        assert!(fix.valid, "seed {seed}");
+        let health = robot.health(1.0);
+        let gps = health.iter().find(|h| h.kind == DeviceKind::Gps).unwrap();
+        let link = gps.link.clone().expect("gps link");
+        assert!(
+            link.refused >= 2 && link.error_rate > 0.0,
+            "seed {seed}: {link:?}"
+        );
+        drop(robot);
+        drop(slave);
     }
 
     #[test]

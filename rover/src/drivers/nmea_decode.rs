@@ -10,11 +10,20 @@
 use super::line_reader::{ascii_text, Framed, LineReader};
 use super::link_stats::Refusal;
 use super::nmea::{self, Date, Sentence, TimeOfDay};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// Which sentence a fix came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FixSource {
+    #[serde(rename = "GGA")]
+    Gga,
+    #[serde(rename = "RMC")]
+    Rmc,
+}
+
 /// One fix, as `gps-decode` prints it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DecodedFix {
     /// `YYYY-MM-DDTHH:MM:SS.sssZ` when the date is known, else
     /// `HH:MM:SS.sss`; null when the sentence had no time.
@@ -28,7 +37,7 @@ pub struct DecodedFix {
     pub sats: Option<u8>,
     pub hdop: Option<f64>,
     /// `GGA` or `RMC`.
-    pub source: &'static str,
+    pub source: FixSource,
     /// The line of the capture it came from, counting from 1.
     pub line: usize,
 }
@@ -141,7 +150,7 @@ impl CaptureDecoder {
                     quality: g.quality,
                     sats: g.sats,
                     hdop: g.hdop,
-                    source: "GGA",
+                    source: FixSource::Gga,
                     line,
                 }),
                 None => {
@@ -162,7 +171,7 @@ impl CaptureDecoder {
                         quality: r.quality(),
                         sats: None,
                         hdop: None,
-                        source: "RMC",
+                        source: FixSource::Rmc,
                         line,
                     }),
                     None => {
@@ -210,10 +219,124 @@ pub fn decode_capture(bytes: &[u8]) -> (Vec<DecodedFix>, DecodeCounts) {
     (fixes, decoder.counts().clone())
 }
 
+/// Conformance with GPSD's own decoding of the same captures
+/// (`../shared/testdata/nmea/NAME.log` and `NAME.log.chk`; the format is in
+/// `../shared/testdata/README.md`): every TPV report that follows a GGA or
+/// RMC line must match our fix from that line to 1e-6 degree, and every TPV
+/// stamped with a time of day our latest fix shares must match that fix.
+/// Returns the number of TPVs compared.
+pub fn compare_with_gpsd(log: &[u8], chk: &[u8], fixes: &[DecodedFix]) -> Result<usize, String> {
+    fn text(l: &[u8]) -> String {
+        String::from_utf8_lossy(l.strip_suffix(b"\r").unwrap_or(l)).to_string()
+    }
+    fn time_of_day(t: &str) -> &str {
+        let t = t.split_once('T').map_or(t, |(_, rest)| rest);
+        t.get(..8).unwrap_or(t)
+    }
+    let log_lines: Vec<String> = log.split(|b| *b == b'\n').map(text).collect();
+    let mut next_log = 0usize;
+    // The log line (1-based) of the latest NMEA line in the .chk, and
+    // whether it was a GGA or RMC.
+    let mut prev: Option<(usize, bool)> = None;
+    let mut compared = 0;
+    for raw in chk.split(|b| *b == b'\n') {
+        let line = text(raw);
+        if line.trim().is_empty() {
+            continue;
+        }
+        if !line.starts_with('{') {
+            let at = log_lines[next_log..]
+                .iter()
+                .position(|l| *l == line)
+                .ok_or_else(|| format!("the .chk line {line:?} is not in the log"))?;
+            next_log += at + 1;
+            let gga_or_rmc = line.len() > 6 && matches!(&line[3..6], "GGA" | "RMC");
+            prev = Some((next_log, gga_or_rmc));
+            continue;
+        }
+        let v: serde_json::Value =
+            serde_json::from_str(&line).map_err(|e| format!("{line}: {e}"))?;
+        let (Some(lat), Some(lon)) = (v["lat"].as_f64(), v["lon"].as_f64()) else {
+            continue;
+        };
+        if v["class"] != "TPV" {
+            continue;
+        }
+        let Some((log_line, direct)) = prev else {
+            continue;
+        };
+        let ours = if direct {
+            Some(
+                fixes
+                    .iter()
+                    .find(|f| f.line == log_line)
+                    .ok_or_else(|| format!("GPSD has a fix from line {log_line}, we have none"))?,
+            )
+        } else {
+            let latest = fixes.iter().rev().find(|f| f.line <= log_line);
+            match (v["time"].as_str(), latest.and_then(|f| f.time.as_deref())) {
+                (Some(theirs), Some(t)) if time_of_day(theirs) == time_of_day(t) => latest,
+                _ => None,
+            }
+        };
+        if let Some(f) = ours {
+            if (f.lat - lat).abs() > 1e-6 || (f.lon - lon).abs() > 1e-6 {
+                return Err(format!(
+                    "line {}: ours {},{} but GPSD {lat},{lon}",
+                    f.line, f.lat, f.lon
+                ));
+            }
+            compared += 1;
+        }
+    }
+    Ok(compared)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::drivers::nmea::with_checksum;
+
+    #[test]
+    fn every_gpsd_capture_decodes_to_gpsd_positions() {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/testdata/nmea");
+        let mut total = 0;
+        let mut files = 0;
+        for entry in std::fs::read_dir(&dir).expect("../shared/testdata/nmea") {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("log") {
+                continue;
+            }
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            let log = std::fs::read(&path).unwrap();
+            let chk = std::fs::read(path.with_extension("log.chk")).unwrap();
+            let (fixes, counts) = decode_capture(&log);
+            let compared =
+                compare_with_gpsd(&log, &chk, &fixes).unwrap_or_else(|e| panic!("{name}: {e}"));
+            eprintln!(
+                "{name}: {compared} GPSD fixes agree; {} fixes, refused {:?}",
+                counts.fixes, counts.refused
+            );
+            assert!(compared >= 1, "{name}: no fix compared ({counts:?})");
+            match name.as_str() {
+                // Damaged sentences: a truncated checksum, an empty one,
+                // and a line that lost its start.
+                "garmin48.log" | "garmin-geko201.log" => {
+                    assert!(
+                        counts.refused.contains_key("no_checksum"),
+                        "{name}: {counts:?}"
+                    )
+                }
+                "foretrex-201.log" => assert!(counts.bytes_discarded > 0, "{name}: {counts:?}"),
+                _ => {}
+            }
+            total += compared;
+            files += 1;
+        }
+        assert_eq!(files, 9, "the nine GPSD captures");
+        assert!(total >= 50, "only {total} fixes compared");
+    }
 
     #[test]
     fn fixes_get_the_date_once_an_rmc_gave_it() {
@@ -234,7 +357,7 @@ mod tests {
                 "2000-01-01T00:00:00.250Z"
             ]
         );
-        assert_eq!(fixes[1].source, "RMC");
+        assert_eq!(fixes[1].source, FixSource::Rmc);
         assert_eq!(fixes[1].alt_m, None);
         assert_eq!(fixes[2].line, 4);
         assert_eq!(
