@@ -345,7 +345,7 @@ mod tests {
         let now = Instant::now();
         let good = gga(1);
         let mut bad: Vec<Vec<u8>> = vec![
-            good[..30].as_bytes().to_vec(),          // cut by the next '$'
+            good.as_bytes()[..30].to_vec(),          // cut by the next '$'
             good.replace("*", "").into_bytes(),      // checksum missing
             good.replace("0.9", "0.8").into_bytes(), // checksum wrong
             format!("${}\r\n", "A".repeat(300)).into_bytes(), // flood
