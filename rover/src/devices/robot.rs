@@ -4,8 +4,10 @@
 //! gives the behaviours nothing, never a panic).
 
 use super::*;
+use crate::drivers::link_stats::{LinkStats, LinkStatsSnapshot};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Everything sensed in one tick. A field is `None` when the device does not
 /// exist, failed this tick, or had nothing fresh.
@@ -44,6 +46,9 @@ pub struct DeviceHealth {
     pub age_s: Option<f64>,
     /// The last error, when failed.
     pub error: Option<String>,
+    /// What its link carried (hardware devices): good and refused
+    /// messages, the error rate, timeouts, reopens, device values.
+    pub link: Option<LinkStatsSnapshot>,
 }
 
 #[derive(Debug, Clone)]
@@ -105,6 +110,7 @@ impl HealthTracker {
             status,
             age_s,
             error: self.last_error.clone(),
+            link: None,
         }
     }
 }
@@ -132,6 +138,8 @@ pub struct Robot {
     pub arm: Option<Box<dyn Arm>>,
     pub basket: Option<Box<dyn Basket>>,
     health: BTreeMap<DeviceKind, HealthTracker>,
+    /// The link counters of hardware devices, for telemetry.
+    links: BTreeMap<DeviceKind, Arc<LinkStats>>,
     /// Whether anyone needs camera frames this tick (rendering or capturing
     /// them costs; the blobfinder is read only on demand).
     blobfinder_wanted: bool,
@@ -201,6 +209,12 @@ impl Robot {
         }
     }
 
+    /// Shows `stats` (a hardware device's link counters) in the health of
+    /// `kind`; the device traits stay as they are.
+    pub fn attach_link_stats(&mut self, kind: DeviceKind, stats: Arc<LinkStats>) {
+        self.links.insert(kind, stats);
+    }
+
     /// Asks for camera frames (or stops asking) from the next `sense` on.
     pub fn want_blobfinder(&mut self, wanted: bool) {
         self.blobfinder_wanted = wanted;
@@ -233,7 +247,9 @@ impl Robot {
             .into_iter()
             .map(|k| {
                 let idle = k == DeviceKind::Blobfinder && camera_idle;
-                self.tracker(k).health(k, now, idle)
+                let mut h = self.tracker(k).health(k, now, idle);
+                h.link = self.links.get(&k).map(|l| l.snapshot());
+                h
             })
             .collect()
     }
@@ -241,5 +257,44 @@ impl Robot {
     /// Whether a present device's last call failed.
     pub fn has_failed(&mut self, kind: DeviceKind) -> bool {
         self.has(kind) && self.tracker(kind).last_error.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drivers::link_stats::Refusal;
+
+    struct Silent;
+    impl Gps for Silent {
+        fn read(&mut self, _now: MissionTime) -> Result<Option<Reading<GpsFix>>, DeviceError> {
+            Ok(None)
+        }
+    }
+
+    #[test]
+    fn a_device_link_shows_its_error_rate_in_health() {
+        let mut robot = Robot {
+            gps: Some(Box::new(Silent)),
+            ..Robot::default()
+        };
+        let stats = Arc::new(LinkStats::new());
+        robot.attach_link_stats(DeviceKind::Gps, Arc::clone(&stats));
+        for _ in 0..3 {
+            stats.good();
+        }
+        stats.refuse(Refusal::Checksum, "*00");
+        let health = robot.health(1.0);
+        let gps = health.iter().find(|h| h.kind == DeviceKind::Gps).unwrap();
+        let link = gps.link.as_ref().expect("the gps has a link");
+        assert_eq!((link.good, link.refused), (3, 1));
+        assert_eq!(link.error_rate, 0.25);
+        let compass = health
+            .iter()
+            .find(|h| h.kind == DeviceKind::Compass)
+            .unwrap();
+        assert!(compass.link.is_none());
+        let json = serde_json::to_value(gps).unwrap();
+        assert_eq!(json["link"]["refused_by_reason"]["checksum"], 1);
     }
 }
