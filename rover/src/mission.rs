@@ -14,7 +14,10 @@ use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
 use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
-use crate::vision::{sample_patch, CameraBlobfinder, VisionError};
+use crate::vision::{
+    sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
+    VisionView,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -333,6 +336,14 @@ pub enum MissionCommand {
     Note(String),
     /// A new no-go map to plan on from the next tick (name as in the API).
     SetMap(Arc<Map>, String),
+    /// New blobfinder settings from the next frame on; `id` comes back in
+    /// the published `CalibrationState` with the outcome, `profile` names
+    /// the profile they came from.
+    SetCalibration {
+        id: u64,
+        calibration: Box<Calibration>,
+        profile: Option<String>,
+    },
 }
 
 impl std::fmt::Debug for MissionCommand {
@@ -347,6 +358,10 @@ impl std::fmt::Debug for MissionCommand {
             MissionCommand::EstopClear => f.write_str("EstopClear"),
             MissionCommand::Note(n) => write!(f, "Note({n:?})"),
             MissionCommand::SetMap(m, name) => write!(f, "SetMap({name} v{})", m.version),
+            MissionCommand::SetCalibration { id, profile, .. } => match profile {
+                Some(p) => write!(f, "SetCalibration(#{id} profile {p})"),
+                None => write!(f, "SetCalibration(#{id})"),
+            },
         }
     }
 }
@@ -372,7 +387,23 @@ pub trait MissionHooks {
     fn finished(&mut self, _summary: &Summary) {}
     /// The devices found and the self-configuration decisions.
     fn configured(&mut self, _config: &ConfigReport) {}
+    /// Whether someone watches the camera (the calibration page). The loop
+    /// then reads the camera even when the controller does not need it, at
+    /// most `VIEW_FPS` times a wall-clock second, and hands each processed
+    /// frame to `publish_frame`.
+    fn wants_frames(&self) -> bool {
+        false
+    }
+    /// One processed frame for the watchers. Must not block.
+    fn publish_frame(&mut self, _view: VisionView) {}
+    /// The blobfinder's calibration: at the start and after every
+    /// `SetCalibration` (with its outcome). Only for a camera blobfinder.
+    fn calibration(&mut self, _state: &CalibrationState) {}
 }
+
+/// The most frames a second the loop captures for watchers alone (the
+/// frames API serves at most 15 a second to any client).
+pub const VIEW_FPS: f64 = 15.0;
 
 /// What `/api/config` shows: the devices the rover opened and what
 /// self-configuration made of them.
@@ -493,6 +524,11 @@ fn run_loop(
         problems: s.open_problems.clone(),
         tasks: s.controller.tasks().clone(),
     });
+    if let Some(camera) = s.robot.camera_vision() {
+        hooks.calibration(&camera.calibration_state());
+    }
+    // Wall time of the last capture made for watchers only.
+    let mut last_view_capture: Option<Instant> = None;
     let wall_start = Instant::now();
     let dt = 1.0 / config.controller.tick_hz;
     let mut ticks: u64 = 0;
@@ -531,6 +567,11 @@ fn run_loop(
                 // The summary's no-go check stays on the map the run began
                 // with: the path before the swap was planned on it.
                 MissionCommand::SetMap(map, name) => s.controller.set_map(map, name),
+                MissionCommand::SetCalibration {
+                    id,
+                    calibration,
+                    profile,
+                } => set_calibration(&mut s.robot, hooks, id, &calibration, profile),
                 other => {
                     tracing::info!(target: "mission", command = ?other, "command does not apply now")
                 }
@@ -543,7 +584,20 @@ fn run_loop(
         if let Some(world) = &s.world {
             world.step_to(now);
         }
+        let watching = hooks.wants_frames() && s.robot.camera_vision().is_some();
+        let view_due = watching
+            && last_view_capture.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0 / VIEW_FPS);
+        if let Some(camera) = s.robot.camera_vision() {
+            camera.set_watched(watching);
+        }
+        s.robot.watch_blobfinder(view_due);
+        if view_due {
+            last_view_capture = Some(Instant::now());
+        }
         let sensors = s.robot.sense(now);
+        if let Some(view) = s.robot.camera_vision().and_then(|c| c.take_view()) {
+            hooks.publish_frame(view);
+        }
         let health = s.robot.health(now);
         let out = s.controller.tick(&sensors, &health);
         s.robot.drive(out.drive, now);
@@ -563,6 +617,7 @@ fn run_loop(
             t.tick_overruns = overruns;
             t.last_tick_ms = last_tick_ms;
             t.sim = s.world.as_ref().map(|w| sim_telemetry(w, s.zone));
+            t.vision = s.robot.camera_vision().map(|c| c.telemetry(now));
             t.published_unix_ms = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
@@ -627,6 +682,30 @@ fn run_loop(
     };
     tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
     summary
+}
+
+/// Applies a calibration to the camera blobfinder and reports the outcome.
+fn set_calibration(
+    robot: &mut Robot,
+    hooks: &mut dyn MissionHooks,
+    id: u64,
+    calibration: &Calibration,
+    profile: Option<String>,
+) {
+    let Some(camera) = robot.camera_vision() else {
+        tracing::error!(target: "vision", id, "calibration refused: this rover has no camera blobfinder");
+        return;
+    };
+    let error = camera
+        .apply_calibration(calibration, profile)
+        .err()
+        .map(|e| {
+            tracing::error!(target: "vision", id, error = %e, "calibration refused");
+            e.to_string()
+        });
+    let mut state = camera.calibration_state();
+    state.last_outcome = Some(CalibrationOutcome { id, error });
+    hooks.calibration(&state);
 }
 
 /// How the mission ended, as far as it can be known.

@@ -766,6 +766,7 @@ impl Controller {
             last_tick_ms: 0.0,
             published_unix_ms: 0.0,
             sim: None,
+            vision: None,
             flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
                 name: self

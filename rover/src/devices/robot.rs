@@ -132,9 +132,13 @@ pub struct Robot {
     pub arm: Option<Box<dyn Arm>>,
     pub basket: Option<Box<dyn Basket>>,
     health: BTreeMap<DeviceKind, HealthTracker>,
-    /// Whether anyone needs camera frames this tick (rendering or capturing
-    /// them costs; the blobfinder is read only on demand).
+    /// Whether the controller needs camera frames this tick (rendering or
+    /// capturing them costs; the blobfinder is read only on demand).
     blobfinder_wanted: bool,
+    /// Whether a viewer (the calibration page) wants a frame this tick.
+    /// Such frames go to the viewer only, never into `Sensors`, so watching
+    /// never changes what the controller decides.
+    blobfinder_watched: bool,
 }
 
 impl fmt::Debug for Robot {
@@ -181,10 +185,11 @@ impl Robot {
         let compass = self.compass.as_mut().map(|d| d.read(now));
         let beacon = self.beacon.as_mut().map(|d| d.read(now));
         let wanted = self.blobfinder_wanted;
+        let read = wanted || self.blobfinder_watched;
         let blobs = self
             .blobfinder
             .as_mut()
-            .filter(|_| wanted)
+            .filter(|_| read)
             .map(|d| d.read(now));
         let sonar = self.sonar.as_mut().map(|d| d.read(now));
         let arm = self.arm.as_mut().map(|d| d.status(now));
@@ -194,7 +199,9 @@ impl Robot {
             gps: gps.and_then(|r| self.tracker(DeviceKind::Gps).record(r, now)),
             compass: compass.and_then(|r| self.tracker(DeviceKind::Compass).record(r, now)),
             beacon: beacon.and_then(|r| self.tracker(DeviceKind::Beacon).record(r, now)),
-            blobs: blobs.and_then(|r| self.tracker(DeviceKind::Blobfinder).record(r, now)),
+            blobs: blobs
+                .and_then(|r| self.tracker(DeviceKind::Blobfinder).record(r, now))
+                .filter(|_| wanted),
             sonar: sonar.and_then(|r| self.tracker(DeviceKind::Sonar).record(r, now)),
             arm: arm.and_then(|r| self.tracker(DeviceKind::Arm).record(r, now)),
             basket: basket.and_then(|r| self.tracker(DeviceKind::Basket).record(r, now)),
@@ -204,6 +211,16 @@ impl Robot {
     /// Asks for camera frames (or stops asking) from the next `sense` on.
     pub fn want_blobfinder(&mut self, wanted: bool) {
         self.blobfinder_wanted = wanted;
+    }
+
+    /// Reads the blobfinder for a viewer (or stops) from the next `sense` on.
+    pub fn watch_blobfinder(&mut self, watched: bool) {
+        self.blobfinder_watched = watched;
+    }
+
+    /// The camera-and-vision blobfinder, if the rover has one.
+    pub fn camera_vision(&mut self) -> Option<&mut crate::vision::CameraBlobfinder> {
+        self.blobfinder.as_mut().and_then(|b| b.camera_vision())
     }
 
     /// Sends the drive command. Returns false when there is no drive or it failed.

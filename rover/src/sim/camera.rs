@@ -5,8 +5,9 @@
 //! skips frames rather than falling behind. Noise comes from (seed, frame
 //! index), so watching or not watching never changes the rest of the run.
 
+use super::faults::{injected_error, Availability};
 use super::render::{RenderTruth, Renderer, SceneSetup};
-use super::scenario::{CameraOptions, CameraParams, LightingParams};
+use super::scenario::{CameraOptions, CameraParams, FaultDevice, LightingParams};
 use super::SimWorld;
 use crate::devices::{Camera, DeviceError, Frame, MissionTime, Reading};
 
@@ -65,6 +66,11 @@ impl Camera for SimCamera {
     fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError> {
         self.world.step_to(now);
         let t = self.world.time();
+        match self.world.lock().faults.availability(FaultDevice::Camera, t) {
+            Availability::Error => return Err(injected_error(FaultDevice::Camera, t)),
+            Availability::Silent => return Ok(None),
+            Availability::Normal => {}
+        }
         let index = ((t + 1e-9) * self.setup.camera.fps).floor() as u64;
         if self.last_index.is_some_and(|last| index <= last) {
             return Ok(None);
@@ -128,6 +134,34 @@ mod tests {
         }
         c.step_to(a.time());
         assert_eq!(a.truth(), c.truth());
+    }
+
+    #[test]
+    fn a_camera_fault_fails_captures_until_it_ends() {
+        use crate::sim::{Fault, FaultKind};
+        let mut scenario = white_lake();
+        scenario.faults.push(Fault {
+            device: FaultDevice::Camera,
+            at_s: 1.0,
+            duration_s: Some(1.0),
+            kind: FaultKind::Error,
+            value_deg: None,
+        });
+        scenario.faults.push(Fault {
+            device: FaultDevice::Camera,
+            at_s: 3.0,
+            duration_s: Some(1.0),
+            kind: FaultKind::Silence,
+            value_deg: None,
+        });
+        let w = SimWorld::new(&scenario, 5, zone());
+        let mut cam = w.open_camera();
+        assert!(cam.capture(0.5).expect("before the fault").is_some());
+        let e = cam.capture(1.5).expect_err("cable pulled");
+        assert_eq!(e.device, "camera");
+        assert!(cam.capture(2.5).expect("back").is_some());
+        assert!(cam.capture(3.5).expect("silent, not failed").is_none());
+        assert!(cam.capture(4.5).expect("back again").is_some());
     }
 
     #[test]

@@ -431,6 +431,8 @@ pub enum FaultDevice {
     Drive,
     Sonar,
     Arm,
+    /// The camera behind the blobfinder (a USB cable pulled out).
+    Camera,
 }
 
 impl FaultDevice {
@@ -442,6 +444,7 @@ impl FaultDevice {
             FaultDevice::Drive => "drive",
             FaultDevice::Sonar => "sonar",
             FaultDevice::Arm => "arm",
+            FaultDevice::Camera => "camera",
         }
     }
 }

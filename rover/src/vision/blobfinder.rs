@@ -1,19 +1,36 @@
 //! `CameraBlobfinder`: a camera plus the detector, seen by the controller
 //! as one `Blobfinder` device. It captures only when asked, so the camera's
-//! own rate decides when there is a fresh reading.
+//! own rate decides when there is a fresh reading. It also takes new
+//! calibrations (applied from the next frame, camera controls included),
+//! keeps the last frame for a viewer while one watches, and summarises the
+//! last detection for telemetry.
 
+use super::calibration::{Calibration, CalibrationError, CalibrationState};
 use super::config::VisionConfig;
 use super::detector::{Detection, Detector};
+use super::view::VisionView;
 use super::VisionError;
+use crate::controller::telemetry::{PatchTelemetry, VisionTelemetry};
 use crate::devices::{
-    BlobFrame, Blobfinder, Camera, DeviceError, DeviceErrorKind, MissionTime, Reading,
+    BlobFrame, Blobfinder, Camera, CameraControls, DeviceError, DeviceErrorKind, MissionTime,
+    Reading,
 };
 use std::fmt;
+use std::sync::Arc;
 
 pub struct CameraBlobfinder {
     camera: Box<dyn Camera>,
     detector: Detector,
     last: Option<Detection>,
+    /// Mission time and index of the frame `last` came from.
+    last_frame: Option<(MissionTime, u64)>,
+    /// Someone watches: keep the mask and the frame of each detection.
+    watched: bool,
+    view: Option<VisionView>,
+    /// The camera controls last applied.
+    controls: CameraControls,
+    profile: Option<String>,
+    revision: u64,
 }
 
 impl fmt::Debug for CameraBlobfinder {
@@ -21,6 +38,8 @@ impl fmt::Debug for CameraBlobfinder {
         f.debug_struct("CameraBlobfinder")
             .field("detector", &self.detector)
             .field("last", &self.last)
+            .field("watched", &self.watched)
+            .field("profile", &self.profile)
             .finish_non_exhaustive()
     }
 }
@@ -31,6 +50,12 @@ impl CameraBlobfinder {
             camera,
             detector: Detector::new(config)?,
             last: None,
+            last_frame: None,
+            watched: false,
+            view: None,
+            controls: CameraControls::default(),
+            profile: None,
+            revision: 0,
         })
     }
 
@@ -47,7 +72,104 @@ impl CameraBlobfinder {
     /// Applies a new configuration (e.g. a calibration) from the next frame
     /// on; an invalid one is refused and the old one stays.
     pub fn set_config(&mut self, config: VisionConfig) -> Result<(), VisionError> {
-        self.detector.set_config(config)
+        let keep_mask = self.detector.config().keep_mask;
+        self.detector.set_config(VisionConfig { keep_mask, ..config })
+    }
+
+    /// Applies a calibration from the next frame on: the camera's controls
+    /// first (a camera that refuses one leaves everything as it was), then
+    /// the vision settings. `profile` names the profile it came from.
+    pub fn apply_calibration(
+        &mut self,
+        calibration: &Calibration,
+        profile: Option<String>,
+    ) -> Result<(), CalibrationError> {
+        let config = calibration.validate(self.detector.config(), self.camera.supported_controls())?;
+        if calibration.camera != self.controls {
+            self.camera
+                .set_controls(&calibration.camera)
+                .map_err(|e| CalibrationError {
+                    field: "camera".into(),
+                    message: e.to_string(),
+                })?;
+            self.controls = calibration.camera;
+        }
+        self.detector
+            .set_config(config)
+            .map_err(|e| CalibrationError {
+                field: format!("vision.{}", e.field().unwrap_or_default()),
+                message: e.to_string(),
+            })?;
+        self.profile = profile;
+        self.revision += 1;
+        tracing::info!(
+            target: "vision",
+            profile = self.profile.as_deref().unwrap_or(""),
+            revision = self.revision,
+            calibration = %serde_json::to_string(calibration).unwrap_or_default(),
+            "calibration applied"
+        );
+        Ok(())
+    }
+
+    /// What the running detector uses, for the ground station.
+    pub fn calibration_state(&self) -> CalibrationState {
+        let cfg = self.detector.config();
+        CalibrationState {
+            calibration: Calibration {
+                camera: self.controls,
+                ..Calibration::of(cfg)
+            },
+            profile: self.profile.clone(),
+            frame_width: cfg.frame_width,
+            frame_height: cfg.frame_height,
+            camera_controls: self.camera.supported_controls(),
+            revision: self.revision,
+            last_outcome: None,
+        }
+    }
+
+    /// Starts or stops keeping each frame for a viewer (the mask costs a
+    /// copy per frame, so it is kept only while someone watches).
+    pub fn set_watched(&mut self, watched: bool) {
+        if watched != self.watched {
+            self.watched = watched;
+            self.detector.set_keep_mask(watched);
+            if !watched {
+                self.view = None;
+            }
+        }
+    }
+
+    /// The last frame with its detection, once, if one came since the last call.
+    pub fn take_view(&mut self) -> Option<VisionView> {
+        self.view.take()
+    }
+
+    /// The vision part of telemetry: the last frame's patch, drift,
+    /// fallback, thresholds and blobs. `now` gives the frame's age.
+    pub fn telemetry(&self, now: MissionTime) -> VisionTelemetry {
+        let cfg = self.detector.config();
+        let d = self.last.as_ref();
+        VisionTelemetry {
+            frame_index: self.last_frame.map(|(_, i)| i),
+            age_s: self.last_frame.map(|(t, _)| now - t),
+            patch: d.map(|d| PatchTelemetry {
+                mean_r: d.patch.mean_r,
+                mean_g: d.patch.mean_g,
+                std_r: d.patch.std_r,
+                std_g: d.patch.std_g,
+                mean_sum: d.patch.mean_sum,
+                valid_fraction: d.patch.valid_fraction(),
+            }),
+            drift: d.and_then(|d| d.drift),
+            max_drift: cfg.max_patch_drift,
+            fallback: d.is_some_and(|d| d.fallback),
+            thresholds: d.and_then(|d| d.thresholds),
+            blobs: d.map_or(0, |d| d.blobs.blobs.len()),
+            largest_blob_area: d.and_then(|d| d.blobs.blobs.first().map(|b| b.area)),
+            profile: self.profile.clone(),
+        }
     }
 }
 
@@ -55,29 +177,51 @@ impl Blobfinder for CameraBlobfinder {
     fn read(&mut self, now: MissionTime) -> Result<Option<Reading<BlobFrame>>, DeviceError> {
         // Camera errors pass through unchanged: the device tracker marks the
         // blobfinder failed, and the next frame that arrives heals it.
-        let Some(frame) = self.camera.capture(now)? else {
+        let Some(Reading {
+            value: frame,
+            stamp,
+            valid: frame_valid,
+        }) = self.camera.capture(now)?
+        else {
             return Ok(None);
         };
-        let detection = self.detector.detect(&frame.value).map_err(|e| {
+        let detection = self.detector.detect(&frame).map_err(|e| {
             DeviceError::new("blobfinder", DeviceErrorKind::Protocol, e.to_string())
         })?;
         tracing::debug!(
             target: "vision",
-            frame = frame.value.index,
+            frame = frame.index,
             blobs = detection.blobs.blobs.len(),
             fallback = detection.fallback,
             "frame processed"
         );
         // Invalid when there were no thresholds at all: "saw nothing" and
         // "could not look" are different things for cameraAttract.
-        let valid = frame.valid && detection.thresholds.is_some();
+        let valid = frame_valid && detection.thresholds.is_some();
         let value = detection.blobs.clone();
+        self.last_frame = Some((stamp, frame.index));
+        if self.watched {
+            let cfg = self.detector.config();
+            self.view = Some(VisionView {
+                stamp,
+                frame: Arc::new(frame),
+                detection: detection.clone(),
+                patch: cfg.patch,
+                max_patch_drift: cfg.max_patch_drift,
+                has_reference: cfg.reference.is_some(),
+                profile: self.profile.clone(),
+            });
+        }
         self.last = Some(detection);
         Ok(Some(Reading {
             value,
-            stamp: frame.stamp,
+            stamp,
             valid,
         }))
+    }
+
+    fn camera_vision(&mut self) -> Option<&mut CameraBlobfinder> {
+        Some(self)
     }
 }
 

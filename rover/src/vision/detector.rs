@@ -68,6 +68,11 @@ impl Detector {
         Ok(())
     }
 
+    /// Keep (or stop keeping) the cleaned mask in each `Detection`.
+    pub fn set_keep_mask(&mut self, keep: bool) {
+        self.config.keep_mask = keep;
+    }
+
     /// The cleaned mask of the last frame (valid until the next `detect`).
     pub fn mask(&self) -> &Mask {
         &self.mask
@@ -94,15 +99,15 @@ impl Detector {
             _ if usable => (Some(live), false),
             _ => (None, false),
         };
+        // Logged when it starts and ends, not every frame; the start is a
+        // warning so every console viewer hears of it.
         if fallback != self.was_fallback {
-            tracing::info!(
-                target: "vision",
-                fallback,
-                drift = drift.unwrap_or(0.0),
-                valid_fraction = live.valid_fraction(),
-                "sample patch {}",
-                if fallback { "rejected: thresholds from the reference" } else { "accepted again" }
-            );
+            let (d, valid) = (drift.unwrap_or(0.0), live.valid_fraction());
+            if fallback {
+                tracing::warn!(target: "vision", fallback, drift = d, valid_fraction = valid, "sample patch rejected: thresholds from the reference");
+            } else {
+                tracing::info!(target: "vision", fallback, drift = d, valid_fraction = valid, "sample patch accepted again");
+            }
             self.was_fallback = fallback;
         }
         let thresholds = source.map(|s| Thresholds::from_stats(&s, cfg));

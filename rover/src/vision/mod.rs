@@ -9,9 +9,12 @@
 //! Pipeline per frame (`Detector::detect`): patch statistics → drift check →
 //! thresholds → segmentation into a bit mask → 3x3 morphology → connected
 //! components → area filter → blobs, largest first. `CameraBlobfinder` puts
-//! a camera in front of it and is a `devices::Blobfinder`.
+//! a camera in front of it and is a `devices::Blobfinder`; a `Calibration`
+//! (the calibration page's settings and profiles) retunes it while it runs,
+//! and a `VisionView` is one frame as a watcher sees it.
 
 mod blobfinder;
+mod calibration;
 mod config;
 mod detector;
 mod label;
@@ -19,8 +22,12 @@ mod morphology;
 mod patch;
 mod segment;
 mod threshold;
+mod view;
 
 pub use blobfinder::CameraBlobfinder;
+pub use calibration::{
+    Calibration, CalibrationError, CalibrationOutcome, CalibrationState, VisionSettings,
+};
 pub use config::{ChannelMargin, Morphology, Rect, VisionConfig};
 pub use detector::{Detection, Detector};
 pub use label::{Component, Labeler};
@@ -28,6 +35,7 @@ pub use morphology::Morphologist;
 pub use patch::{drift, predict, sample as sample_patch, PatchStats};
 pub use segment::{Mask, Segmenter};
 pub use threshold::Thresholds;
+pub use view::VisionView;
 
 /// What can go wrong in vision: a bad configuration (naming the field) or
 /// a frame that does not fit it. Never a panic.
