@@ -4,7 +4,9 @@
 //! router, so tests drive it without a socket.
 
 pub mod api;
+pub mod camera;
 pub mod live;
+pub mod profiles;
 pub mod server;
 
 pub use server::{app, AppState};

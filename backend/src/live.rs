@@ -2,13 +2,18 @@
 //! thread, publishing the latest telemetry through a `watch` (slow viewers
 //! only ever miss frames), run-log records through a bounded `broadcast`,
 //! and taking commands from a channel it drains at the top of each tick.
-//! Nothing here can block a tick: every send is non-blocking.
+//! Camera frames for watchers leave it the same way (a `watch` of the
+//! latest processed frame, asked for through an atomic demand flag), and so
+//! does the blobfinder's calibration. Nothing here can block a tick: every
+//! send is non-blocking.
 
+use crate::camera::{FrameDemand, PublishedView};
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
 use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, SimOptions, Summary};
 use rover::runlog::LogTap;
 use rover::sim::Scenario;
+use rover::vision::{CalibrationState, VisionView};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -39,6 +44,12 @@ pub struct Live {
     /// The few records every viewer hears about (see `is_event`).
     pub events: broadcast::Sender<Arc<Value>>,
     pub run: watch::Receiver<RunInfo>,
+    /// The latest camera frame processed while someone watched.
+    pub frames: watch::Receiver<Option<Arc<PublishedView>>>,
+    /// The camera blobfinder's calibration (None without one).
+    pub calibration: watch::Receiver<Option<Arc<CalibrationState>>>,
+    /// Whether anyone watches the camera; the loop reads it every tick.
+    pub frame_demand: Arc<FrameDemand>,
     commands: mpsc::Sender<MissionCommand>,
 }
 
@@ -54,12 +65,18 @@ impl Live {
         let (logs, _) = broadcast::channel(LOG_BUFFER);
         let (events, _) = broadcast::channel(LOG_BUFFER);
         let (run_tx, run) = watch::channel(RunInfo::default());
+        let (frames_tx, frames) = watch::channel(None);
+        let (calibration_tx, calibration) = watch::channel(None);
+        let frame_demand = Arc::new(FrameDemand::default());
         let (commands, commands_rx) = mpsc::channel();
         let live = Self {
             telemetry,
             logs: logs.clone(),
             events: events.clone(),
             run,
+            frames,
+            calibration,
+            frame_demand: frame_demand.clone(),
             commands,
         };
         let ends = LiveEnds {
@@ -67,6 +84,9 @@ impl Live {
             logs,
             events,
             run: run_tx,
+            frames: frames_tx,
+            calibration: calibration_tx,
+            frame_demand,
             commands: commands_rx,
         };
         (live, ends)
@@ -87,6 +107,9 @@ pub struct LiveEnds {
     pub logs: broadcast::Sender<Arc<Value>>,
     pub events: broadcast::Sender<Arc<Value>>,
     pub run: watch::Sender<RunInfo>,
+    pub frames: watch::Sender<Option<Arc<PublishedView>>>,
+    pub calibration: watch::Sender<Option<Arc<CalibrationState>>>,
+    pub frame_demand: Arc<FrameDemand>,
     pub commands: mpsc::Receiver<MissionCommand>,
 }
 
@@ -137,6 +160,23 @@ impl MissionHooks for LiveEnds {
     fn configured(&mut self, config: &ConfigReport) {
         let config = Arc::new(config.clone());
         self.run.send_modify(|r| r.config = Some(config));
+    }
+
+    fn wants_frames(&self) -> bool {
+        self.frame_demand.wanted()
+    }
+
+    fn publish_frame(&mut self, view: VisionView) {
+        let published = PublishedView {
+            view,
+            at: std::time::Instant::now(),
+        };
+        self.frames.send_replace(Some(Arc::new(published)));
+    }
+
+    fn calibration(&mut self, state: &CalibrationState) {
+        self.calibration
+            .send_replace(Some(Arc::new(state.clone())));
     }
 }
 

@@ -38,6 +38,9 @@ pub struct ServerArgs {
     /// The map files the ground station lists and edits.
     #[arg(long, default_value = "maps")]
     pub maps_dir: PathBuf,
+    /// The calibration page's profiles (`<name>.toml`).
+    #[arg(long, default_value = "calibration")]
+    pub calibration_dir: PathBuf,
 }
 
 /// The serving side of `sim` and `run`.
@@ -134,7 +137,8 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         args.runs_dir.clone(),
         args.server.maps_dir.clone(),
         args.server.web_dir.clone(),
-    );
+    )
+    .with_calibration_dir(args.server.calibration_dir.clone());
     println!("console: http://{addr}/?token={token}");
     let _ = std::io::stdout().flush();
     eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");

@@ -3,6 +3,7 @@
 //! developing), and the `/?token=` exchange for the console's cookie.
 
 use crate::api::{self, auth, error::ApiError};
+use crate::camera::CameraFeed;
 use crate::live::Live;
 use axum::extract::{DefaultBodyLimit, Query, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
@@ -30,10 +31,16 @@ pub struct AppState {
     pub maps_dir: PathBuf,
     /// Serve the console from this folder instead of the embedded copy.
     pub web_dir: Option<PathBuf>,
+    /// Calibration profiles (`<name>.toml`).
+    pub calibration_dir: PathBuf,
+    /// Camera frames, encoded once for every client.
+    pub camera: CameraFeed,
 }
 
 impl AppState {
-    /// Must be called inside a tokio runtime (it starts the serialiser).
+    /// Must be called inside a tokio runtime (it starts the telemetry
+    /// serialiser and the frame encoder). Profiles go to `calibration/`
+    /// unless `with_calibration_dir` says otherwise.
     pub fn new(
         token: &str,
         live: Live,
@@ -42,6 +49,7 @@ impl AppState {
         web_dir: Option<PathBuf>,
     ) -> Self {
         let telemetry_json = crate::live::spawn_telemetry_json(&live);
+        let camera = CameraFeed::spawn(live.frames.clone(), live.frame_demand.clone());
         Self {
             token: token.into(),
             live,
@@ -49,7 +57,14 @@ impl AppState {
             runs_dir,
             maps_dir,
             web_dir,
+            calibration_dir: PathBuf::from("calibration"),
+            camera,
         }
+    }
+
+    pub fn with_calibration_dir(mut self, dir: PathBuf) -> Self {
+        self.calibration_dir = dir;
+        self
     }
 }
 
@@ -75,6 +90,23 @@ pub fn app(state: AppState) -> Router {
         .route("/maps/{name}/activate", post(api::map_edit::activate))
         .route("/maps/{name}/export", get(api::map_edit::export))
         .route("/plan", post(api::map_edit::plan))
+        .route("/camera/frame.jpg", get(api::camera::frame))
+        .route("/camera/stream", get(api::camera::stream))
+        .route("/camera/detection", get(api::camera::detection))
+        .route(
+            "/calibration",
+            get(api::calibration::get).put(api::calibration::put),
+        )
+        .route("/calibration/sample", post(api::calibration::sample))
+        .route("/calibration/profiles", get(api::calibration::profiles))
+        .route(
+            "/calibration/profiles/{name}",
+            get(api::calibration::get_profile).put(api::calibration::put_profile),
+        )
+        .route(
+            "/calibration/profiles/{name}/activate",
+            post(api::calibration::activate),
+        )
         .fallback(api_not_found)
         .route_layer(axum::middleware::from_fn_with_state(
             state.clone(),
@@ -133,6 +165,7 @@ fn mime(path: &str) -> &'static str {
         Some("css") => "text/css; charset=utf-8",
         Some("svg") => "image/svg+xml",
         Some("png") => "image/png",
+        Some("jpg" | "jpeg") => "image/jpeg",
         Some("json") => "application/json",
         Some("txt" | "md") => "text/plain; charset=utf-8",
         _ => "application/octet-stream",

@@ -699,10 +699,7 @@ fn set_calibration(
     let error = camera
         .apply_calibration(calibration, profile)
         .err()
-        .map(|e| {
-            tracing::error!(target: "vision", id, error = %e, "calibration refused");
-            e.to_string()
-        });
+        .inspect(|e| tracing::error!(target: "vision", id, error = %e, "calibration refused"));
     let mut state = camera.calibration_state();
     state.last_outcome = Some(CalibrationOutcome { id, error });
     hooks.calibration(&state);

@@ -1,6 +1,6 @@
 //! The one error body of the API: `{"error": {"code", "message", "field"}}`
 //! with 400 for bodies that do not parse (unknown fields, wrong types), 422
-//! for well-formed but invalid values, 401, 404, 409 and 413.
+//! for well-formed but invalid values, 401, 404, 409, 413 and 503.
 
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
@@ -52,6 +52,10 @@ impl ApiError {
             "unauthorized",
             "a valid token is required (cookie or Authorization: Bearer)",
         )
+    }
+
+    pub fn unavailable(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::SERVICE_UNAVAILABLE, "unavailable", message)
     }
 
     pub fn internal(message: impl Into<String>) -> Self {

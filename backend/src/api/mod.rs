@@ -2,6 +2,8 @@
 //! one access check.
 
 pub mod auth;
+pub mod calibration;
+pub mod camera;
 pub mod error;
 pub mod map_edit;
 pub mod maps;

@@ -308,6 +308,93 @@ mod tests {
         assert!(bf.last_detection().unwrap().fallback);
     }
 
+    /// A camera with a gain control that records what it was told.
+    struct WithGain(Scripted, std::sync::Arc<std::sync::Mutex<Vec<CameraControls>>>);
+
+    impl Camera for WithGain {
+        fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError> {
+            self.0.capture(now)
+        }
+        fn supported_controls(&self) -> crate::devices::CameraControlSupport {
+            crate::devices::CameraControlSupport {
+                gain: true,
+                ..Default::default()
+            }
+        }
+        fn set_controls(&mut self, c: &CameraControls) -> Result<(), DeviceError> {
+            self.1.lock().unwrap().push(*c);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_watched_blobfinder_keeps_each_frame_with_its_mask_once() {
+        let frame = render(&Scene::default());
+        let script = VecDeque::from([Ok(Some(frame.clone())), Ok(Some(frame.clone())), Ok(Some(frame))]);
+        let mut bf =
+            CameraBlobfinder::new(Box::new(Scripted(script)), VisionConfig::default()).unwrap();
+        bf.read(1.0).unwrap().unwrap();
+        assert!(bf.take_view().is_none(), "nobody watches: nothing kept");
+        assert!(bf.last_detection().unwrap().mask.is_none());
+        bf.set_watched(true);
+        bf.read(2.0).unwrap().unwrap();
+        let v = bf.take_view().expect("a view");
+        assert!(bf.take_view().is_none(), "each view once");
+        assert_eq!(v.stamp, 1.95);
+        assert_eq!(v.patch, VisionConfig::default().patch);
+        let mask = v.detection.mask.as_ref().expect("mask kept for the viewer");
+        let (area, _, _) = chute_truth();
+        assert!(mask.count_ones().abs_diff(u64::from(area)) < u64::from(area) / 10);
+        assert_eq!(v.frame.width(), 640);
+        bf.set_watched(false);
+        bf.read(3.0).unwrap().unwrap();
+        assert!(bf.take_view().is_none());
+        let t = bf.telemetry(3.5);
+        assert_eq!(t.blobs, 1);
+        assert_eq!(t.frame_index, Some(1));
+        assert!((t.age_s.unwrap() - 0.55).abs() < 1e-9);
+        assert!(!t.fallback && t.thresholds.is_some());
+    }
+
+    #[test]
+    fn calibrations_set_camera_controls_and_refuse_what_the_camera_lacks() {
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let frame = render(&Scene::default());
+        let script = Scripted(VecDeque::from([Ok(Some(frame.clone())), Ok(Some(frame))]));
+        let mut bf = CameraBlobfinder::new(
+            Box::new(WithGain(script, seen.clone())),
+            VisionConfig::default(),
+        )
+        .unwrap();
+        let before = bf.calibration_state();
+        assert_eq!(before.revision, 0);
+        assert!(before.camera_controls.gain && !before.camera_controls.exposure);
+
+        let mut cal = before.calibration.clone();
+        cal.camera.exposure_ms = Some(20.0);
+        let e = bf.apply_calibration(&cal, None).unwrap_err();
+        assert_eq!(e.field, "camera.exposure_ms");
+        assert_eq!(bf.calibration_state(), before, "nothing changed");
+
+        let (area, _, _) = chute_truth();
+        let mut cal = before.calibration.clone();
+        cal.camera.gain = Some(0.4);
+        cal.vision.min_area = area + 100;
+        bf.apply_calibration(&cal, Some("noon".into())).unwrap();
+        assert_eq!(*seen.lock().unwrap(), [cal.camera]);
+        let after = bf.calibration_state();
+        assert_eq!((after.revision, after.profile.as_deref()), (1, Some("noon")));
+        assert_eq!(after.calibration, cal);
+        // From the next frame: the parachute is now too small to count.
+        assert!(bf.read(1.0).unwrap().unwrap().value.blobs.is_empty());
+        // The same controls again are not sent again.
+        cal.vision.min_area = 20;
+        bf.apply_calibration(&cal, None).unwrap();
+        assert_eq!(seen.lock().unwrap().len(), 1);
+        assert_eq!(bf.read(2.0).unwrap().unwrap().value.blobs.len(), 1);
+        assert_eq!(bf.telemetry(2.0).profile, None);
+    }
+
     #[test]
     fn an_unusable_patch_without_reference_is_an_invalid_reading() {
         let dark = render(&Scene {

@@ -87,7 +87,7 @@ pub struct Calibration {
 
 /// A calibration that cannot be used: `field` is its path in the
 /// calibration (`vision.min_area`, `camera.gain`).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, thiserror::Error)]
 #[error("{field}: {message}")]
 pub struct CalibrationError {
     pub field: String,
@@ -167,11 +167,11 @@ fn toml_field(message: &str) -> Option<String> {
 }
 
 /// The outcome of one `SetCalibration` command, by its id.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CalibrationOutcome {
     pub id: u64,
     /// None when applied.
-    pub error: Option<String>,
+    pub error: Option<CalibrationError>,
 }
 
 /// What the running blobfinder uses, published by the control loop at
