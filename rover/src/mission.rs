@@ -133,7 +133,9 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
 /// The simulated camera behind the vision pipeline. Without a reference
 /// calibration in the config, the team's pre-run calibration is simulated:
 /// the patch is sampled from a frame rendered in the scenario's light
-/// without its mishaps (no shadow, no arm, no distractor).
+/// without its mishaps (no shadow, no arm, no distractor), where the rover
+/// stands at the start: the patch turns with the rover, so the sun lights
+/// it differently on other headings.
 fn sim_blobfinder(
     world: &SimWorld,
     config: &RoverConfig,
@@ -141,9 +143,12 @@ fn sim_blobfinder(
     let mut vision = config.vision.clone();
     if vision.reference.is_none() {
         let setup = world.camera_setup();
+        let start = world.truth();
         let scene = SceneSetup {
             camera: setup.camera,
             lighting: setup.lighting,
+            rover: start.rover,
+            heading: start.heading,
             ..SceneSetup::default()
         };
         let (frame, _) = render_scene(&scene, 0, setup.seed);

@@ -52,11 +52,19 @@ fn spawn_writer(file: File) -> std::io::Result<mpsc::Sender<LogMsg>> {
         .spawn(move || {
             let mut out = BufWriter::with_capacity(1 << 16, file);
             let mut dirty = false;
+            // A steady stream of records never lets `recv_timeout` time
+            // out: flush by the clock as well.
+            let mut flushed = std::time::Instant::now();
             loop {
                 match rx.recv_timeout(FLUSH_EVERY) {
                     Ok(LogMsg::Line(line)) => {
                         let _ = out.write_all(&line);
                         dirty = true;
+                        if flushed.elapsed() >= FLUSH_EVERY {
+                            let _ = out.flush();
+                            dirty = false;
+                            flushed = std::time::Instant::now();
+                        }
                     }
                     Ok(LogMsg::Flush(ack)) => {
                         let _ = out.flush();
@@ -67,6 +75,7 @@ fn spawn_writer(file: File) -> std::io::Result<mpsc::Sender<LogMsg>> {
                         if dirty {
                             let _ = out.flush();
                             dirty = false;
+                            flushed = std::time::Instant::now();
                         }
                     }
                     Err(mpsc::RecvTimeoutError::Disconnected) => {

@@ -201,6 +201,7 @@ pub fn detection_json(v: &VisionView) -> Value {
         "mask_pixels": d.mask.as_ref().map_or(0, |m| m.count_ones()),
         "blobs": d.blobs.blobs,
         "profile": v.profile,
+        "revision": v.revision,
     })
 }
 

@@ -76,3 +76,73 @@ pub fn stream(
         Some((Ok(part(&frame)), s))
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::FrameDemand;
+    use futures_util::StreamExt;
+    use std::time::Instant;
+
+    fn encoded(index: u64) -> Arc<Encoded> {
+        Arc::new(Encoded {
+            jpeg: Bytes::from_static(b"\xff\xd8jpeg\xff\xd9"),
+            index,
+            stamp: index as f64 / 100.0,
+            published: Instant::now(),
+        })
+    }
+
+    #[test]
+    fn a_part_carries_its_type_and_length() {
+        let p = part(&encoded(7));
+        let text = String::from_utf8_lossy(&p);
+        assert!(text.starts_with("--comeback-frame\r\nContent-Type: image/jpeg\r\nContent-Length: 8\r\n"));
+        assert!(text.contains("X-Frame-Index: 7\r\n"));
+        assert!(p.ends_with(b"\xff\xd8jpeg\xff\xd9\r\n"));
+    }
+
+    /// A camera at 100 frames a second (virtual time): the client gets at
+    /// most `fps` of them each second, always the latest, and its stream
+    /// holds the loop's demand until it is dropped.
+    #[tokio::test(start_paused = true)]
+    async fn each_client_is_paced_and_gets_the_latest_frame() {
+        let (tx, rx) = watch::channel(None);
+        let demand = Arc::new(FrameDemand::default());
+        let camera = tokio::spawn(async move {
+            for i in 0..300u64 {
+                tx.send_replace(Some(encoded(i)));
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+            tx
+        });
+        for fps in [MAX_FPS, 4.0] {
+            let mut s = Box::pin(stream(rx.clone(), fps, demand.stream()));
+            assert_eq!(demand.streams(), 1);
+            let start = tokio::time::Instant::now();
+            let mut indices = Vec::new();
+            while start.elapsed() < Duration::from_secs(1) {
+                let p = s.next().await.expect("a part").expect("infallible");
+                let text = String::from_utf8_lossy(&p).into_owned();
+                let index: u64 = text
+                    .split("X-Frame-Index: ")
+                    .nth(1)
+                    .and_then(|t| t.split("\r\n").next())
+                    .and_then(|t| t.parse().ok())
+                    .expect("index header");
+                indices.push(index);
+            }
+            assert!(
+                indices.len() as f64 <= fps + 1.0,
+                "{fps} fps: {} parts in a second",
+                indices.len()
+            );
+            assert!(indices.len() as f64 >= fps - 1.0, "{fps} fps: {indices:?}");
+            // Frames in between are skipped, never queued.
+            assert!(indices.windows(2).all(|w| w[1] > w[0]), "{indices:?}");
+            drop(s);
+            assert_eq!(demand.streams(), 0);
+        }
+        drop(camera);
+    }
+}

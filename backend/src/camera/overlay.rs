@@ -176,6 +176,7 @@ mod tests {
             max_patch_drift: 0.5,
             has_reference: false,
             profile: None,
+            revision: 0,
         }
     }
 

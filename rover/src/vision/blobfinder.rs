@@ -210,6 +210,7 @@ impl Blobfinder for CameraBlobfinder {
                 max_patch_drift: cfg.max_patch_drift,
                 has_reference: cfg.reference.is_some(),
                 profile: self.profile.clone(),
+                revision: self.revision,
             });
         }
         self.last = Some(detection);

@@ -24,4 +24,7 @@ pub struct VisionView {
     pub has_reference: bool,
     /// The profile last activated, if the settings are still its.
     pub profile: Option<String>,
+    /// The calibration revision this frame was processed with (0: the
+    /// configuration the run started with, +1 for each calibration applied).
+    pub revision: u64,
 }
