@@ -54,6 +54,9 @@ async function start() {
     page.revision = state.revision;
     form.set(state.calibration, state.camera_controls);
     patch.setFrameSize(state.frame.width, state.frame.height);
+    const aspect = `${state.frame.width} / ${state.frame.height}`;
+    $("live-box").style.aspectRatio = aspect;
+    $("mask").style.aspectRatio = aspect;
     patch.show(state.calibration.vision.patch, page.detection?.fallback);
     $("revision").textContent = String(state.revision);
     const prof = $("active-profile");
