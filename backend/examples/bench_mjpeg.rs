@@ -17,7 +17,9 @@ use rover::devices::CameraControlSupport;
 use rover::geo::Point;
 use rover::mission::MissionHooks;
 use rover::sim::{render_scene, CameraParams, SceneSetup};
-use rover::vision::{sample_patch, Calibration, CalibrationState, Detector, VisionConfig, VisionView};
+use rover::vision::{
+    sample_patch, Calibration, CalibrationState, Detector, VisionConfig, VisionView,
+};
 use serde_json::json;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -41,7 +43,11 @@ fn cpu_seconds() -> f64 {
     // Fields after the command name, which is in parentheses.
     let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
     let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    let ticks = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
     // utime and stime are fields 14 and 15; `rest` starts at field 3.
     (ticks(11) + ticks(12)) / 100.0
 }
@@ -114,7 +120,9 @@ fn peer_encode(v: &VisionView) -> usize {
 
 /// Reads the stream for `secs`, counting parts; returns (parts, bytes).
 async fn read_stream(addr: String, path: &str, secs: f64, counted: Arc<AtomicU64>) -> u64 {
-    let tcp = tokio::net::TcpStream::connect(&addr).await.expect("connect");
+    let tcp = tokio::net::TcpStream::connect(&addr)
+        .await
+        .expect("connect");
     let _ = tcp.set_nodelay(true);
     let (mut sender, conn) =
         hyper::client::conn::http1::handshake(hyper_util::rt::TokioIo::new(tcp))
@@ -126,7 +134,11 @@ async fn read_stream(addr: String, path: &str, secs: f64, counted: Arc<AtomicU64
         .header("authorization", format!("Bearer {TOKEN}"))
         .body(http_body_util::Empty::<axum::body::Bytes>::new())
         .expect("request");
-    let mut body = sender.send_request(req).await.expect("response").into_body();
+    let mut body = sender
+        .send_request(req)
+        .await
+        .expect("response")
+        .into_body();
     let marker = b"--comeback-frame\r\n";
     let mut bytes = 0u64;
     let end = tokio::time::Instant::now() + Duration::from_secs_f64(secs);
@@ -160,7 +172,10 @@ async fn main() {
             view: v.clone(),
             at: Instant::now(),
         };
-        feed::encode(&p, Variant::Overlay).expect("encodes").jpeg.len()
+        feed::encode(&p, Variant::Overlay)
+            .expect("encodes")
+            .jpeg
+            .len()
     });
 
     let (live, mut ends) = Live::idle();
@@ -206,15 +221,14 @@ async fn main() {
         ("overlay", "/api/camera/stream?overlay=1"),
     ] {
         let counted = Arc::new(AtomicU64::new(0));
-        let reader = tokio::spawn(read_stream(
-            addr.clone(),
-            path,
-            secs + 1.0,
-            counted.clone(),
-        ));
+        let reader = tokio::spawn(read_stream(addr.clone(), path, secs + 1.0, counted.clone()));
         // One second to settle, then measure.
         tokio::time::sleep(Duration::from_secs(1)).await;
-        let (cpu0, wall0, parts0) = (cpu_seconds(), Instant::now(), counted.load(Ordering::Relaxed));
+        let (cpu0, wall0, parts0) = (
+            cpu_seconds(),
+            Instant::now(),
+            counted.load(Ordering::Relaxed),
+        );
         tokio::time::sleep(Duration::from_secs_f64(secs)).await;
         let (cpu1, wall, parts1) = (
             cpu_seconds(),

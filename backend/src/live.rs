@@ -175,8 +175,7 @@ impl MissionHooks for LiveEnds {
     }
 
     fn calibration(&mut self, state: &CalibrationState) {
-        self.calibration
-            .send_replace(Some(Arc::new(state.clone())));
+        self.calibration.send_replace(Some(Arc::new(state.clone())));
     }
 }
 

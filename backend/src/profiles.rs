@@ -143,9 +143,11 @@ mod tests {
         ));
         assert!(matches!(load(&dir, "dusk"), Err(ProfileError::NotFound(_))));
         // No temporary file is left behind.
-        assert!(std::fs::read_dir(&dir)
+        assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e
             .unwrap()
-            .all(|e| !e.unwrap().file_name().to_string_lossy().contains("tmp")));
+            .file_name()
+            .to_string_lossy()
+            .contains("tmp")));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

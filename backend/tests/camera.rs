@@ -114,7 +114,12 @@ fn json_of(body: &[u8]) -> Value {
 
 async fn get_json(router: &Router, path: &str) -> Value {
     let (s, _, body) = call(router, req("GET", path, None)).await;
-    assert_eq!(s, StatusCode::OK, "{path}: {}", String::from_utf8_lossy(&body));
+    assert_eq!(
+        s,
+        StatusCode::OK,
+        "{path}: {}",
+        String::from_utf8_lossy(&body)
+    );
     json_of(&body)
 }
 
@@ -135,7 +140,10 @@ async fn detection_at(router: &Router, revision: u64) -> Value {
         if d["revision"].as_u64().expect("revision") >= revision {
             return d;
         }
-        assert!(Instant::now() < end, "no frame with revision {revision}: {d}");
+        assert!(
+            Instant::now() < end,
+            "no frame with revision {revision}: {d}"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
 }
@@ -169,7 +177,12 @@ async fn bad_calibrations_are_refused_by_field_and_change_nothing() {
     // pre-run calibration gave the reference.
     assert_eq!(good["vision"]["ignore_above_row"], 95);
     assert_eq!(good["vision"]["margin_r"]["min_half_width"], 0.06);
-    assert!(good["vision"]["reference"]["mean_r"].as_f64().expect("reference") > 0.4);
+    assert!(
+        good["vision"]["reference"]["mean_r"]
+            .as_f64()
+            .expect("reference")
+            > 0.4
+    );
 
     let (s, _, body) = call(
         &b.router,
@@ -184,15 +197,21 @@ async fn bad_calibrations_are_refused_by_field_and_change_nothing() {
     assert_eq!(s, StatusCode::BAD_REQUEST, "{e}");
     assert_eq!(e["error"]["field"], "wobble");
 
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
-        ("vision.min_area", Box::new(|c| c["vision"]["min_area"] = json!(0))),
+    type Change = Box<dyn Fn(&mut Value)>;
+    let cases: Vec<(&str, Change)> = vec![
+        (
+            "vision.min_area",
+            Box::new(|c| c["vision"]["min_area"] = json!(0)),
+        ),
         (
             "vision.min_area",
             Box::new(|c| c["vision"]["max_area"] = json!(10)),
         ),
         (
             "vision.patch",
-            Box::new(|c| c["vision"]["patch"] = json!({"x": 630, "y": 400, "width": 60, "height": 60})),
+            Box::new(|c| {
+                c["vision"]["patch"] = json!({"x": 630, "y": 400, "width": 60, "height": 60})
+            }),
         ),
         (
             "vision.margin_r.sigmas",
@@ -202,9 +221,15 @@ async fn bad_calibrations_are_refused_by_field_and_change_nothing() {
             "vision.ignore_above_row",
             Box::new(|c| c["vision"]["ignore_above_row"] = json!(480)),
         ),
-        ("camera.gain", Box::new(|c| c["camera"]["gain"] = json!(2.0))),
+        (
+            "camera.gain",
+            Box::new(|c| c["camera"]["gain"] = json!(2.0)),
+        ),
         // A control this camera does not have.
-        ("camera.gain", Box::new(|c| c["camera"]["gain"] = json!(0.5))),
+        (
+            "camera.gain",
+            Box::new(|c| c["camera"]["gain"] = json!(0.5)),
+        ),
     ];
     for (field, change) in cases {
         let mut c = good.clone();
@@ -220,17 +245,17 @@ async fn bad_calibrations_are_refused_by_field_and_change_nothing() {
     off["vision"]["min_area"] = json!(0);
     let (s, _, body) = call(
         &b.router,
-        req("PUT", "/api/calibration/profiles/bad", Some(off.to_string())),
+        req(
+            "PUT",
+            "/api/calibration/profiles/bad",
+            Some(off.to_string()),
+        ),
     )
     .await;
     assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(json_of(&body)["error"]["field"], "vision.min_area");
     assert!(!b.profiles.join("bad.toml").exists());
-    let (s, _, _) = call(
-        &b.router,
-        req("PUT", "/api/calibration/profiles/a.b", None),
-    )
-    .await;
+    let (s, _, _) = call(&b.router, req("PUT", "/api/calibration/profiles/a.b", None)).await;
     assert_eq!(s, StatusCode::BAD_REQUEST);
 }
 
@@ -265,7 +290,10 @@ async fn a_calibration_changes_detection_from_the_next_frame_and_profiles_persis
     let (s, _, body) = call(&b.router, save("")).await;
     assert_eq!(s, StatusCode::CREATED, "{}", String::from_utf8_lossy(&body));
     let text = std::fs::read_to_string(b.profiles.join("tight.toml")).expect("profile file");
-    assert!(text.contains(&format!("min_area = {}", area * 10)), "{text}");
+    assert!(
+        text.contains(&format!("min_area = {}", area * 10)),
+        "{text}"
+    );
     let (s, _, _) = call(&b.router, save("")).await;
     assert_eq!(s, StatusCode::CONFLICT);
     let (s, _, _) = call(&b.router, save("?overwrite=true")).await;
@@ -356,7 +384,10 @@ async fn http_get(addr: &str, path: &str) -> hyper::Response<hyper::body::Incomi
     sender.send_request(req).await.expect("response")
 }
 
-/// Reads an MJPEG body part by part: (headers, JPEG bytes).
+/// A part's headers (names in lower case) and its JPEG.
+type Part = (Vec<(String, String)>, Vec<u8>);
+
+/// Reads an MJPEG body part by part.
 struct Parts {
     body: hyper::body::Incoming,
     buf: Vec<u8>,
@@ -364,11 +395,11 @@ struct Parts {
 }
 
 impl Parts {
-    async fn next(&mut self) -> (Vec<(String, String)>, Vec<u8>) {
+    async fn next(&mut self) -> Part {
         loop {
-            if let Some((headers, jpeg, used)) = self.parse() {
+            if let Some((part, used)) = self.parse() {
                 self.buf.drain(..used);
-                return (headers, jpeg);
+                return part;
             }
             let frame = tokio::time::timeout(Duration::from_secs(20), self.body.frame())
                 .await
@@ -381,7 +412,8 @@ impl Parts {
         }
     }
 
-    fn parse(&self) -> Option<(Vec<(String, String)>, Vec<u8>, usize)> {
+    /// A whole part at the front of the buffer, and the bytes it took.
+    fn parse(&self) -> Option<(Part, usize)> {
         let start = format!("--{}\r\n", self.boundary);
         assert!(
             self.buf.len() < start.len() || self.buf.starts_with(start.as_bytes()),
@@ -409,7 +441,7 @@ impl Parts {
         }
         assert_eq!(&self.buf[body_start + len..body_start + len + 2], b"\r\n");
         let jpeg = self.buf[body_start..body_start + len].to_vec();
-        Some((headers, jpeg, body_start + len + 2))
+        Some(((headers, jpeg), body_start + len + 2))
     }
 }
 
@@ -428,7 +460,10 @@ async fn open_parts(addr: &str, path: &str) -> (HeaderMap, Parts) {
     let resp = http_get(addr, path).await;
     assert_eq!(resp.status(), StatusCode::OK);
     let headers = resp.headers().clone();
-    let ct = headers[header::CONTENT_TYPE].to_str().expect("ascii").to_string();
+    let ct = headers[header::CONTENT_TYPE]
+        .to_str()
+        .expect("ascii")
+        .to_string();
     let boundary = ct
         .strip_prefix("multipart/x-mixed-replace; boundary=")
         .unwrap_or_else(|| panic!("content type {ct}"))
@@ -493,9 +528,21 @@ async fn the_mjpeg_stream_and_single_frames_decode() {
     );
 
     for (path, status, field) in [
-        ("/api/camera/stream?fps=30", StatusCode::UNPROCESSABLE_ENTITY, "fps"),
-        ("/api/camera/frame.jpg?view=thermal", StatusCode::BAD_REQUEST, "view"),
-        ("/api/camera/frame.jpg?size=big", StatusCode::BAD_REQUEST, "size"),
+        (
+            "/api/camera/stream?fps=30",
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "fps",
+        ),
+        (
+            "/api/camera/frame.jpg?view=thermal",
+            StatusCode::BAD_REQUEST,
+            "view",
+        ),
+        (
+            "/api/camera/frame.jpg?size=big",
+            StatusCode::BAD_REQUEST,
+            "size",
+        ),
     ] {
         let (s, _, body) = call(&b.router, req("GET", path, None)).await;
         assert_eq!(s, status, "{path}");
@@ -515,10 +562,11 @@ async fn a_stalled_stream_client_leaves_tick_overruns_at_zero() {
     // Two clients that ask for streams and never read a byte.
     let mut stalled = Vec::new();
     for path in ["/api/camera/stream", "/api/camera/stream?overlay=1"] {
-        let mut tcp = tokio::net::TcpStream::connect(&addr).await.expect("connect");
-        let request = format!(
-            "GET {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {TOKEN}\r\n\r\n"
-        );
+        let mut tcp = tokio::net::TcpStream::connect(&addr)
+            .await
+            .expect("connect");
+        let request =
+            format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {TOKEN}\r\n\r\n");
         tcp.write_all(request.as_bytes()).await.expect("write");
         stalled.push(tcp);
     }
@@ -535,8 +583,16 @@ async fn a_stalled_stream_client_leaves_tick_overruns_at_zero() {
         t["t"].as_f64().expect("t") >= t0 + 8.0
     })
     .await;
-    assert!(b.live.frame_demand.streams() >= 2, "the stalled streams are open");
-    let latest = b.live.frames.borrow().clone().expect("frames were captured");
+    assert!(
+        b.live.frame_demand.streams() >= 2,
+        "the stalled streams are open"
+    );
+    let latest = b
+        .live
+        .frames
+        .borrow()
+        .clone()
+        .expect("frames were captured");
     assert!(latest.view.stamp >= t0 + 6.0, "frames kept coming");
     assert_eq!(t["tick_overruns"], 0, "{t}");
     drop(stalled);
@@ -555,7 +611,10 @@ async fn a_shaded_patch_falls_back_to_the_reference_and_telemetry_and_log_say_so
         v["drift"].as_f64().expect("drift") > v["max_drift"].as_f64().expect("bound"),
         "{v}"
     );
-    assert!(v["thresholds"].is_object(), "thresholds from the reference: {v}");
+    assert!(
+        v["thresholds"].is_object(),
+        "thresholds from the reference: {v}"
+    );
     // Detection goes on with the reference: the parachute is still found.
     let d = get_json(&b.router, "/api/camera/detection").await;
     assert_eq!(d["fallback"], true);
@@ -574,7 +633,11 @@ async fn a_shaded_patch_falls_back_to_the_reference_and_telemetry_and_log_say_so
         if !records.is_empty() {
             break records;
         }
-        assert!(Instant::now() < end, "no fallback record in {}", log_path.display());
+        assert!(
+            Instant::now() < end,
+            "no fallback record in {}",
+            log_path.display()
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     };
     assert_eq!(rejected.len(), 1, "logged when it starts, not every frame");
@@ -597,7 +660,10 @@ async fn a_shaded_patch_falls_back_to_the_reference_and_telemetry_and_log_say_so
     let revision = sampled["revision"].as_u64().expect("revision");
     let d = detection_at(&b.router, revision).await;
     assert_eq!(d["fallback"], false, "{d}");
-    telemetry_until(&b.live, "fallback over", |t| t["vision"]["fallback"] == false).await;
+    telemetry_until(&b.live, "fallback over", |t| {
+        t["vision"]["fallback"] == false
+    })
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -640,7 +706,10 @@ async fn a_camera_that_disappears_fails_the_blobfinder_until_it_returns() {
     assert_eq!(s, StatusCode::SERVICE_UNAVAILABLE);
     let e = json_of(&body);
     assert!(
-        e["error"]["message"].as_str().expect("message").contains("has failed"),
+        e["error"]["message"]
+            .as_str()
+            .expect("message")
+            .contains("has failed"),
         "{e}"
     );
     // Plugged back in: healthy again, and frames flow.

@@ -184,7 +184,10 @@ fn profile_error(e: ProfileError) -> ApiError {
         ProfileError::NotFound(_) => ApiError::not_found(e.to_string()),
         ProfileError::Invalid { ref error, .. } => {
             let field = error.field.clone();
-            ApiError::invalid(if field.is_empty() { "profile" } else { &field }, e.to_string())
+            ApiError::invalid(
+                if field.is_empty() { "profile" } else { &field },
+                e.to_string(),
+            )
         }
         ProfileError::Io { .. } => ApiError::internal(e.to_string()),
     }
@@ -217,7 +220,9 @@ pub async fn put_profile(
     };
     // Checked against the running camera's frame size when there is one;
     // controls are checked on activation (a profile may be for another camera).
-    let base = running.as_ref().map_or_else(VisionConfig::default, |s| s.base_config());
+    let base = running
+        .as_ref()
+        .map_or_else(VisionConfig::default, |s| s.base_config());
     let any_controls = CameraControlSupport {
         gain: true,
         exposure: true,

@@ -43,7 +43,8 @@ fn parse_query(q: &HashMap<String, String>, stream: bool) -> Result<(Variant, f6
         Some("1" | "true") => true,
         Some(other) => {
             return Err(
-                ApiError::bad_request(format!("overlay {other:?}: use 1 or 0")).with_field("overlay"),
+                ApiError::bad_request(format!("overlay {other:?}: use 1 or 0"))
+                    .with_field("overlay"),
             )
         }
     };
@@ -59,7 +60,8 @@ fn parse_query(q: &HashMap<String, String>, stream: bool) -> Result<(Variant, f6
         }
         (Some(other), _) => {
             return Err(
-                ApiError::bad_request(format!("view {other:?}: use frame or mask")).with_field("view"),
+                ApiError::bad_request(format!("view {other:?}: use frame or mask"))
+                    .with_field("view"),
             )
         }
     };
@@ -69,7 +71,7 @@ fn parse_query(q: &HashMap<String, String>, stream: bool) -> Result<(Variant, f6
             let fps: f64 = text.parse().map_err(|_| {
                 ApiError::bad_request(format!("fps {text:?} is not a number")).with_field("fps")
             })?;
-            if !(fps.is_finite() && fps >= 0.1 && fps <= mjpeg::MAX_FPS) {
+            if !(fps.is_finite() && (0.1..=mjpeg::MAX_FPS).contains(&fps)) {
                 return Err(ApiError::invalid(
                     "fps",
                     format!("{fps}: must be 0.1..={}", mjpeg::MAX_FPS),
@@ -131,8 +133,14 @@ fn frame_headers(e: &Encoded) -> [(header::HeaderName, String); 4] {
     [
         (header::CONTENT_TYPE, "image/jpeg".into()),
         (header::CACHE_CONTROL, "no-store".into()),
-        (header::HeaderName::from_static("x-frame-index"), e.index.to_string()),
-        (header::HeaderName::from_static("x-frame-time"), format!("{:.3}", e.stamp)),
+        (
+            header::HeaderName::from_static("x-frame-index"),
+            e.index.to_string(),
+        ),
+        (
+            header::HeaderName::from_static("x-frame-time"),
+            format!("{:.3}", e.stamp),
+        ),
     ]
 }
 
@@ -239,7 +247,12 @@ mod tests {
             (vec![("fps", "5")], false, 400, "fps"),
             (vec![("fps", "x")], true, 400, "fps"),
             (vec![("overlay", "yes")], false, 400, "overlay"),
-            (vec![("view", "mask"), ("overlay", "1")], false, 422, "overlay"),
+            (
+                vec![("view", "mask"), ("overlay", "1")],
+                false,
+                422,
+                "overlay",
+            ),
             (vec![("view", "thermal")], false, 400, "view"),
         ] {
             let e = parse_query(&q(&pairs), stream).unwrap_err();

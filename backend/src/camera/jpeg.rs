@@ -10,7 +10,8 @@ pub const QUALITY: u8 = 80;
 fn encode(pixels: &[u8], width: u32, height: u32, color: ColorType) -> Result<Vec<u8>, String> {
     let (w, h) = (
         u16::try_from(width).map_err(|_| format!("frame width {width} is too large for JPEG"))?,
-        u16::try_from(height).map_err(|_| format!("frame height {height} is too large for JPEG"))?,
+        u16::try_from(height)
+            .map_err(|_| format!("frame height {height} is too large for JPEG"))?,
     );
     let mut out = Vec::with_capacity(pixels.len() / 8);
     Encoder::new(&mut out, QUALITY)

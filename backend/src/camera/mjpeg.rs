@@ -97,7 +97,8 @@ mod tests {
     fn a_part_carries_its_type_and_length() {
         let p = part(&encoded(7));
         let text = String::from_utf8_lossy(&p);
-        assert!(text.starts_with("--comeback-frame\r\nContent-Type: image/jpeg\r\nContent-Length: 8\r\n"));
+        assert!(text
+            .starts_with("--comeback-frame\r\nContent-Type: image/jpeg\r\nContent-Length: 8\r\n"));
         assert!(text.contains("X-Frame-Index: 7\r\n"));
         assert!(p.ends_with(b"\xff\xd8jpeg\xff\xd9\r\n"));
     }

@@ -115,7 +115,9 @@ pub fn mask_image(view: &VisionView) -> Vec<u8> {
     let mut px = vec![0u8; width as usize * height as usize];
     if let Some(mask) = &view.detection.mask {
         if mask.width() == width && mask.height() == height {
-            for_each_set(mask, |x, y| px[y as usize * width as usize + x as usize] = 255);
+            for_each_set(mask, |x, y| {
+                px[y as usize * width as usize + x as usize] = 255
+            });
         }
     }
     let mut canvas = Canvas::<1> {

@@ -66,7 +66,12 @@ impl Camera for SimCamera {
     fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError> {
         self.world.step_to(now);
         let t = self.world.time();
-        match self.world.lock().faults.availability(FaultDevice::Camera, t) {
+        match self
+            .world
+            .lock()
+            .faults
+            .availability(FaultDevice::Camera, t)
+        {
             Availability::Error => return Err(injected_error(FaultDevice::Camera, t)),
             Availability::Silent => return Ok(None),
             Availability::Normal => {}

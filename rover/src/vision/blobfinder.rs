@@ -73,7 +73,10 @@ impl CameraBlobfinder {
     /// on; an invalid one is refused and the old one stays.
     pub fn set_config(&mut self, config: VisionConfig) -> Result<(), VisionError> {
         let keep_mask = self.detector.config().keep_mask;
-        self.detector.set_config(VisionConfig { keep_mask, ..config })
+        self.detector.set_config(VisionConfig {
+            keep_mask,
+            ..config
+        })
     }
 
     /// Applies a calibration from the next frame on: the camera's controls
@@ -84,7 +87,8 @@ impl CameraBlobfinder {
         calibration: &Calibration,
         profile: Option<String>,
     ) -> Result<(), CalibrationError> {
-        let config = calibration.validate(self.detector.config(), self.camera.supported_controls())?;
+        let config =
+            calibration.validate(self.detector.config(), self.camera.supported_controls())?;
         if calibration.camera != self.controls {
             self.camera
                 .set_controls(&calibration.camera)
@@ -310,7 +314,10 @@ mod tests {
     }
 
     /// A camera with a gain control that records what it was told.
-    struct WithGain(Scripted, std::sync::Arc<std::sync::Mutex<Vec<CameraControls>>>);
+    struct WithGain(
+        Scripted,
+        std::sync::Arc<std::sync::Mutex<Vec<CameraControls>>>,
+    );
 
     impl Camera for WithGain {
         fn capture(&mut self, now: MissionTime) -> Result<Option<Reading<Frame>>, DeviceError> {
@@ -331,7 +338,11 @@ mod tests {
     #[test]
     fn a_watched_blobfinder_keeps_each_frame_with_its_mask_once() {
         let frame = render(&Scene::default());
-        let script = VecDeque::from([Ok(Some(frame.clone())), Ok(Some(frame.clone())), Ok(Some(frame))]);
+        let script = VecDeque::from([
+            Ok(Some(frame.clone())),
+            Ok(Some(frame.clone())),
+            Ok(Some(frame)),
+        ]);
         let mut bf =
             CameraBlobfinder::new(Box::new(Scripted(script)), VisionConfig::default()).unwrap();
         bf.read(1.0).unwrap().unwrap();
@@ -384,7 +395,10 @@ mod tests {
         bf.apply_calibration(&cal, Some("noon".into())).unwrap();
         assert_eq!(*seen.lock().unwrap(), [cal.camera]);
         let after = bf.calibration_state();
-        assert_eq!((after.revision, after.profile.as_deref()), (1, Some("noon")));
+        assert_eq!(
+            (after.revision, after.profile.as_deref()),
+            (1, Some("noon"))
+        );
         assert_eq!(after.calibration, cal);
         // From the next frame: the parachute is now too small to count.
         assert!(bf.read(1.0).unwrap().unwrap().value.blobs.is_empty());
