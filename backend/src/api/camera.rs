@@ -170,8 +170,7 @@ pub async fn stream(
     let (variant, fps) = parse_query(&q, true)?;
     active(&state)?;
     let demand = state.camera.demand.stream();
-    let rx = state.camera.subscribe(variant);
-    let mut rx = rx;
+    let mut rx = state.camera.subscribe(variant);
     if rx
         .borrow()
         .as_ref()
