@@ -6,7 +6,7 @@
 //! to a multiple of real time for watching.
 
 use crate::controller::config::{DeviceEntry, RoverConfig};
-use crate::controller::self_config::{self, Resources, Tasks};
+use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
 use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{Blobfinder, DeviceKind, Robot};
@@ -75,7 +75,8 @@ pub struct Summary {
     pub entered_no_go: bool,
     /// The controller's belief.
     pub cansat_acquired: bool,
-    /// World truth: the CanSat is in the basket at the end.
+    /// The CanSat is in the basket at the end: the world's truth in
+    /// simulation; on a real rover, a pickup a sensor confirmed.
     pub cansat_in_basket: bool,
     /// Arm cycles the controller started.
     pub pickup_attempts: u32,
@@ -664,7 +665,11 @@ fn sim_end(s: &mut MissionSetup, world: SimWorld, mission_time_s: f64) -> EndSta
     }
 }
 
-/// On a real rover: what its own estimates and the basket sensor say.
+/// On a real rover: what its own estimates say. The CanSat counts as in
+/// the basket when the controller believes it acquired and a sensor
+/// confirmed the pickup: the basket sensor, or without one the camera no
+/// longer seeing the parachute where it lay (thesis 4.2); a blind arm
+/// cycle alone is not enough.
 fn estimated_end(s: &MissionSetup) -> EndState {
     let path = &s.estimated_path;
     let flag = s
@@ -677,8 +682,10 @@ fn estimated_end(s: &MissionSetup) -> EndState {
         distance_travelled_m: path.windows(2).fold(0.0, |d, w| d + w[0].distance(w[1])),
         entered_no_go: s.map.as_ref().is_some_and(|m| path_enters_no_go(m, path)),
         cansat_in_basket: s.controller.cansat_acquired()
-            && s.controller.tasks().verification
-                == crate::controller::self_config::Verification::Basket,
+            && matches!(
+                s.controller.tasks().verification,
+                Verification::Basket | Verification::Camera
+            ),
     }
 }
 
