@@ -1,9 +1,12 @@
 //! Cross-crate tests: whole simulated missions through `rover::mission`,
-//! and the shipped configuration, scenario and map files.
+//! the shipped configuration, scenario and map files, and `comeback run`
+//! on emulated hardware (`hil`).
 
 mod configs;
 mod degradation;
+mod hil;
 mod long_game;
+mod served;
 mod short_game;
 mod support;
 mod vision_rendered;
