@@ -1,7 +1,8 @@
 //! A Garmin GPS18 as docs/devices.md describes it: NMEA sentences at
-//! 4800 8N1, each epoch a GGA, an RMC and Garmin's PGRME. It either
-//! reports a pose the test (or the simulated world) gives it, at a fixed
-//! rate, or replays a capture line by line. Whatever the driver sends it
+//! 4800 8N1, each epoch a GGA, an RMC and Garmin's PGRME. It reports a
+//! pose the test gives it at a fixed rate, or one epoch per fix handed to
+//! it (the simulated world's fixes, one to one), or replays a capture line
+//! by line. Whatever the driver sends it
 //! (configuration sentences) is counted and otherwise ignored.
 
 use super::nmea::{self, UtcTime};
@@ -14,6 +15,8 @@ use std::time::{Duration, Instant};
 enum Source {
     /// Report `fix` every epoch (no fix: GGA quality 0, RMC `V`).
     Live,
+    /// One epoch per `report` (the simulated world's own fixes, one to one).
+    Pushed { due: bool },
     /// Lines of a capture, sent in order.
     Replay {
         lines: Vec<String>,
@@ -49,6 +52,20 @@ impl GpsReceiver {
     /// Reports `fix` at `rate_hz` epochs a second.
     pub fn live(rate_hz: f64, fix: Option<GpsFix>) -> Self {
         Self::with(Source::Live, rate_hz, fix)
+    }
+
+    /// Sends one epoch for each `report` call, when it comes.
+    pub fn pushed() -> Self {
+        Self::with(Source::Pushed { due: false }, 1.0, None)
+    }
+
+    /// A new fix (None: no fix) for the next epoch; in pushed mode, that
+    /// epoch goes out at once.
+    pub fn report(&mut self, fix: Option<GpsFix>) {
+        self.fix = fix;
+        if let Source::Pushed { due } = &mut self.source {
+            *due = true;
+        }
     }
 
     /// Replays the capture's lines (comments `#...` and blank lines left
@@ -142,6 +159,12 @@ impl SerialDevice for GpsReceiver {
     }
 
     fn tick(&mut self, now: Instant, out: &mut Vec<u8>) {
+        if let Source::Pushed { due } = &mut self.source {
+            if std::mem::take(due) && !self.silent {
+                self.epoch(now, out);
+            }
+            return;
+        }
         let due = *self.next_at.get_or_insert(now);
         if now < due {
             return;
@@ -152,7 +175,7 @@ impl SerialDevice for GpsReceiver {
             return;
         }
         match &mut self.source {
-            Source::Live => self.epoch(now, out),
+            Source::Live | Source::Pushed { .. } => self.epoch(now, out),
             Source::Replay {
                 lines,
                 next,
@@ -256,6 +279,29 @@ mod tests {
             std::thread::sleep(Duration::from_millis(10));
         }
         assert_eq!(emu.stats().line.map(|l| l.baud), Some(4800));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn in_pushed_mode_each_report_is_one_epoch() {
+        let dir = scratch("gps-pushed");
+        let emu = Emulator::spawn(&dir, "gps", GpsReceiver::pushed()).expect("emulator");
+        let mut c = Client::open(emu.link(), 4800);
+        assert_eq!(
+            c.read_for(Duration::from_millis(300)),
+            b"",
+            "nothing unasked"
+        );
+        emu.device().report(Some(fix(39.7905, -119.973)));
+        assert!(c.read_line().starts_with("$GPGGA,"));
+        assert!(c.read_line().starts_with("$GPRMC,"));
+        assert!(c.read_line().starts_with("$PGRME,"));
+        assert_eq!(
+            c.read_for(Duration::from_millis(300)),
+            b"",
+            "one epoch per report"
+        );
+        assert_eq!(emu.device().sent, 1);
         let _ = std::fs::remove_dir_all(dir);
     }
 

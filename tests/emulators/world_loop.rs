@@ -3,8 +3,8 @@
 //! (`comeback run`) sees only serial ports and a camera socket:
 //!
 //! - the AX2550 emulator's channels drive the simulated rover;
-//! - the GPS emulator reports the world's GPS fixes (the sim's noise
-//!   models) as NMEA, the compass board the world's compass bearing, the
+//! - the GPS emulator reports each of the world's GPS fixes (the sim's
+//!   noise models, at the scenario's rate) as NMEA, the compass board the world's compass bearing, the
 //!   beacon the CanSat's reports as CSV lines;
 //! - the arm board moves the world's arm;
 //! - the camera stream serves the world's rendered frames.
@@ -125,7 +125,7 @@ impl HilRig {
             .map_err(|e| io::Error::other(format!("scenario start: {e}")))?;
         let world = SimWorld::new(&scenario, seed, zone);
         let drive = Emulator::spawn(dir, "drive", Ax2550::new(StartMode::RcOrAnalog))?;
-        let gps = Emulator::spawn(dir, "gps", GpsReceiver::live(scenario.gps.rate_hz, None))?;
+        let gps = Emulator::spawn(dir, "gps", GpsReceiver::pushed())?;
         let compass = Emulator::spawn(dir, "compass", CompassBoard::new(None))?;
         let arm = Emulator::spawn(
             dir,
@@ -275,7 +275,7 @@ impl Stepper {
                 Ok(Some(r)) => {
                     let mut g = lock(&self.gps);
                     g.silent = false;
-                    g.fix = r.valid.then_some(r.value);
+                    g.report(r.valid.then_some(r.value));
                 }
                 Ok(None) => {}
                 Err(_) => lock(&self.gps).silent = true,
