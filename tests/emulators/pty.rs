@@ -10,6 +10,9 @@
 //! makes a new pair and points the link at it atomically (a symlink under
 //! a temporary name, then a rename over the link).
 //!
+//! When the driver closes the port, the emulator renews the pty (see
+//! `renew`).
+//!
 //! The slave side that `TTYPort::pair` opens is closed at once: a second
 //! open slave would keep the line up while the driver is away (the master
 //! would never see the hang-up) and would share the driver's input.
@@ -98,6 +101,19 @@ impl PluggablePort {
         self.slave_name = Some(name);
         self.plugs += 1;
         Ok(())
+    }
+
+    /// A fresh pty behind the link, swapped in atomically, the old one
+    /// closed. A real port forgets its driver's `TIOCEXCL` when the driver
+    /// closes it; a pty whose master stays open does not, and refuses an
+    /// unprivileged driver's reopen (EBUSY). A new pty after each close
+    /// keeps the reopen working as it would on a real port.
+    pub fn renew(&mut self) -> io::Result<()> {
+        let old = self.master.take();
+        self.slave_name = None;
+        let result = self.plug();
+        drop(old);
+        result
     }
 
     /// Removes the link, then closes the pty: the driver's side hangs up.
@@ -241,6 +257,16 @@ mod tests {
             read_some(&mut port, &mut buf),
             ReadOutcome::NoPeer
         ));
+        // Renewed, the link leads to a new pty that opens even after the
+        // driver's exclusive open of the old one.
+        let before = port.slave_name().expect("plugged").to_string();
+        port.renew().expect("renew");
+        assert_ne!(port.slave_name(), Some(before.as_str()));
+        assert_eq!(
+            std::fs::read_link(port.link()).expect("link").to_str(),
+            port.slave_name()
+        );
+        open(port.link(), 9600).expect("opens the renewed pty");
         eprintln!("first pty {first}, now {:?}", port.slave_name());
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -4,6 +4,9 @@
 //! back, stop). The model sits behind a mutex the test can lock to read or
 //! change its state (the AX2550's channels, the GPS's fix, ...).
 //!
+//! When the driver closes the port the pty is renewed behind the same
+//! link (`PluggablePort::renew`), so its reopen works as on a real port.
+//!
 //! Output is queued and written as the line takes it. While nobody has the
 //! port open the queue is dropped: bytes sent down a wire with no one
 //! listening are gone, and a driver that opens the port later must not
@@ -47,6 +50,8 @@ pub struct LinkStats {
     pub bytes_dropped: u64,
     /// Times a driver opened the port.
     pub connections: u32,
+    /// Times the pty was renewed after the driver closed it.
+    pub renewals: u32,
     /// Whether a driver has the port open now.
     pub peer: bool,
     pub plugged: bool,
@@ -218,7 +223,8 @@ impl<D: SerialDevice> Loop<D> {
                 return;
             }
             let now = Instant::now();
-            match read_some(&mut self.port, &mut buf) {
+            let outcome = read_some(&mut self.port, &mut buf);
+            match outcome {
                 ReadOutcome::Data(n) => {
                     self.set_peer(true, now);
                     self.check_line(now);
@@ -230,7 +236,18 @@ impl<D: SerialDevice> Loop<D> {
                     self.check_line(now);
                 }
                 ReadOutcome::NoPeer | ReadOutcome::Unplugged => {
+                    let hung_up = self.peer && matches!(outcome, ReadOutcome::NoPeer);
                     self.set_peer(false, now);
+                    if hung_up {
+                        // The driver closed the port: a fresh line for its
+                        // reopen, as a real port would give (see `renew`).
+                        if let Err(e) = self.port.renew() {
+                            eprintln!("emulator: cannot renew the pty: {e}");
+                        }
+                        let mut s = lock(&self.stats);
+                        s.plugged = self.port.is_plugged();
+                        s.renewals += 1;
+                    }
                     // Nothing to wait on: the master polls as hung up.
                     if self.wait_for_control(POLL).is_err() {
                         return;
@@ -381,13 +398,94 @@ impl<D: SerialDevice> Loop<D> {
             // The driver is not reading fast enough: try again next loop.
             Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
             Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-            Err(_) => {
-                // Hung up: nobody listens.
-                let now = Instant::now();
-                self.set_peer(false, now);
-                self.drop_queue();
-            }
+            // Hung up: nobody listens (the next read sees it too).
+            Err(_) => self.drop_queue(),
         }
         self.finish_drains();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::emulators::test_support::{scratch, Client};
+
+    /// Answers every byte with the same byte, upper-cased.
+    struct Shout;
+    impl SerialDevice for Shout {
+        fn receive(&mut self, bytes: &[u8], _now: Instant, out: &mut Vec<u8>) {
+            out.extend(bytes.iter().map(u8::to_ascii_uppercase));
+        }
+    }
+
+    fn wait_for(emu: &Emulator<Shout>, what: impl Fn(&LinkStats) -> bool) {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while !what(&emu.stats()) {
+            assert!(Instant::now() < deadline, "{:?}", emu.stats());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    #[test]
+    fn injected_bytes_arrive_in_order_with_the_devices_answers() {
+        let dir = scratch("runner-inject");
+        let emu = Emulator::spawn(&dir, "dev", Shout).expect("emulator");
+        let mut c = Client::open(emu.link(), 9600);
+        c.send(b"ab");
+        assert_eq!(c.read_until(b"AB"), b"AB");
+        emu.inject(b"\xFFgarbage\x00");
+        emu.drain();
+        c.send(b"c");
+        assert_eq!(c.read_until(b"C"), b"\xFFgarbage\x00C");
+        let flood = vec![b'x'; 100_000];
+        emu.inject(&flood);
+        assert_eq!(c.read_until(&[b'x'; 1000]).len(), 1000);
+        let s = emu.stats();
+        assert_eq!((s.bytes_received, s.bytes_injected), (3, 100_009));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn unplugged_through_the_handle_and_plugged_back_behind_the_same_link() {
+        let dir = scratch("runner-plug");
+        let emu = Emulator::spawn(&dir, "dev", Shout).expect("emulator");
+        let mut c = Client::open(emu.link(), 9600);
+        c.send(b"q");
+        c.read_until(b"Q");
+        emu.unplug();
+        assert!(!emu.stats().plugged);
+        assert!(
+            std::fs::symlink_metadata(emu.link()).is_err(),
+            "no link while unplugged"
+        );
+        // Output while unplugged is lost, not saved for later.
+        emu.inject(b"stale");
+        emu.plug().expect("plug");
+        drop(c);
+        let mut c = Client::open(emu.link(), 9600);
+        c.send(b"z");
+        assert_eq!(c.read_until(b"Z"), b"Z");
+        assert_eq!(emu.stats().connections, 2);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_driver_that_closes_and_reopens_gets_a_fresh_pty_behind_the_same_link() {
+        let dir = scratch("runner-renew");
+        let emu = Emulator::spawn(&dir, "dev", Shout).expect("emulator");
+        let first = std::fs::read_link(emu.link()).expect("link");
+        // serialport opens exclusively (TIOCEXCL) by default.
+        let mut c = Client::open(emu.link(), 9600);
+        c.send(b"a");
+        c.read_until(b"A");
+        drop(c);
+        wait_for(&emu, |s| s.renewals == 1);
+        let second = std::fs::read_link(emu.link()).expect("link");
+        assert_ne!(first, second, "a new pty");
+        let mut c = Client::open(emu.link(), 9600);
+        c.send(b"b");
+        assert_eq!(c.read_until(b"B"), b"B");
+        assert_eq!(emu.stats().connections, 2);
+        let _ = std::fs::remove_dir_all(dir);
     }
 }
