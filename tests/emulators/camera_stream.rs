@@ -250,9 +250,10 @@ mod tests {
             "aligned on a frame"
         );
         assert!(k3 > k2, "a newer frame: {k3} after {k2}");
+        // Counted once written, which may be just after the client read it.
+        wait_for(&stream, |s| s.frames_sent >= 3);
         let s = stream.stats();
         assert_eq!((s.clients_accepted, s.clients_dropped), (2, 1));
-        assert!(s.frames_sent >= 3);
         let _ = std::fs::remove_dir_all(dir);
     }
 

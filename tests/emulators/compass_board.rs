@@ -112,10 +112,10 @@ mod tests {
         c.send(&[b'C'; 40]);
         c.send(b"\r\n");
         assert_eq!(c.read_for(Duration::from_millis(200)), b"");
-        assert_eq!(emu.device().ignored, 3);
         // A bare `C\n` is still a request; the board goes on answering.
         c.send(b"C\n");
         assert!(c.read_line().starts_with("$CMP,0100*"));
+        assert_eq!(emu.device().ignored, 3);
         emu.device().silent = true;
         c.send(b"C\r\n");
         assert_eq!(c.read_for(Duration::from_millis(200)), b"");
