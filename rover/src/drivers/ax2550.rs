@@ -98,11 +98,35 @@ impl<T: Read + Write + Send + 'static> Ax2550<T> {
     }
 
     fn write(&mut self, text: &str) -> Result<(), DeviceError> {
-        self.stats.discard(self.pending.len());
-        self.pending.clear();
+        let pending = std::mem::take(&mut self.pending);
+        self.drop_stray(&pending);
         self.io()?
             .write_all(text.as_bytes())
             .map_err(|e| io_error(DEVICE, "write", &e))
+    }
+
+    /// Throws away bytes nobody asked for. Line ends and the watchdog's
+    /// `W` are the controller's own chatter; anything else is line noise,
+    /// and a burst of it counts as one refused message so the link's error
+    /// rate shows a noisy line even when every command still gets through.
+    fn drop_stray(&mut self, bytes: &[u8]) {
+        self.stats.discard(bytes.len());
+        let noise: Vec<u8> = bytes
+            .iter()
+            .copied()
+            .filter(|b| !matches!(b, b'\r' | b'\n' | b'W' | b'+'))
+            .collect();
+        if !noise.is_empty() {
+            let reason = if noise.iter().any(|b| *b >= 0x80) {
+                Refusal::NotAscii
+            } else {
+                Refusal::Unexpected
+            };
+            self.stats.refuse(
+                reason,
+                &format!("{} stray bytes between answers", noise.len()),
+            );
+        }
     }
 
     /// Reads whatever arrived into `pending`; false when nothing did.
@@ -190,7 +214,8 @@ impl<T: Read + Write + Send + 'static> Ax2550<T> {
                     b'W' if seen.is_empty() => self.watchdog_stop(),
                     b'+' | b'-' if seen.ends_with(text.as_bytes()) => {
                         self.pending.drain(..i);
-                        self.stats.discard(seen.len() - text.len());
+                        let stray = seen[..seen.len() - text.len()].to_vec();
+                        self.drop_stray(&stray);
                         return Ok(if b == b'+' {
                             Attempt::Done(())
                         } else {
@@ -718,6 +743,12 @@ mod tests {
         )
         .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         assert!(d.stats.good_count() >= good_before + 2, "seed {seed}");
-        assert!(d.stats.snapshot().bytes_discarded > 0, "seed {seed}");
+        let snap = d.stats.snapshot();
+        assert!(snap.bytes_discarded > 0, "seed {seed}");
+        // The noise shows in the error rate, not only in a byte count.
+        assert!(
+            snap.refused > 0 && snap.error_rate > 0.0,
+            "seed {seed}: {snap:?}"
+        );
     }
 }
