@@ -6,9 +6,9 @@
 //! answer within the timeout (500 ms) or a `FAULT` as the device's fault.
 
 use super::device_thread::{Exchange, Turn};
-use super::line_reader::{ascii_text, Framed, LineReader};
+use super::line_port::LinePort;
+use super::line_reader::LineReader;
 use super::link_stats::{LinkStats, Refusal};
-use super::serial::{io_error, read_some};
 use crate::devices::{ArmCommand, ArmPosition, DeviceError, DeviceErrorKind};
 use std::io::{Read, Write};
 use std::sync::Arc;
@@ -53,38 +53,30 @@ fn at(cmd: ArmCommand) -> ArmPosition {
 /// The protocol core, generic over its transport.
 #[derive(Debug)]
 pub struct ArmBoard<T> {
-    io: Option<T>,
-    reader: LineReader,
-    stats: Arc<LinkStats>,
+    port: LinePort<T>,
     timeout: Duration,
     target: Option<ArmCommand>,
     sent: Option<(ArmCommand, Instant)>,
     position: Option<ArmPosition>,
     last_status: Option<Instant>,
-    framed: Vec<Framed>,
-    buf: Vec<u8>,
 }
 
 impl<T: Read + Write + Send + 'static> ArmBoard<T> {
     pub fn new(transport: T, stats: Arc<LinkStats>, timeout: Duration) -> Self {
         Self {
-            io: Some(transport),
-            reader: LineReader::new(MAX_REPLY),
-            stats,
+            port: LinePort::new(
+                DEVICE,
+                "answer",
+                transport,
+                LineReader::new(MAX_REPLY),
+                stats,
+            ),
             timeout,
             target: None,
             sent: None,
             position: None,
             last_status: None,
-            framed: Vec::new(),
-            buf: vec![0; 256],
         }
-    }
-
-    fn io(&mut self) -> Result<&mut T, DeviceError> {
-        self.io
-            .as_mut()
-            .ok_or_else(|| DeviceError::new(DEVICE, DeviceErrorKind::Io, "port closed"))
     }
 
     /// Sends `request` and waits for an answer `accept` takes. Other lines
@@ -95,55 +87,31 @@ impl<T: Read + Write + Send + 'static> ArmBoard<T> {
         request: u8,
         accept: impl Fn(&str) -> Option<R>,
     ) -> Result<R, DeviceError> {
-        self.reader.reset();
-        self.io()?
-            .write_all(&[request])
-            .map_err(|e| io_error(DEVICE, "write", &e))?;
+        self.port.forget_partial();
+        self.port.write_all(&[request])?;
         let deadline = Instant::now() + self.timeout;
         loop {
-            let mut buf = std::mem::take(&mut self.buf);
-            let n = read_some(self.io()?, &mut buf).map_err(|e| io_error(DEVICE, "read", &e));
-            let mut framed = std::mem::take(&mut self.framed);
-            framed.clear();
-            if let Ok(n) = n {
-                self.reader.push(&buf[..n], &mut framed);
-            }
-            self.buf = buf;
-            n?;
             let mut answer = None;
             let mut fault = false;
-            for f in framed.drain(..) {
-                match f {
-                    Framed::Discarded(n) => self.stats.discard(n),
-                    Framed::Refused(reason, n) => {
-                        self.stats.discard(n);
-                        self.stats.refuse(reason, &format!("{n}-byte answer"));
+            // Refused lines were counted by the port; skip them.
+            for text in self.port.read_lines()?.into_iter().flatten() {
+                if text == "FAULT" {
+                    fault = true;
+                    break;
+                }
+                match accept(&text) {
+                    Some(r) => {
+                        answer = Some(r);
+                        break;
                     }
-                    Framed::Line(line) => match ascii_text(&line) {
-                        Err(i) => self.stats.refuse(
-                            Refusal::NotAscii,
-                            &format!("byte 0x{:02X} at column {}", line[i], i + 1),
-                        ),
-                        Ok("FAULT") => {
-                            fault = true;
-                            break;
-                        }
-                        Ok(text) => match accept(text) {
-                            Some(r) => {
-                                answer = Some(r);
-                                break;
-                            }
-                            None => self.stats.refuse(
-                                Refusal::Unexpected,
-                                &format!("{text:?} after '{}'", char::from(request)),
-                            ),
-                        },
-                    },
+                    None => self.port.stats().refuse(
+                        Refusal::Unexpected,
+                        &format!("{text:?} after '{}'", char::from(request)),
+                    ),
                 }
             }
-            self.framed = framed;
             if fault {
-                self.stats.refuse(Refusal::DeviceError, "FAULT");
+                self.port.stats().refuse(Refusal::DeviceError, "FAULT");
                 return Err(DeviceError::new(
                     DEVICE,
                     DeviceErrorKind::Fault,
@@ -151,7 +119,7 @@ impl<T: Read + Write + Send + 'static> ArmBoard<T> {
                 ));
             }
             if let Some(r) = answer {
-                self.stats.good();
+                self.port.stats().good();
                 return Ok(r);
             }
             if Instant::now() >= deadline {
@@ -186,14 +154,13 @@ impl<T: Read + Write + Send + 'static> Exchange for ArmBoard<T> {
     type Reading = ArmPosition;
 
     fn attach(&mut self, transport: T, _now: Instant) {
-        self.io = Some(transport);
-        self.reader.reset();
+        self.port.attach(transport);
         self.sent = None;
         self.last_status = None;
     }
 
     fn detach(&mut self) {
-        self.io = None;
+        self.port.detach();
     }
 
     fn turn(
@@ -348,7 +315,7 @@ mod tests {
             Ok(t) => assert_eq!(position(t), ArmPosition::Down, "seed {seed}"),
             Err(e) => panic!("seed {seed}: {e}"),
         }
-        let snap = a.stats.snapshot();
+        let snap = a.port.stats().snapshot();
         assert!(snap.refused >= 3, "seed {seed}: {snap:?}");
         assert!(snap.refused_by_reason.contains_key("too_long"));
         assert!(snap.refused_by_reason.contains_key("not_ascii"));

@@ -7,10 +7,10 @@
 //! more; a second failure fails the device.
 
 use super::device_thread::{Exchange, Turn};
-use super::line_reader::{ascii_text, Framed, LineReader};
+use super::line_port::LinePort;
+use super::line_reader::LineReader;
 use super::link_stats::{LinkStats, Refusal};
 use super::nmea;
-use super::serial::{io_error, read_some};
 use crate::devices::{CompassReading, DeviceError, DeviceErrorKind};
 use std::io::{Read, Write};
 use std::sync::Arc;
@@ -76,93 +76,50 @@ enum Attempt {
 /// The protocol core, generic over its transport.
 #[derive(Debug)]
 pub struct Cmps03Board<T> {
-    io: Option<T>,
-    reader: LineReader,
-    stats: Arc<LinkStats>,
+    port: LinePort<T>,
     timeout: Duration,
     last_poll: Option<Instant>,
-    framed: Vec<Framed>,
-    buf: Vec<u8>,
 }
 
 impl<T: Read + Write + Send + 'static> Cmps03Board<T> {
     pub fn new(transport: T, stats: Arc<LinkStats>, timeout: Duration) -> Self {
         Self {
-            io: Some(transport),
-            reader: LineReader::with_start(MAX_REPLY, b'$'),
-            stats,
+            port: LinePort::new(
+                DEVICE,
+                "reply",
+                transport,
+                LineReader::with_start(MAX_REPLY, b'$'),
+                stats,
+            ),
             timeout,
             last_poll: None,
-            framed: Vec::new(),
-            buf: vec![0; 256],
         }
-    }
-
-    fn io(&mut self) -> Result<&mut T, DeviceError> {
-        self.io
-            .as_mut()
-            .ok_or_else(|| DeviceError::new(DEVICE, DeviceErrorKind::Io, "port closed"))
     }
 
     /// One request and the wait for its reply.
     fn attempt(&mut self) -> Result<Attempt, DeviceError> {
         // A half-received line from before belongs to an older request.
-        self.reader.reset();
-        self.io()?
-            .write_all(REQUEST)
-            .map_err(|e| io_error(DEVICE, "write", &e))?;
+        self.port.forget_partial();
+        self.port.write_all(REQUEST)?;
         let deadline = Instant::now() + self.timeout;
         let mut last_refusal: Option<(Refusal, String)> = None;
         loop {
-            let mut buf = std::mem::take(&mut self.buf);
-            let n = read_some(self.io()?, &mut buf).map_err(|e| io_error(DEVICE, "read", &e));
-            let mut framed = std::mem::take(&mut self.framed);
-            framed.clear();
-            if let Ok(n) = n {
-                self.reader.push(&buf[..n], &mut framed);
-            }
-            self.buf = buf;
-            n?;
             // A refused line is counted and the wait goes on: noise before
             // the reply must not cost the reply. A bearing or the board's
             // error report ends the attempt.
-            let mut answer = None;
-            for f in framed.drain(..) {
-                let refused = match f {
-                    Framed::Discarded(n) => {
-                        self.stats.discard(n);
-                        None
-                    }
-                    Framed::Refused(reason, n) => {
-                        self.stats.discard(n);
-                        Some((reason, format!("{n}-byte reply")))
-                    }
-                    Framed::Line(line) => match ascii_text(&line) {
-                        Err(i) => Some((
-                            Refusal::NotAscii,
-                            format!("byte 0x{:02X} at column {}", line[i], i + 1),
-                        )),
-                        Ok(text) => match parse_reply(text) {
-                            Ok(Reply::Bearing(b)) => {
-                                answer = Some(Attempt::Bearing(b));
-                                break;
-                            }
-                            Ok(Reply::BoardError(code)) => {
-                                answer = Some(Attempt::BoardError(code));
-                                break;
-                            }
-                            Err(r) => Some(r),
-                        },
+            for line in self.port.read_lines()? {
+                let refusal = match line {
+                    Err(counted) => counted,
+                    Ok(text) => match parse_reply(&text) {
+                        Ok(Reply::Bearing(b)) => return Ok(Attempt::Bearing(b)),
+                        Ok(Reply::BoardError(code)) => return Ok(Attempt::BoardError(code)),
+                        Err((reason, detail)) => {
+                            self.port.stats().refuse(reason, &detail);
+                            (reason, detail)
+                        }
                     },
                 };
-                if let Some((reason, detail)) = refused {
-                    self.stats.refuse(reason, &detail);
-                    last_refusal = Some((reason, detail));
-                }
-            }
-            self.framed = framed;
-            if let Some(a) = answer {
-                return Ok(a);
+                last_refusal = Some(refusal);
             }
             if Instant::now() >= deadline {
                 return Ok(match last_refusal {
@@ -179,7 +136,7 @@ impl<T: Read + Write + Send + 'static> Cmps03Board<T> {
         for _ in 0..2 {
             match self.attempt()? {
                 Attempt::Bearing(tenths) => {
-                    self.stats.good();
+                    self.port.stats().good();
                     return Ok(CompassReading {
                         bearing_deg: f64::from(tenths) / 10.0,
                     });
@@ -189,7 +146,7 @@ impl<T: Read + Write + Send + 'static> Cmps03Board<T> {
                     last = Attempt::Refused(reason, detail);
                 }
                 Attempt::BoardError(code) => {
-                    self.stats.refuse(Refusal::DeviceError, &code);
+                    self.port.stats().refuse(Refusal::DeviceError, &code);
                     last = Attempt::BoardError(code);
                 }
                 Attempt::Silent => last = Attempt::Silent,
@@ -226,13 +183,12 @@ impl<T: Read + Write + Send + 'static> Exchange for Cmps03Board<T> {
     type Reading = CompassReading;
 
     fn attach(&mut self, transport: T, _now: Instant) {
-        self.io = Some(transport);
-        self.reader.reset();
+        self.port.attach(transport);
         self.last_poll = None;
     }
 
     fn detach(&mut self) {
-        self.io = None;
+        self.port.detach();
     }
 
     fn turn(&mut self, _: Option<()>, now: Instant) -> Result<Turn<CompassReading>, DeviceError> {
@@ -385,7 +341,7 @@ mod tests {
                 Ok(r) => assert_eq!(r.bearing_deg, 180.0, "seed {seed}"),
                 Err(e) => panic!("seed {seed}: {e}"),
             }
-            let snap = b.stats.snapshot();
+            let snap = b.port.stats().snapshot();
             assert!(
                 snap.refused + snap.bytes_discarded > 0,
                 "seed {seed}: {snap:?}"

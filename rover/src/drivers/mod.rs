@@ -25,6 +25,7 @@ pub mod ax2550;
 pub mod cmps03_board;
 pub mod device_thread;
 pub mod frame_stream;
+pub mod line_port;
 pub mod line_reader;
 pub mod link_stats;
 pub mod nmea;

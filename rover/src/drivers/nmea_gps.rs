@@ -7,10 +7,10 @@
 //! (3 s) means the receiver is silent or talking nonsense: a timeout.
 
 use super::device_thread::{Exchange, Turn};
-use super::line_reader::{ascii_text, Framed, LineReader};
-use super::link_stats::{LinkStats, Refusal};
+use super::line_port::{Line, LinePort};
+use super::line_reader::LineReader;
+use super::link_stats::LinkStats;
 use super::nmea::{self, Gga, Rmc, Sentence};
-use super::serial::{io_error, read_some};
 use crate::devices::{DeviceError, DeviceErrorKind, GpsFix};
 use crate::geo::LatLon;
 use std::io::{Read, Write};
@@ -25,100 +25,81 @@ const GGA_FRESH: Duration = Duration::from_secs(2);
 /// The protocol core, generic over its transport.
 #[derive(Debug)]
 pub struct NmeaGps<T> {
-    io: Option<T>,
-    reader: LineReader,
-    stats: Arc<LinkStats>,
+    port: LinePort<T>,
     timeout: Duration,
     last_good: Instant,
     last_gga: Option<(Gga, Instant)>,
     last_position: Option<LatLon>,
     last_alt_m: Option<f64>,
-    framed: Vec<Framed>,
-    buf: Vec<u8>,
 }
 
 impl<T: Read + Write + Send + 'static> NmeaGps<T> {
     /// A receiver on `transport`; silent for `timeout` means failed.
     pub fn new(transport: T, stats: Arc<LinkStats>, timeout: Duration) -> Self {
         Self {
-            io: Some(transport),
-            reader: LineReader::with_start(nmea::MAX_LINE_LEN, b'$'),
-            stats,
+            port: LinePort::new(
+                DEVICE,
+                "line",
+                transport,
+                LineReader::with_start(nmea::MAX_LINE_LEN, b'$'),
+                stats,
+            ),
             timeout,
             last_good: Instant::now(),
             last_gga: None,
             last_position: None,
             last_alt_m: None,
-            framed: Vec::new(),
-            buf: vec![0; 1024],
         }
     }
 
     /// Frames and decodes bytes as they came off the line; the newest
     /// reading wins.
     pub fn absorb(&mut self, bytes: &[u8], now: Instant) -> Turn<GpsFix> {
-        let mut framed = std::mem::take(&mut self.framed);
-        framed.clear();
-        self.reader.push(bytes, &mut framed);
+        let lines = self.port.push(bytes);
+        self.decode(lines, now)
+    }
+
+    /// Decodes framed lines (refused ones were counted by the port).
+    fn decode(&mut self, lines: Vec<Line>, now: Instant) -> Turn<GpsFix> {
         let mut turn = Turn::Quiet;
-        for f in framed.drain(..) {
-            match f {
-                Framed::Discarded(n) => self.stats.discard(n),
-                Framed::Refused(reason, n) => {
-                    self.stats.discard(n);
-                    self.stats.refuse(reason, &format!("{n}-byte line"));
-                }
-                Framed::Line(line) => {
-                    if let Some(t) = self.sentence(&line, now) {
-                        turn = match (turn, t) {
-                            (Turn::Reading { value, valid }, Turn::Answered) => {
-                                Turn::Reading { value, valid }
-                            }
-                            (_, t) => t,
-                        };
+        for text in lines.into_iter().flatten() {
+            if let Some(t) = self.sentence(&text, now) {
+                turn = match (turn, t) {
+                    (Turn::Reading { value, valid }, Turn::Answered) => {
+                        Turn::Reading { value, valid }
                     }
-                }
+                    (_, t) => t,
+                };
             }
         }
-        self.framed = framed;
         turn
     }
 
-    fn sentence(&mut self, line: &[u8], now: Instant) -> Option<Turn<GpsFix>> {
-        let text = match ascii_text(line) {
-            Ok(t) => t,
-            Err(i) => {
-                self.stats.refuse(
-                    Refusal::NotAscii,
-                    &format!("byte 0x{:02X} at column {}", line[i], i + 1),
-                );
-                return None;
-            }
-        };
+    fn sentence(&mut self, text: &str, now: Instant) -> Option<Turn<GpsFix>> {
         let sentence = match nmea::parse_sentence(text) {
             Ok(s) => s,
             Err(e) => {
                 tracing::trace!(target: "nmea_gps", line = text, error = %e, "sentence refused");
-                self.stats.refuse(e.reason, &e.message);
+                self.port.stats().refuse(e.reason, &e.message);
                 return None;
             }
         };
-        self.stats.good();
+        self.port.stats().good();
         self.last_good = now;
         Some(match sentence {
             Sentence::Gga(g) => self.gga(g, now),
             Sentence::Rmc(r) => self.rmc(r, now),
             Sentence::Pgrme(e) => {
                 if let Some(h) = e.horizontal_m {
-                    self.stats.set_value("hpe_m", h);
+                    self.port.stats().set_value("hpe_m", h);
                 }
                 if let Some(v) = e.vertical_m {
-                    self.stats.set_value("vpe_m", v);
+                    self.port.stats().set_value("vpe_m", v);
                 }
                 Turn::Answered
             }
             Sentence::Other { .. } => {
-                self.stats.ignore();
+                self.port.stats().ignore();
                 Turn::Answered
             }
         })
@@ -140,7 +121,7 @@ impl<T: Read + Write + Send + 'static> NmeaGps<T> {
             sats: g.sats.unwrap_or(0),
             hdop: g.hdop.unwrap_or(0.0),
         };
-        self.stats.set_value("sats", f64::from(fix.sats));
+        self.port.stats().set_value("sats", f64::from(fix.sats));
         Turn::Reading { value: fix, valid }
     }
 
@@ -181,24 +162,17 @@ impl<T: Read + Write + Send + 'static> Exchange for NmeaGps<T> {
     type Reading = GpsFix;
 
     fn attach(&mut self, transport: T, now: Instant) {
-        self.io = Some(transport);
-        self.reader.reset();
+        self.port.attach(transport);
         self.last_good = now;
     }
 
     fn detach(&mut self) {
-        self.io = None;
+        self.port.detach();
     }
 
     fn turn(&mut self, _: Option<()>, now: Instant) -> Result<Turn<GpsFix>, DeviceError> {
-        let io = self
-            .io
-            .as_mut()
-            .ok_or_else(|| DeviceError::new(DEVICE, DeviceErrorKind::Io, "port closed"))?;
-        let n = read_some(io, &mut self.buf).map_err(|e| io_error(DEVICE, "read", &e))?;
-        let bytes = std::mem::take(&mut self.buf);
-        let turn = self.absorb(&bytes[..n], now);
-        self.buf = bytes;
+        let lines = self.port.read_lines()?;
+        let turn = self.decode(lines, now);
         if matches!(turn, Turn::Quiet)
             && now.saturating_duration_since(self.last_good) > self.timeout
         {
@@ -208,7 +182,7 @@ impl<T: Read + Write + Send + 'static> Exchange for NmeaGps<T> {
                 format!(
                     "no valid NMEA sentence for {:.1} s ({} refused so far)",
                     self.timeout.as_secs_f64(),
-                    self.stats.refused_total()
+                    self.port.stats().refused_total()
                 ),
             ));
         }
@@ -256,7 +230,7 @@ mod tests {
         assert!((fix.position.lat - 39.790657).abs() < 1e-6, "{fix:?}");
         assert!((fix.position.lon + 119.972883).abs() < 1e-6, "{fix:?}");
         assert_eq!((fix.quality, fix.sats, fix.alt_m), (1, 8, 1231.0));
-        assert_eq!(g.stats.good_count(), 1);
+        assert_eq!(g.port.stats().good_count(), 1);
     }
 
     #[test]
@@ -303,7 +277,7 @@ mod tests {
             Instant::now(),
         );
         assert_eq!(t, Turn::Answered);
-        let snap = g.stats.snapshot();
+        let snap = g.port.stats().snapshot();
         assert_eq!(snap.values.get("hpe_m"), Some(&1.7));
         assert_eq!((snap.good, snap.ignored), (2, 1));
     }
@@ -366,7 +340,7 @@ mod tests {
         // Random bytes may hold a line end or a '$' anywhere: after them, a
         // line end closes whatever they left open.
         g.absorb(b"\r\n", now);
-        let snap = g.stats.snapshot();
+        let snap = g.port.stats().snapshot();
         assert!(snap.refused >= 6, "seed {seed}: {snap:?}");
         for reason in [
             "cut",

@@ -13,10 +13,10 @@
 //! with each other (by the same limits) are taken as the new track.
 
 use super::device_thread::{Exchange, Turn};
-use super::line_reader::{ascii_text, Framed, LineReader};
+use super::line_port::{Line, LinePort};
+use super::line_reader::LineReader;
 use super::link_stats::{LinkStats, Refusal};
 use super::nmea::{self, Sentence};
-use super::serial::{io_error, read_some};
 use crate::devices::{BeaconReport, DeviceError, DeviceErrorKind};
 use crate::geo::LatLon;
 use std::io::{Read, Write};
@@ -240,80 +240,67 @@ impl Plausibility {
 /// The protocol core, generic over its transport.
 #[derive(Debug)]
 pub struct XStreamBeacon<T> {
-    io: Option<T>,
-    reader: LineReader,
-    stats: Arc<LinkStats>,
+    port: LinePort<T>,
     timeout: Option<Duration>,
     last_good: Instant,
     plausibility: Plausibility,
-    framed: Vec<Framed>,
-    buf: Vec<u8>,
 }
 
 impl<T: Read + Write + Send + 'static> XStreamBeacon<T> {
     /// `timeout`: none by default (the CanSat talks when it can).
     pub fn new(transport: T, stats: Arc<LinkStats>, timeout: Option<Duration>) -> Self {
         Self {
-            io: Some(transport),
-            reader: LineReader::restarting_on(MAX_LINE_LEN, b'$'),
-            stats,
+            port: LinePort::new(
+                DEVICE,
+                "line",
+                transport,
+                LineReader::restarting_on(MAX_LINE_LEN, b'$'),
+                stats,
+            ),
             timeout,
             last_good: Instant::now(),
             plausibility: Plausibility::default(),
-            framed: Vec::new(),
-            buf: vec![0; 512],
         }
     }
 
     /// Frames and checks bytes as they came off the radio; the newest
     /// accepted report wins.
     pub fn absorb(&mut self, bytes: &[u8], now: Instant) -> Turn<BeaconReport> {
-        let mut framed = std::mem::take(&mut self.framed);
-        framed.clear();
-        self.reader.push(bytes, &mut framed);
+        let lines = self.port.push(bytes);
+        self.decode(lines, now)
+    }
+
+    /// Checks framed lines (refused ones were counted by the port).
+    fn decode(&mut self, lines: Vec<Line>, now: Instant) -> Turn<BeaconReport> {
         let mut turn = Turn::Quiet;
-        for f in framed.drain(..) {
-            match f {
-                Framed::Discarded(n) => self.stats.discard(n),
-                Framed::Refused(reason, n) => {
-                    self.stats.discard(n);
-                    self.stats.refuse(reason, &format!("{n}-byte line"));
+        for text in lines.into_iter().flatten() {
+            match self.line(&text, now) {
+                Ok(Some(report)) => {
+                    turn = Turn::Reading {
+                        value: report,
+                        valid: true,
+                    }
                 }
-                Framed::Line(line) => match self.line(&line, now) {
-                    Ok(Some(report)) => {
-                        turn = Turn::Reading {
-                            value: report,
-                            valid: true,
-                        }
+                Ok(None) => {
+                    if matches!(turn, Turn::Quiet) {
+                        turn = Turn::Answered;
                     }
-                    Ok(None) => {
-                        if matches!(turn, Turn::Quiet) {
-                            turn = Turn::Answered;
-                        }
-                    }
-                    Err((reason, detail)) => {
-                        tracing::debug!(target: "xstream_beacon", reason = %reason, detail = %detail, "beacon line refused");
-                        self.stats.refuse(reason, &detail);
-                    }
-                },
+                }
+                Err((reason, detail)) => {
+                    tracing::debug!(target: "xstream_beacon", reason = %reason, detail = %detail, "beacon line refused");
+                    self.port.stats().refuse(reason, &detail);
+                }
             }
         }
-        self.framed = framed;
         turn
     }
 
     /// One line: a report, nothing usable but well-formed, or a refusal.
     fn line(
         &mut self,
-        line: &[u8],
+        text: &str,
         now: Instant,
     ) -> Result<Option<BeaconReport>, (Refusal, String)> {
-        let text = ascii_text(line).map_err(|i| {
-            (
-                Refusal::NotAscii,
-                format!("byte 0x{:02X} at column {}", line[i], i + 1),
-            )
-        })?;
         let raw = if text.starts_with('$') {
             match nmea::parse_sentence(text).map_err(|e| (e.reason, e.message))? {
                 Sentence::Gga(g) if g.is_navigation_fix() => {
@@ -330,8 +317,8 @@ impl<T: Read + Write + Send + 'static> XStreamBeacon<T> {
                 // A GGA without a fix, or another sentence: the link works,
                 // there is no position in it.
                 _ => {
-                    self.stats.good();
-                    self.stats.ignore();
+                    self.port.stats().good();
+                    self.port.stats().ignore();
                     self.last_good = now;
                     return Ok(None);
                 }
@@ -343,7 +330,7 @@ impl<T: Read + Write + Send + 'static> XStreamBeacon<T> {
         self.plausibility
             .check(raw, now)
             .map_err(|why| (Refusal::Implausible, why))?;
-        self.stats.good();
+        self.port.stats().good();
         self.last_good = now;
         Ok(Some(BeaconReport {
             position: raw.position,
@@ -359,24 +346,17 @@ impl<T: Read + Write + Send + 'static> Exchange for XStreamBeacon<T> {
     type Reading = BeaconReport;
 
     fn attach(&mut self, transport: T, now: Instant) {
-        self.io = Some(transport);
-        self.reader.reset();
+        self.port.attach(transport);
         self.last_good = now;
     }
 
     fn detach(&mut self) {
-        self.io = None;
+        self.port.detach();
     }
 
     fn turn(&mut self, _: Option<()>, now: Instant) -> Result<Turn<BeaconReport>, DeviceError> {
-        let io = self
-            .io
-            .as_mut()
-            .ok_or_else(|| DeviceError::new(DEVICE, DeviceErrorKind::Io, "port closed"))?;
-        let n = read_some(io, &mut self.buf).map_err(|e| io_error(DEVICE, "read", &e))?;
-        let bytes = std::mem::take(&mut self.buf);
-        let turn = self.absorb(&bytes[..n], now);
-        self.buf = bytes;
+        let lines = self.port.read_lines()?;
+        let turn = self.decode(lines, now);
         if let Some(limit) = self.timeout {
             if matches!(turn, Turn::Quiet) && now.saturating_duration_since(self.last_good) > limit
             {
@@ -493,14 +473,14 @@ mod tests {
         ];
         let mut b = beacon();
         for (line, reason) in cases {
-            let before = b.stats.refused_count(reason);
+            let before = b.port.stats().refused_count(reason);
             let t = b.absorb(format!("{line}\r\n").as_bytes(), Instant::now());
             assert_eq!(t, Turn::Quiet, "{line}");
-            assert_eq!(b.stats.refused_count(reason), before + 1, "{line}");
+            assert_eq!(b.port.stats().refused_count(reason), before + 1, "{line}");
         }
         let long = format!("NEVADASAT,{}\r\n", "1".repeat(130));
         b.absorb(long.as_bytes(), Instant::now());
-        assert_eq!(b.stats.refused_count(Refusal::TooLong), 1);
+        assert_eq!(b.port.stats().refused_count(Refusal::TooLong), 1);
     }
 
     #[test]
@@ -521,12 +501,13 @@ mod tests {
             b.absorb(csv(9, 3, 39.79, -119.97, 1290.0).as_bytes(), now),
             Turn::Quiet
         );
-        assert_eq!(b.stats.refused_count(Refusal::Implausible), 3);
+        assert_eq!(b.port.stats().refused_count(Refusal::Implausible), 3);
         // A plausible descent is accepted: 40 m in 4 s, 30 m sideways.
         let r = report(b.absorb(csv(13, 4, 39.79027, -119.97, 1260.0).as_bytes(), now));
         assert_eq!(r.packet, Some(13));
         assert!(b
-            .stats
+            .port
+            .stats()
             .snapshot()
             .last_refusal
             .unwrap()
@@ -585,12 +566,15 @@ mod tests {
             now,
         );
         b.absorb(b"NEVADASAT,18:00:0", now); // cut by the next line's '$'
-        let snap = b.stats.snapshot();
+        let snap = b.port.stats().snapshot();
         assert!(snap.refused >= 2, "seed {seed}: {snap:?}");
         assert_eq!(snap.good, 0, "seed {seed}: noise became a report");
         let gga = with_checksum("GPGGA,180431,3947.4394,N,11958.3730,W,1,07,1.1,1502.0,M,,M,,");
         let r = report(b.absorb(format!("{gga}\r\n").as_bytes(), now));
         assert!((r.alt_m - 1502.0).abs() < 1e-9, "seed {seed}");
-        assert!(b.stats.refused_count(Refusal::Cut) >= 1, "seed {seed}");
+        assert!(
+            b.port.stats().refused_count(Refusal::Cut) >= 1,
+            "seed {seed}"
+        );
     }
 }
