@@ -1,49 +1,22 @@
 //! The API through `app(state)` without a socket (tower's `oneshot`), and
 //! the WebSocket and a live simulated mission over a real loopback socket.
 
+mod common;
+use common::{call, repo, scratch};
+
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
-use axum::Router;
 use backend::live::{self, Live, LiveEnds};
 use backend::{app, AppState};
-use http_body_util::BodyExt;
 use rover::mission::{MissionCommand, MissionHooks, SimOptions};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::time::Duration;
-use tower::ServiceExt;
 
 const TOKEN: &str = "test-token-0123456789";
 
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(path)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("comeback-api-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch");
-    dir
-}
-
 fn state(live: Live, runs_dir: PathBuf) -> AppState {
     AppState::new(TOKEN, live, runs_dir, repo("maps"), None)
-}
-
-async fn call(router: &Router, req: Request<Body>) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
-    let resp = router.clone().oneshot(req).await.expect("infallible");
-    let status = resp.status();
-    let headers = resp.headers().clone();
-    let body = resp
-        .into_body()
-        .collect()
-        .await
-        .expect("body")
-        .to_bytes()
-        .to_vec();
-    (status, headers, body)
 }
 
 fn get(path: &str) -> Request<Body> {
@@ -68,7 +41,7 @@ fn error_code(body: &[u8]) -> String {
 #[tokio::test]
 async fn health_is_open_and_everything_else_needs_the_token() {
     let (live, _ends) = Live::idle();
-    let router = app(state(live, scratch("auth")));
+    let router = app(state(live, scratch("api", "auth")));
     let (s, _, body) = call(
         &router,
         Request::get("/api/health")
@@ -121,7 +94,7 @@ async fn health_is_open_and_everything_else_needs_the_token() {
 #[tokio::test]
 async fn the_url_token_becomes_an_http_only_strict_cookie() {
     let (live, _ends) = Live::idle();
-    let router = app(state(live, scratch("cookie")));
+    let router = app(state(live, scratch("api", "cookie")));
     let (s, headers, _) = call(
         &router,
         Request::get(format!("/?token={TOKEN}"))
@@ -176,7 +149,7 @@ async fn telemetry_has_every_documented_key() {
     let health = setup.robot.health(0.0);
     setup.controller.tick(&sensors, &health);
     ends.publish(setup.controller.telemetry(health));
-    let router = app(state(live, scratch("telemetry")));
+    let router = app(state(live, scratch("api", "telemetry")));
     let (s, _, body) = call(&router, get("/api/telemetry")).await;
     assert_eq!(s, StatusCode::OK);
     let t = json(&body);
@@ -243,7 +216,7 @@ async fn telemetry_has_every_documented_key() {
 #[tokio::test]
 async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let (live, ends) = Live::idle();
-    let router = app(state(live, scratch("commands")));
+    let router = app(state(live, scratch("api", "commands")));
     for (path, expect) in [
         ("/api/mission/start", "Start"),
         ("/api/mission/pause", "Pause"),
@@ -280,7 +253,7 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
 
 #[tokio::test]
 async fn run_logs_download_whole_or_by_range_and_bad_names_are_refused() {
-    let runs = scratch("runs");
+    let runs = scratch("api", "runs");
     std::fs::create_dir_all(runs.join("r1")).expect("run dir");
     let text: String = (0..100)
         .map(|i| format!("{{\"t\":{i},\"msg\":\"line {i}\"}}\n"))
@@ -327,7 +300,7 @@ async fn run_logs_download_whole_or_by_range_and_bad_names_are_refused() {
 #[tokio::test]
 async fn maps_are_listed_and_served() {
     let (live, _ends) = Live::idle();
-    let router = app(state(live, scratch("maps")));
+    let router = app(state(live, scratch("api", "maps")));
     let (s, _, body) = call(&router, get("/api/maps")).await;
     assert_eq!(s, StatusCode::OK);
     let maps = json(&body);
@@ -356,7 +329,7 @@ async fn serve_live(label: &str, live: Live) -> String {
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
-    let router = app(state(live, scratch(label)));
+    let router = app(state(live, scratch("api", label)));
     tokio::spawn(async move {
         let _ = axum::serve(listener, router).await;
     });
@@ -406,8 +379,12 @@ async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
     use futures_util::SinkExt;
     use tokio_tungstenite::tungstenite::client::IntoClientRequest;
     let (scenario, config) = white_lake();
-    let (live, handle) =
-        live::spawn_sim(scenario, config, sim_options(scratch("ws-runs"), 20.0)).expect("spawn");
+    let (live, handle) = live::spawn_sim(
+        scenario,
+        config,
+        sim_options(scratch("api", "ws-runs"), 20.0),
+    )
+    .expect("spawn");
     let addr = serve_live("ws", live.clone()).await;
     let mut req = format!("ws://{addr}/api/ws")
         .into_client_request()
@@ -461,8 +438,12 @@ async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estop_latches_in_telemetry_until_cleared() {
     let (scenario, config) = white_lake();
-    let (live, handle) =
-        live::spawn_sim(scenario, config, sim_options(scratch("estop-runs"), 50.0)).expect("spawn");
+    let (live, handle) = live::spawn_sim(
+        scenario,
+        config,
+        sim_options(scratch("api", "estop-runs"), 50.0),
+    )
+    .expect("spawn");
     let wait_for = |pred: &dyn Fn(&rover::controller::telemetry::Telemetry) -> bool| {
         let deadline = std::time::Instant::now() + Duration::from_secs(20);
         while std::time::Instant::now() < deadline {
@@ -495,7 +476,7 @@ fn _assert_hooks(_: &LiveEnds) {}
 #[tokio::test]
 async fn command_bodies_are_checked_400_413_422() {
     let (live, ends) = Live::idle();
-    let router = app(state(live, scratch("bodies")));
+    let router = app(state(live, scratch("api", "bodies")));
     let post = |body: Vec<u8>| {
         Request::post("/api/estop")
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
@@ -570,7 +551,7 @@ fn finished_summary() -> rover::mission::Summary {
     let mut cfg = config.clone();
     cfg.tasks.behaviors = Some(vec![3]);
     let opts = SimOptions {
-        runs_dir: scratch("summary-runs"),
+        runs_dir: scratch("api", "summary-runs"),
         ..SimOptions::default()
     };
     rover::mission::run_sim(&scenario, &cfg, &opts).expect("runs")

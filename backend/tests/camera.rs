@@ -5,6 +5,9 @@
 //! camera. Requests go through `app(state)` with tower's `oneshot`, streams
 //! over a loopback socket.
 
+mod common;
+use common::{call, repo, scratch};
+
 use axum::body::{Body, Bytes};
 use axum::http::{header, HeaderMap, Request, StatusCode};
 use axum::Router;
@@ -17,22 +20,8 @@ use rover::sim::Scenario;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tower::ServiceExt;
 
 const TOKEN: &str = "camera-test-token-0123";
-
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(path)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("comeback-camera-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch");
-    dir
-}
 
 /// A served calibration-bench mission; aborted when dropped.
 struct Bench {
@@ -56,7 +45,7 @@ async fn bench(label: &str, pace: f64, change: impl FnOnce(&mut Scenario)) -> Be
     let mut scenario = Scenario::load(&repo("scenarios/calibration.toml")).expect("scenario");
     change(&mut scenario);
     let config = RoverConfig::load(&repo("configs/blob.toml")).expect("config");
-    let dir = scratch(label);
+    let dir = scratch("camera", label);
     let runs = dir.join("runs");
     let profiles = dir.join("calibration");
     let opts = SimOptions {
@@ -81,20 +70,6 @@ async fn bench(label: &str, pace: f64, change: impl FnOnce(&mut Scenario)) -> Be
         profiles,
         handle: Some(handle),
     }
-}
-
-async fn call(router: &Router, req: Request<Body>) -> (StatusCode, HeaderMap, Vec<u8>) {
-    let resp = router.clone().oneshot(req).await.expect("infallible");
-    let status = resp.status();
-    let headers = resp.headers().clone();
-    let body = resp
-        .into_body()
-        .collect()
-        .await
-        .expect("body")
-        .to_bytes()
-        .to_vec();
-    (status, headers, body)
 }
 
 fn req(method: &str, path: &str, body: Option<String>) -> Request<Body> {

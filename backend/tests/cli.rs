@@ -1,14 +1,10 @@
 //! The `comeback` command line as a script uses it: stdout carries one JSON
 //! line, exit codes say success (0), mission failure (1), bad input (2).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
+use common::{repo, scratch};
 
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(path)
-}
+use std::process::{Command, Output};
 
 fn comeback(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_comeback"))
@@ -16,13 +12,6 @@ fn comeback(args: &[&str]) -> Output {
         .current_dir(repo(""))
         .output()
         .expect("comeback runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("comeback-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
 }
 
 fn stdout_json(out: &Output) -> serde_json::Value {
@@ -33,7 +22,7 @@ fn stdout_json(out: &Output) -> serde_json::Value {
 
 #[test]
 fn headless_sim_prints_one_summary_line() {
-    let runs = scratch("sim");
+    let runs = scratch("cli", "sim");
     let out = comeback(&[
         "sim",
         "--headless",
@@ -100,7 +89,7 @@ fn assert_bad_input(out: &Output, names: &[&str]) {
 
 #[test]
 fn bad_scenario_config_and_map_files_exit_2_naming_file_and_field() {
-    let dir = scratch("bad");
+    let dir = scratch("cli", "bad");
     let runs = dir.join("runs");
     let runs = runs.to_str().expect("utf8");
 
@@ -253,7 +242,7 @@ fn plan_on_the_white_lake_map_goes_around_the_line() {
 
 #[test]
 fn plan_with_no_path_exits_1_with_an_error_object() {
-    let dir = scratch("nopath");
+    let dir = scratch("cli", "nopath");
     let grid = dir.join("walled.map");
     std::fs::write(
         &grid,
@@ -291,7 +280,7 @@ fn http_get(base: &str, token: &str, path: &str) -> String {
 #[test]
 fn run_serves_the_console_and_reports_devices_it_could_not_open() {
     use std::io::BufRead;
-    let runs = scratch("run");
+    let runs = scratch("cli", "run");
     let mut child = Command::new(env!("CARGO_BIN_EXE_comeback"))
         .args([
             "run",
@@ -363,7 +352,7 @@ fn run_refuses_bad_arguments() {
 
 #[test]
 fn map_build_and_check_share_the_rasteriser_and_refuse_bad_zones() {
-    let dir = scratch("mapcli");
+    let dir = scratch("cli", "mapcli");
     let zones = dir.join("zones.geojson");
     std::fs::write(&zones, r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"name":"pond","kind":"polygon","margin_m":0},"geometry":{"type":"Polygon","coordinates":[[[-119.97,39.79],[-119.96,39.79],[-119.96,39.80],[-119.97,39.79]]]}}]}"#).expect("write");
     let out = dir.join("pond.json");

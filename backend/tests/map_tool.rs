@@ -2,6 +2,9 @@
 //! overwrite), delete, plan, activate, import/export, and the validation
 //! that refuses bad zones one by one without writing anything.
 
+mod common;
+use common::{repo, scratch};
+
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
@@ -13,19 +16,6 @@ use std::path::PathBuf;
 use tower::ServiceExt;
 
 const TOKEN: &str = "map-tool-token-0000";
-
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(path)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("comeback-maptool-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch");
-    dir
-}
 
 async fn call(
     router: &Router,
@@ -65,14 +55,20 @@ fn body(features: Vec<Value>) -> Value {
 fn router(maps: PathBuf) -> (Router, backend::live::LiveEnds) {
     let (live, ends) = Live::idle();
     (
-        app(AppState::new(TOKEN, live, scratch("runs"), maps, None)),
+        app(AppState::new(
+            TOKEN,
+            live,
+            scratch("map-tool", "runs"),
+            maps,
+            None,
+        )),
         ends,
     )
 }
 
 #[tokio::test]
 async fn preview_save_conflict_overwrite_delete() {
-    let maps = scratch("save");
+    let maps = scratch("map-tool", "save");
     let (router, _ends) = router(maps.clone());
     let (s, p) = call(
         &router,
@@ -147,7 +143,7 @@ async fn preview_save_conflict_overwrite_delete() {
 
 #[tokio::test]
 async fn invalid_zones_are_refused_one_by_one_and_nothing_is_written() {
-    let maps = scratch("invalid");
+    let maps = scratch("map-tool", "invalid");
     let (router, _ends) = router(maps.clone());
     let bowtie = json!({"type": "Feature", "properties": {"name": "bowtie", "kind": "polygon", "margin_m": 0},
         "geometry": {"type": "Polygon", "coordinates": [[[-119.97, 39.79], [-119.96, 39.80], [-119.96, 39.79], [-119.97, 39.80], [-119.97, 39.79]]]}});
@@ -189,7 +185,7 @@ async fn invalid_zones_are_refused_one_by_one_and_nothing_is_written() {
 
 #[tokio::test]
 async fn plan_reports_paths_moved_ends_and_no_path() {
-    let maps = scratch("plan");
+    let maps = scratch("map-tool", "plan");
     std::fs::copy(repo("maps/white_lake.json"), maps.join("white_lake.json")).expect("copy");
     let (router, _ends) = router(maps);
     let (s, p) = call(
@@ -240,7 +236,7 @@ async fn plan_reports_paths_moved_ends_and_no_path() {
 
 #[tokio::test]
 async fn activate_hands_the_map_to_the_running_controller() {
-    let maps = scratch("activate");
+    let maps = scratch("map-tool", "activate");
     std::fs::copy(repo("maps/white_lake.json"), maps.join("white_lake.json")).expect("copy");
     let (router, ends) = router(maps);
     let (s, a) = call(&router, "POST", "/api/maps/white_lake/activate", None).await;
@@ -258,7 +254,7 @@ async fn activate_hands_the_map_to_the_running_controller() {
 
 #[tokio::test]
 async fn import_and_export_geojson_and_plan() {
-    let maps = scratch("io");
+    let maps = scratch("map-tool", "io");
     std::fs::copy(repo("maps/white_lake.json"), maps.join("white_lake.json")).expect("copy");
     let (router, _ends) = router(maps);
     for format in ["geojson", "plan"] {
@@ -299,14 +295,14 @@ async fn import_and_export_geojson_and_plan() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
-    let maps = scratch("live");
+    let maps = scratch("map-tool", "live");
     let (scenario, config) = (
         rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario"),
         rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
             .expect("config"),
     );
     let opts = rover::mission::SimOptions {
-        runs_dir: scratch("live-runs"),
+        runs_dir: scratch("map-tool", "live-runs"),
         pace: Some(40.0),
         ..Default::default()
     };
@@ -314,7 +310,7 @@ async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
     let router = app(AppState::new(
         TOKEN,
         live.clone(),
-        scratch("live-runs2"),
+        scratch("map-tool", "live-runs2"),
         maps.clone(),
         None,
     ));
