@@ -24,38 +24,44 @@ export function apiUrl(path) {
   return new URL(`api/${path}`, document.baseURI).href;
 }
 
-async function request(method, path, body) {
+/**
+ * One call. `body` is JSON-encoded unless `text` (already JSON, e.g. an
+ * imported file) is given. Resolves to {status, json}. A non-2xx answer
+ * throws `makeError(status, code, message, field, json)` (an ApiError
+ * unless a page needs more of the error body).
+ */
+export async function call(method, path, { body, text, makeError } = {}) {
+  const payload = text ?? (body === undefined ? undefined : JSON.stringify(body));
   let res;
   try {
     res = await fetch(apiUrl(path), {
       method,
       credentials: "same-origin",
-      headers: body === undefined ? {} : { "Content-Type": "application/json" },
-      body: body === undefined ? undefined : JSON.stringify(body),
+      headers: payload === undefined ? {} : { "Content-Type": "application/json" },
+      body: payload,
     });
   } catch (e) {
     throw new ApiError(0, "network", `cannot reach the ground station (${e.message})`);
   }
-  const text = await res.text();
+  const raw = await res.text();
   let json = null;
   try {
-    json = text ? JSON.parse(text) : null;
+    json = raw ? JSON.parse(raw) : null;
   } catch {
-    // Not JSON: keep the text for the message below.
+    // Not JSON: the message below quotes the text.
   }
   if (!res.ok) {
     const err = json?.error ?? {};
-    const e = new ApiError(
-      res.status,
-      err.code ?? "http",
-      err.message ?? `${method} /api/${path}: HTTP ${res.status} ${text.slice(0, 200)}`,
-      err.field,
-    );
+    const message = err.message ?? `${method} /api/${path}: HTTP ${res.status} ${raw.slice(0, 200)}`;
+    const make = makeError ?? ((...args) => new ApiError(...args));
+    const e = make(res.status, err.code ?? "http", message, err.field, json);
     if (res.status === 401) onUnauthorized(e);
     throw e;
   }
-  return json;
+  return { status: res.status, json };
 }
+
+const request = async (method, path, body) => (await call(method, path, { body })).json;
 
 export const get = (path) => request("GET", path);
 export const post = (path, body) => request("POST", path, body ?? {});
