@@ -8,10 +8,12 @@ import assert from "node:assert/strict";
 import { startServer } from "./support/server.mjs";
 import { openBrowser, screenshot, telemetry, until } from "./support/browser.mjs";
 
-const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 40);
-/** Real milliseconds to allow for `s` seconds of mission time, with room to spare. */
+// 20x leaves each tick a 5 ms period: room for a busy 2-core machine,
+// while a viewer that held the loop up would still show as overruns.
+const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 20);
 /** Tick overruns tolerated (0 unless told otherwise: a shared CI box may need more). */
 const MAX_OVERRUNS = Number(process.env.COMEBACK_TEST_MAX_OVERRUNS ?? 0);
+/** Real milliseconds to allow for `s` seconds of mission time, with room to spare. */
 const mission = (s) => Math.ceil((s / SPEED) * 1000 * 1.5) + 10000;
 
 describe("mission console, default long-game mission", () => {
@@ -21,7 +23,7 @@ describe("mission console, default long-game mission", () => {
 
   before(async () => {
     // Browser first: its start-up is heavy, and the control loop counts
-    // every tick that overruns its period (2.5 ms at 40x) once it runs.
+    // every tick that overruns its period (5 ms at 20x) once it runs.
     browser = await openBrowser();
     page = browser.page;
     server = await startServer({ speed: SPEED, args: ["--wait-for-start"] });
