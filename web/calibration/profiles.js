@@ -55,8 +55,9 @@ export class Profiles {
     }
     try {
       const r = await call("PUT", `calibration/profiles/${name}${overwrite ? "?overwrite=true" : ""}`);
-      status(r.status === 201 ? `saved calibration/${name}.toml` : `replaced calibration/${name}.toml`);
+      // The list first, then the word: "saved" means the list shows it.
       await this.refresh(name);
+      status(r.status === 201 ? `saved calibration/${name}.toml` : `replaced calibration/${name}.toml`);
     } catch (e) {
       if (e.status === 409) {
         $("overwrite-text").textContent = `calibration/${name}.toml exists.`;
