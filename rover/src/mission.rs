@@ -548,6 +548,7 @@ fn run_loop(
     let mut ticks: u64 = 0;
     let mut overruns: u64 = 0;
     let mut last_tick_ms = 0.0;
+    let mut worst_tick_ms: f64 = 0.0;
     let mut state = if opts.wait_for_start {
         LoopState::WaitingForStart
     } else {
@@ -630,6 +631,14 @@ fn run_loop(
             };
             t.tick_overruns = overruns;
             t.last_tick_ms = last_tick_ms;
+            t.worst_tick_ms = worst_tick_ms;
+            t.tick_period_ms = opts.pace.map(|pace| dt / pace * 1e3);
+            t.time_limit_s = Some(s.time_limit_s);
+            // The loop's own holds, which the controller sees only as "hold".
+            if out.end.is_none() && state == LoopState::WaitingForStart {
+                t.status.code = "ready";
+                t.status.text = "ready: waiting for Start from the console".into();
+            }
             t.sim = s.world.as_ref().map(|w| sim_telemetry(w, s.zone));
             t.vision = s.robot.camera_vision().map(|c| c.telemetry(now));
             t.published_unix_ms = std::time::SystemTime::now()
@@ -638,6 +647,7 @@ fn run_loop(
             hooks.publish(t);
         }
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
+        worst_tick_ms = worst_tick_ms.max(last_tick_ms);
         if let Some(pace) = opts.pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {
                 overruns += 1;

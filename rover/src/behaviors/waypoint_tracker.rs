@@ -104,6 +104,15 @@ impl WaypointTracker {
         self.state
     }
 
+    pub fn config(&self) -> &WaypointTrackerConfig {
+        &self.cfg
+    }
+
+    /// Mission time of the first valid report (TENTATIVE's start).
+    pub fn first_report_at(&self) -> Option<f64> {
+        self.first_report_at
+    }
+
     /// Number of beacon reports refused as implausible.
     pub fn refused(&self) -> u64 {
         self.refused

@@ -11,6 +11,7 @@ pub mod fusion;
 pub mod preconditions;
 pub mod self_config;
 pub mod short_game;
+mod status;
 pub mod telemetry;
 
 use crate::behaviors::arm_pickup::ArmPickup;
@@ -710,6 +711,7 @@ impl Controller {
         let last = self.waypoint_tracker.last_known();
         let beacon_ll = last.and_then(|e| latlon(e.position));
         let estimate = self.waypoint_tracker.goal();
+        let status = self.status(&devices);
         Telemetry {
             t: self.now,
             mission_state: match self.end {
@@ -767,6 +769,11 @@ impl Controller {
             published_unix_ms: 0.0,
             sim: None,
             vision: None,
+            status,
+            phases: self.phases.clone(),
+            time_limit_s: None,
+            tick_period_ms: None,
+            worst_tick_ms: 0.0,
             flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
                 name: self

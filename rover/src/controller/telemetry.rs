@@ -37,6 +37,34 @@ pub struct Telemetry {
     pub sim: Option<SimTelemetry>,
     /// The camera blobfinder's last frame (absent without one).
     pub vision: Option<VisionTelemetry>,
+    /// What the rover is doing and why, in words.
+    pub status: StatusTelemetry,
+    /// The abstract behaviours so far, each with the time it began.
+    pub phases: Vec<super::Phase>,
+    /// The mission's time limit, seconds (null when the mission sets none).
+    pub time_limit_s: Option<f64>,
+    /// The wall-clock period of one tick at the current pace, ms (null
+    /// when the loop runs as fast as it can).
+    pub tick_period_ms: Option<f64>,
+    /// The slowest tick so far, ms of wall time.
+    pub worst_tick_ms: f64,
+}
+
+/// The status line (see controller/status.rs).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct StatusTelemetry {
+    /// Stable name: waiting_for_beacon, planning, following_path,
+    /// driving_direct, no_path, dwelling, short_game, returning,
+    /// holding_estop, holding_paused, holding_device, starting, ended.
+    pub code: &'static str,
+    /// The sentence shown on the console.
+    pub text: String,
+    /// The devices a device-failure hold waits for.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<String>,
+    /// [k, n]: following path leg k of n.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub leg: Option<[usize; 2]>,
 }
 
 /// What the blobfinder made of its last frame: the sample patch, its drift
