@@ -8,8 +8,11 @@ use rover::controller::config::TaskRequest;
 use rover::mission::{self, MissionError, SimOptions};
 use std::path::PathBuf;
 
-pub const DEFAULT_SCENARIO: &str = "scenarios/white_lake.toml";
-pub const DEFAULT_CONFIG: &str = "configs/gps_cmps_beacon.toml";
+/// The default demo shows the whole mission: every page works (the camera
+/// and the arm are there for the calibration page), and the CanSat is
+/// released low so the rover moves within seconds.
+pub const DEFAULT_SCENARIO: &str = "scenarios/white_lake_demo.toml";
+pub const DEFAULT_CONFIG: &str = "configs/all.toml";
 /// The default demo runs this many times faster than real time so that a
 /// 20-minute mission is watchable in about two.
 pub const DEFAULT_DEMO_SPEED: f64 = 10.0;
