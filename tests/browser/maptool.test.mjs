@@ -261,6 +261,8 @@ describe("A* Map Tool", () => {
     const file = path.join(mapsDir, "fence.plan");
     fs.writeFileSync(file, JSON.stringify(plan));
     await page.setInputFiles('[data-testid="import-file"]', file);
+    // A .plan carries no names or margins: the list of what is lost is accepted first.
+    await page.click('[data-testid="transfer-accept"]');
     await until(async () => (await page.$$eval("#zone-list .zone-row", (r) => r.length)) === 3, { what: "an imported third zone" });
     assert.equal(await page.$eval('[data-testid="zone-2"]', (e) => e.dataset.kind), "circle");
     assert.equal(Number(await page.inputValue('[data-testid="zone-2-radius"]')), 60);

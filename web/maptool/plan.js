@@ -1,9 +1,10 @@
 // plan.js: "where would the rover drive?" — pick a start and a goal on the
 // map (two clicks, markers draggable afterwards) and ask POST /api/plan for
-// the A* path on the SAVED map (the planner reads map files, not the
-// drawing: unsaved edits are not in it, and the panel says so). A start or
-// goal inside a zone comes back moved to the nearest free cell's centre;
-// that is shown on the map and in words.
+// the A* path: on the saved map file when the drawing is saved, otherwise on
+// the drawing itself (its zones, bounds and cell size, unsaved), so a path
+// can be tried before saving. A start or goal inside a zone comes back
+// moved to the nearest free cell's centre; that is shown on the map and in
+// words.
 
 import { post } from "./api.js";
 import { zoneAt } from "./where.js";
@@ -17,9 +18,14 @@ function pin(label, cls) {
 const fmt = ([lat, lon]) => `${lat.toFixed(6)}, ${lon.toFixed(6)}`;
 
 export class PathPreview {
-  /** savedName() -> the map file to plan on, or null; isDirty() -> unsaved edits; zones: ZoneSet. */
-  constructor(map, { savedName, isDirty, zones }) {
+  /**
+   * savedName() -> the saved map file, or null; isDirty() -> unsaved edits;
+   * draft() -> the drawing as /api/maps/preview's body, or a string saying
+   * what it lacks; zones: ZoneSet.
+   */
+  constructor(map, { savedName, isDirty, draft, zones }) {
     this.map = map;
+    this.draft = draft;
     this.savedName = savedName;
     this.isDirty = isDirty;
     this.zones = zones;
@@ -87,9 +93,8 @@ export class PathPreview {
   explain() {
     const name = this.savedName();
     const el = $("plan-which");
-    if (!name) el.textContent = "Paths are planned on a saved map: save this one first.";
-    else if (this.isDirty()) el.textContent = `Planning on the saved maps/${name}.json — unsaved edits are not included (save first).`;
-    else el.textContent = `Planning on the saved maps/${name}.json (same as the drawing).`;
+    if (name && !this.isDirty()) el.textContent = `Planning on the saved maps/${name}.json (same as the drawing).`;
+    else el.textContent = "Planning on the drawing as it is now (unsaved).";
   }
 
   async plan() {
@@ -99,9 +104,16 @@ export class PathPreview {
       this.result("error", "pick a start and a goal first");
       return;
     }
-    if (!name) {
-      this.result("error", "save the map first: the planner plans on map files");
-      return;
+    let where;
+    if (name && !this.isDirty()) {
+      where = { map: name };
+    } else {
+      const draft = this.draft();
+      if (typeof draft === "string") {
+        this.result("error", `cannot plan on the drawing: ${draft}`);
+        return;
+      }
+      where = { draft };
     }
     const ll = (m) => [m.getLatLng().lat, m.getLatLng().lng];
     const from = ll(this.start);
@@ -109,7 +121,7 @@ export class PathPreview {
     this.result("busy", "planning…");
     let r;
     try {
-      r = await post("plan", { map: name, from, to });
+      r = await post("plan", { ...where, from, to });
     } catch (e) {
       this.path.setLatLngs([]);
       this.moved.clearLayers();

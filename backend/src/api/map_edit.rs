@@ -193,10 +193,15 @@ fn load(state: &AppState, name: &str) -> Result<Map, ApiError> {
     Map::load(&path).map_err(|e| ApiError::invalid("map", e.to_string()))
 }
 
+/// Plan on a saved map (`map`) or on the Map Tool's unsaved drawing
+/// (`draft`, the body /api/maps/preview takes): exactly one of them.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PlanBody {
-    map: String,
+    #[serde(default)]
+    map: Option<String>,
+    #[serde(default)]
+    draft: Option<MapBody>,
     from: [f64; 2],
     to: [f64; 2],
 }
@@ -204,12 +209,35 @@ struct PlanBody {
 /// Budget for planning from the Map Tool, in expanded nodes.
 const TOOL_BUDGET_NODES: usize = 4_000_000;
 
-pub async fn plan(
-    State(state): State<AppState>,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Json<Value>, ApiError> {
-    let body: PlanBody = parse(body)?;
-    let map = load(&state, &body.map)?;
+pub async fn plan(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
+    let body: PlanBody = match parse(body) {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    // Rasterising a drawing and an A* search of up to TOOL_BUDGET_NODES are
+    // heavy: off the async workers that carry telemetry and the E-STOP.
+    let work = tokio::task::spawn_blocking(move || {
+        let map = match (&body.map, &body.draft) {
+            (Some(name), None) => load(&state, name).map_err(IntoResponse::into_response)?,
+            (None, Some(draft)) => build("draft", draft)?.0,
+            _ => {
+                return Err(ApiError::invalid(
+                    "map",
+                    "give either map (a saved map's name) or draft (zones, bounds, cell_m)",
+                )
+                .into_response())
+            }
+        };
+        plan_on(&map, &body).map_err(IntoResponse::into_response)
+    });
+    match work.await {
+        Ok(Ok(v)) => Json(v).into_response(),
+        Ok(Err(r)) => r,
+        Err(e) => ApiError::internal(format!("planning: {e}")).into_response(),
+    }
+}
+
+fn plan_on(map: &Map, body: &PlanBody) -> Result<Value, ApiError> {
     let point = |field: &str, p: [f64; 2]| {
         let ll = LatLon::new(p[0], p[1]);
         ll.validate()
@@ -218,15 +246,15 @@ pub async fn plan(
     };
     let (from, to) = (point("from", body.from)?, point("to", body.to)?);
     let ll = |p: rover::geo::Point| map.zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
-    match planner::plan(&map, from, to, TOOL_BUDGET_NODES) {
-        Ok(route) => Ok(Json(json!({
+    match planner::plan(map, from, to, TOOL_BUDGET_NODES) {
+        Ok(route) => Ok(json!({
             "waypoints": route.waypoints.iter().filter_map(|p| ll(*p)).collect::<Vec<_>>(),
             "length_m": route.cost_m,
             "grid_length_m": route.grid_cost_m,
             "start_moved": route.start_moved.and_then(|c| ll(map.cell_center(c))),
             "goal_moved": route.goal_moved.and_then(|c| ll(map.cell_center(c))),
             "expanded": route.expanded,
-        }))),
+        })),
         Err(e) => {
             let (code, field) = match e {
                 RouteError::StartOffMap(_) => ("start_off_map", "from"),
@@ -310,7 +338,23 @@ pub async fn export(
     Query(q): Query<HashMap<String, String>>,
 ) -> Result<Response, ApiError> {
     let map = load(&state, &name)?;
-    let (body, ext) = match q.get("format").map(String::as_str).unwrap_or("geojson") {
+    let format = q.get("format").map(String::as_str).unwrap_or("geojson");
+    // ?dry_run=true: what the format cannot keep, for the user to accept
+    // before downloading (GeoJSON keeps everything of ours).
+    if q.get("dry_run").is_some_and(|v| v == "true") {
+        let losses = match format {
+            "geojson" => Vec::new(),
+            "plan" => interchange::plan_losses(&map),
+            other => {
+                return Err(
+                    ApiError::bad_request(format!("format {other:?}: use geojson or plan"))
+                        .with_field("format"),
+                )
+            }
+        };
+        return Ok(Json(json!({ "format": format, "losses": losses })).into_response());
+    }
+    let (body, ext) = match format {
         "geojson" => (interchange::export_geojson(&map), "geojson"),
         "plan" => (interchange::export_plan(&map).0, "plan"),
         other => {

@@ -252,6 +252,17 @@ pub fn import_plan(text: &str) -> Result<Imported, String> {
             });
         }
     }
+    if !out.zones.is_empty() {
+        out.warnings.push(format!(
+            ".plan files carry no zone names or margins: {} zone(s) are named {} with no margin",
+            out.zones.len(),
+            out.zones
+                .iter()
+                .map(|z| format!("{:?}", z.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     Ok(out)
 }
 
@@ -330,6 +341,71 @@ pub fn export_plan(map: &Map) -> (Value, Vec<String>) {
     (plan, warnings)
 }
 
+/// Everything of `map` a `.plan` file cannot keep, one sentence each, so the
+/// Map Tool can list it before the user accepts the export: zone names
+/// (a `.plan` fence has none: they come back as "fence N" / "circle N"),
+/// polygon margins and holes, lines (turned into one rectangle per leg,
+/// width and margin folded in) and circle margins (folded into the radius).
+pub fn plan_losses(map: &Map) -> Vec<String> {
+    let mut losses = Vec::new();
+    // The names import_plan gives back, in export order.
+    let mut polygon_index = 1; // polygons[0] is the inclusion fence
+    let mut circle_index = 0;
+    for z in &map.zones {
+        let back = match &z.shape {
+            ZoneShape::Polygon { rings } => {
+                if rings.len() > 1 {
+                    losses.push(format!(
+                        "zone {:?}: its {} hole(s) are dropped (.plan has no holes)",
+                        z.name,
+                        rings.len() - 1
+                    ));
+                }
+                if z.margin_m > 0.0 {
+                    losses.push(format!(
+                        "zone {:?}: its {} m margin is dropped (.plan has no margins)",
+                        z.name, z.margin_m
+                    ));
+                }
+                polygon_index += 1;
+                format!("fence {polygon_index}")
+            }
+            ZoneShape::Circle { .. } => {
+                if z.margin_m > 0.0 {
+                    losses.push(format!(
+                        "zone {:?}: its {} m margin is folded into the radius",
+                        z.name, z.margin_m
+                    ));
+                }
+                circle_index += 1;
+                format!("circle {circle_index}")
+            }
+            ZoneShape::Line { points, width_m } => {
+                let legs = points.len().saturating_sub(1);
+                losses.push(format!(
+                    "zone {:?}: the {width_m} m wide line becomes {legs} rectangle(s) (.plan has no lines){}",
+                    z.name,
+                    if z.margin_m > 0.0 {
+                        format!(", its {} m margin folded in", z.margin_m)
+                    } else {
+                        String::new()
+                    }
+                ));
+                let first = polygon_index + 1;
+                polygon_index += legs;
+                format!("fence {first}")
+            }
+        };
+        if z.name != back {
+            losses.push(format!(
+                "zone {:?}: its name is dropped (.plan has no names; it comes back as {back:?})",
+                z.name
+            ));
+        }
+    }
+    losses
+}
+
 /// The rectangle `half` metres either side of the leg a-b (local flat approximation).
 fn leg_rectangle(a: LatLon, b: LatLon, half: f64) -> Vec<[f64; 2]> {
     let m_lat = 111_320.0;
@@ -401,6 +477,56 @@ mod tests {
         let imp = import_plan(text).expect("imports");
         assert_eq!(imp.zones.len(), 2);
         assert!(imp.bounds.is_some());
+    }
+
+    #[test]
+    fn plan_losses_name_every_margin_name_and_line_before_export() {
+        let mut map = white_lake();
+        let before = plan_losses(&map);
+        // white_lake's one zone is a line: it becomes rectangles, and its name goes.
+        assert!(before.iter().any(|l| l.contains("rectangle")), "{before:?}");
+        map.zones.push(Zone {
+            name: "zone 1".into(),
+            margin_m: 10.0,
+            shape: ZoneShape::Polygon {
+                rings: vec![vec![
+                    LatLon::new(39.79, -119.97),
+                    LatLon::new(39.79, -119.968),
+                    LatLon::new(39.791, -119.968),
+                ]],
+            },
+        });
+        let losses = plan_losses(&map);
+        assert!(
+            losses
+                .iter()
+                .any(|l| l.contains("\"zone 1\": its 10 m margin is dropped")),
+            "{losses:?}"
+        );
+        assert!(
+            losses
+                .iter()
+                .any(|l| l.contains("\"zone 1\": its name is dropped")),
+            "{losses:?}"
+        );
+        // What the import gives back is the name the loss list announced.
+        let (plan, _) = export_plan(&map);
+        let imp = import_plan(&plan.to_string()).expect("imports");
+        let last = &imp.zones.last().expect("zones").name;
+        assert!(
+            losses
+                .iter()
+                .any(|l| l.contains(&format!("comes back as {last:?}"))),
+            "{last} in {losses:?}"
+        );
+        assert!(imp.zones.iter().all(|z| z.margin_m == 0.0));
+        assert!(
+            imp.warnings
+                .iter()
+                .any(|w| w.contains("no zone names or margins")),
+            "{:?}",
+            imp.warnings
+        );
     }
 
     #[test]
