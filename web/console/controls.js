@@ -1,10 +1,12 @@
 // controls.js: mission commands (start, pause, resume, abort) and the
-// E-STOP. The E-STOP button is fixed on screen, needs no confirmation and
-// also answers the Escape key; it is latched in the controller until
-// "Clear E-STOP". Abort asks for a second click. Commands are only queued
+// latched E-STOP's state in the top bar. The E-STOP button and the Escape
+// key are the shared ../estop.js (every page has them); the E-STOP is
+// latched in the controller until "Clear E-STOP". Abort asks for a second
+// click. Commands are only queued
 // by the server: the buttons show what telemetry says actually happened.
 
 import { post } from "./api.js";
+import { show as showEstop } from "../estop.js";
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "completed" || s.startsWith("ended");
@@ -50,11 +52,6 @@ export function setupControls() {
     abort.classList.remove("armed");
     send("mission/abort", "abort");
   });
-  const estop = () => send("estop", "E-STOP");
-  $("estop").addEventListener("click", estop);
-  document.addEventListener("keydown", (ev) => {
-    if (ev.key === "Escape") estop();
-  });
   $("btn-estop-clear").addEventListener("click", () => send("estop/clear", "clear E-STOP"));
 }
 
@@ -69,6 +66,5 @@ export function renderControls(t) {
   const latched = $("estop-state");
   latched.dataset.latched = String(!!t.estop);
   latched.textContent = t.estop ? "E-STOP LATCHED" : "E-STOP clear";
-  document.body.classList.toggle("estopped", !!t.estop);
-  $("estop").dataset.latched = String(!!t.estop);
+  showEstop(t);
 }

@@ -2,6 +2,11 @@
 // level and components (none ticked = all); live.js re-sends the
 // subscription after a reconnect. Pause holds new lines back (counted)
 // instead of scrolling them past; the view keeps the newest MAX_LINES.
+// Fields are shown with units (logformat.js); a record with the same
+// component, level and message as the line before it is folded into that
+// line with a count (×N) and the newest fields.
+
+import { formatFields } from "./logformat.js";
 
 const MAX_LINES = 1500;
 const LEVELS = ["trace", "debug", "info", "warn", "error"];
@@ -38,7 +43,11 @@ export class LogView {
     this.components.add(name);
     const lab = document.createElement("label");
     lab.className = "chip";
-    lab.innerHTML = `<input type="checkbox" value="${name}" data-testid="logc-${name}"> ${name}`;
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.value = name;
+    box.dataset.testid = `logc-${name}`;
+    lab.append(box, ` ${name}`);
     lab.querySelector("input").addEventListener("change", () => {
       lab.classList.toggle("on", lab.querySelector("input").checked);
       this.subscribe();
@@ -96,9 +105,19 @@ export class LogView {
     line.className = `log-line lvl-${r.level}`;
     line.dataset.level = r.level;
     line.dataset.component = r.component;
-    const fields = Object.entries(fieldsOf(r))
-      .map(([k, v]) => ` ${k}=${typeof v === "string" ? v : JSON.stringify(v)}`).join("");
-    line.textContent = `${Number(r.t ?? 0).toFixed(1).padStart(7)}  ${String(r.level).toUpperCase().padEnd(5)} ${r.component}: ${r.msg}${fields}`;
+    const text = `${Number(r.t ?? 0).toFixed(1).padStart(7)}  ${String(r.level).toUpperCase().padEnd(5)} ${r.component}: ${r.msg}${formatFields(fieldsOf(r))}`;
+    const key = `${r.level}\u0000${r.component}\u0000${r.msg}`;
+    const prev = this.view.lastElementChild;
+    if (prev && prev.dataset.key === key) {
+      const count = Number(prev.dataset.count) + 1;
+      prev.dataset.count = String(count);
+      prev.textContent = `${text}  (×${count})`;
+      if (atBottom) this.view.scrollTop = this.view.scrollHeight;
+      return;
+    }
+    line.dataset.key = key;
+    line.dataset.count = "1";
+    line.textContent = text;
     this.view.append(line);
     while (this.view.children.length > MAX_LINES) this.view.firstChild.remove();
     if (atBottom) this.view.scrollTop = this.view.scrollHeight;

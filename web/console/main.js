@@ -12,6 +12,8 @@ import { setupControls, renderControls } from "./controls.js";
 import { LogView } from "./log.js";
 import { Plots } from "./plots.js";
 import { setupRuns, refreshRuns } from "./runs.js";
+import { Positions } from "./positions.js";
+import { renderProgress } from "./progress.js";
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "completed" || s.startsWith("ended");
@@ -81,6 +83,7 @@ async function start() {
 
   const map = new MissionMap($("map"));
   const plots = new Plots($("plots"));
+  const positions = new Positions(map);
   setupControls();
   setupRuns();
   let latest = first;
@@ -105,6 +108,8 @@ async function start() {
     renderPanel(t);
     renderControls(t);
     map.update(t);
+    positions.update(t);
+    renderProgress(t);
     if (t.map) loadMap(t.map);
     live.setExpectTraffic(!ENDED(t.mission_state));
   }

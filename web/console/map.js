@@ -1,5 +1,5 @@
-// map.js: the mission map. No tile server (the field has no internet): a
-// plain background, graticule and scale bar, the active map file's no-go
+// map.js: the mission map. No tile server (the field has no internet): the
+// team's offline imagery if any (imagery.js), graticule and scale bar, the active map file's no-go
 // zones and blocked cells, and the live picture — rover (arrow rotated to
 // its compass bearing) and trail, planned path and current waypoint, beacon
 // estimate and its history, the flag, and in simulation the true CanSat.
@@ -7,6 +7,8 @@
 
 import { addGraticule } from "./graticule.js";
 import { mapFileLayers } from "./mapfile.js";
+import { MeasureTool } from "./measure.js";
+import { Imagery } from "./imagery.js";
 
 const TRAIL_MIN_STEP_M = 2;
 const TRAIL_MAX = 20000;
@@ -80,6 +82,7 @@ export class MissionMap {
       truth: { label: "true CanSat (sim)", layer: L.layerGroup(), on: false, simOnly: true },
     };
     this.addToggles();
+    this.measure = new MeasureTool(this.map, () => (this.haveRover ? [this.rover.getLatLng().lat, this.rover.getLatLng().lng] : null));
 
     this.lastTrail = null;
     this.lastBeacon = null;
@@ -97,6 +100,18 @@ export class MissionMap {
         const box = L.DomUtil.create("div", "leaflet-bar map-toggles");
         box.id = "map-toggles";
         L.DomEvent.disableClickPropagation(box);
+        // Folded on a phone so the map stays visible; a tap opens it.
+        const head = L.DomUtil.create("button", "toggles-head", box);
+        head.id = "map-toggles-head";
+        head.type = "button";
+        head.textContent = "layers";
+        head.setAttribute("aria-expanded", "true");
+        const setOpen = (open) => {
+          box.classList.toggle("collapsed", !open);
+          head.setAttribute("aria-expanded", String(open));
+        };
+        head.addEventListener("click", () => setOpen(box.classList.contains("collapsed")));
+        setOpen(!window.matchMedia("(max-width: 700px)").matches);
         for (const [key, o] of Object.entries(self.overlays)) {
           const lab = L.DomUtil.create("label", o.simOnly ? "sim-only" : "", box);
           lab.innerHTML = `<input type="checkbox" id="toggle-${key}" ${o.on ? "checked" : ""}> ${o.label}`;
@@ -110,6 +125,8 @@ export class MissionMap {
         fit.id = "map-fit";
         fit.textContent = "fit map";
         fit.addEventListener("click", () => self.fit());
+        self.imagery = new Imagery(self.map, box);
+        self.imagery.refresh();
         return box;
       },
     });
@@ -127,6 +144,14 @@ export class MissionMap {
     this.map.invalidateSize();
     if (this.bounds) this.map.fitBounds(this.bounds, { padding: [10, 10] });
     else if (this.haveRover) this.map.setView(this.rover.getLatLng(), 16);
+  }
+
+  /** Centres the map on [lat, lon], zooming in if far out. */
+  centreOn(p) {
+    this.follow = false;
+    const f = document.getElementById("toggle-follow");
+    if (f) f.checked = false;
+    this.map.setView(p, Math.max(this.map.getZoom(), 17));
   }
 
   /** Draws a map file (GET /api/maps/{name}). */

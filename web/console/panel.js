@@ -1,7 +1,8 @@
 // panel.js: the mission panel — mission state, the active abstract
 // behaviour, preconditions as chips, each primitive behaviour's output
 // (magnitude and weight bars, direction, state), the fused and actuator
-// commands, distances, device health and tick overruns.
+// commands, distances, device health, tick overruns (with the slowest tick
+// against the period) and the status line (what the rover does and why).
 
 export const BEHAVIOR_NAMES = {
   1: "1 · long game out",
@@ -103,6 +104,22 @@ export function renderPanel(t) {
   const over = $("tick-overruns");
   setText(over, String(t.tick_overruns));
   over.classList.toggle("bad", t.tick_overruns > 0);
+  // The count alone says nothing: beside it, the slowest tick against the
+  // period a tick has at this pace (10 ms at 10x, 100 ms in real time).
+  const period = t.tick_period_ms;
+  const worst = t.worst_tick_ms;
+  setText($("tick-worst"), Number.isFinite(worst) && worst > 0
+    ? `worst ${worst.toFixed(1)} ms${Number.isFinite(period) ? ` / ${period.toFixed(1)} ms period` : ""}` : "");
+  $("tick-overruns-box").title = Number.isFinite(period)
+    ? `A tick overruns when computing it takes longer than its period: ${period.toFixed(1)} ms at this pace `
+      + `(tick_hz and --speed). ${t.tick_overruns} so far, the slowest took ${fmt(worst, 1, " ms")}; `
+      + `the previous one ${fmt(t.last_tick_ms, 1, " ms")}. Each is in the log as "tick overran its period".`
+    : "Running as fast as it can: no period to overrun.";
+
+  const line = $("status-line");
+  const status = t.status ?? {};
+  setText(line, status.text || "—");
+  line.dataset.code = status.code ?? "";
 
   const devices = $("devices");
   const list = t.devices ?? [];

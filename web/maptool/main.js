@@ -17,6 +17,8 @@ import { MapFiles } from "./files.js";
 import { Transfer } from "./transfer.js";
 import { watchActiveMap } from "./active.js";
 import { suggestName } from "./names.js";
+import { Imagery } from "../console/imagery.js";
+import { setupImageryUpload } from "./imagery-upload.js";
 
 const $ = (id) => document.getElementById(id);
 export const DEFAULT_CELL_M = 70;
@@ -85,7 +87,7 @@ async function start() {
   }
 
   const preview = new Preview(map, { request: requestBody, onZoneErrors: showZoneErrors });
-  const plan = new PathPreview(map, { savedName: () => state.savedName, isDirty: () => state.dirty, zones });
+  const plan = new PathPreview(map, { savedName: () => state.savedName, isDirty: () => state.dirty, draft: requestBody, zones });
 
   function changed() {
     setDirty(true);
@@ -199,12 +201,15 @@ async function start() {
   plan.explain();
   setDirty(false);
   preview.run();
-  watchActiveMap();
+  watchActiveMap(map);
+  const imagery = new Imagery(map, $("imagery-host"));
+  setupImageryUpload(imagery);
+  imagery.refresh();
   await files.refresh();
   const wanted = new URLSearchParams(location.search).get("map");
   if (wanted) await files.open(wanted);
   document.body.dataset.ready = "true";
-  window.maptool = { map, zones, bounds, preview, plan, files, state };
+  window.maptool = { map, zones, bounds, preview, plan, files, state, imagery };
 }
 
 start();

@@ -1,0 +1,112 @@
+// estop.js: the one E-STOP every page carries. A page includes it with one
+// line (<script type="module" src="estop.js"></script>): it adds its own
+// stylesheet, the fixed E-STOP button with its "key: Esc" hint, the Escape
+// key, and a banner while the E-STOP is latched (with Clear). The latched
+// state comes from telemetry: a page that already has it (the console)
+// calls window.comebackEstop.show(t); other pages are polled here.
+// E-STOP is open to viewers and operators alike (DESIGN.md).
+
+import { post, get } from "./console/api.js";
+
+const POLL_MS = 1000;
+/** A page that fed telemetry this recently is not polled. */
+const FED_MS = 3000;
+
+let lastFed = 0;
+let latched = null;
+
+function addStylesheet() {
+  const href = new URL("estop.css", import.meta.url).href;
+  if ([...document.styleSheets].some((s) => s.href === href)) return;
+  const link = document.createElement("link");
+  link.rel = "stylesheet";
+  link.href = href;
+  document.head.append(link);
+}
+
+function make(tag, id, cls, text) {
+  const e = document.createElement(tag);
+  if (id) e.id = id;
+  if (cls) e.className = cls;
+  if (text) e.textContent = text;
+  return e;
+}
+
+function say(text, bad = false) {
+  const el = document.getElementById("estop-note");
+  el.textContent = text;
+  el.classList.toggle("bad", bad);
+  clearTimeout(say.timer);
+  say.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
+}
+
+async function send(path, label) {
+  try {
+    await post(path);
+    say(`${label}: sent`);
+  } catch (e) {
+    say(`${label} failed: ${e.message}`, true);
+  }
+}
+
+export function trigger() {
+  return send("estop", "E-STOP");
+}
+
+/** Shows the latched state from a telemetry snapshot. */
+export function show(t) {
+  lastFed = Date.now();
+  render(!!t?.estop);
+}
+
+function render(on) {
+  if (on === latched) return;
+  latched = on;
+  document.getElementById("estop").dataset.latched = String(on);
+  document.getElementById("estop-banner").hidden = !on;
+  document.body.classList.toggle("estopped", on);
+}
+
+function build() {
+  if (document.getElementById("estop")) return;
+  const button = make("button", "estop", "estop-button");
+  button.type = "button";
+  button.title = "Emergency stop: latched until cleared (key: Escape)";
+  button.append(make("span", "", "estop-label", "E-STOP"), make("span", "estop-hint", "estop-hint", "key: Esc"));
+  button.addEventListener("click", trigger);
+
+  const banner = make("div", "estop-banner", "estop-banner");
+  banner.setAttribute("role", "alert");
+  banner.hidden = true;
+  const clear = make("button", "estop-banner-clear", "", "Clear E-STOP");
+  clear.type = "button";
+  clear.addEventListener("click", () => send("estop/clear", "clear E-STOP"));
+  banner.append(make("b", "", "", "E-STOP LATCHED"), make("span", "", "", " the rover is stopped until it is cleared "), clear);
+
+  const note = make("div", "estop-note", "estop-note");
+  note.setAttribute("role", "status");
+  document.body.append(banner, button, note);
+  document.addEventListener("keydown", (ev) => {
+    if (ev.key === "Escape") trigger();
+  });
+}
+
+async function poll() {
+  if (Date.now() - lastFed < FED_MS) return;
+  try {
+    render(!!(await get("telemetry")).estop);
+  } catch {
+    // The page's own status says when the ground station is unreachable.
+  }
+}
+
+function start() {
+  addStylesheet();
+  build();
+  poll();
+  setInterval(poll, POLL_MS);
+  window.comebackEstop = { show, trigger };
+}
+
+if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", start);
+else start();
