@@ -5,6 +5,7 @@
 
 pub mod api;
 pub mod camera;
+pub mod imagery;
 pub mod live;
 pub mod profiles;
 pub mod server;

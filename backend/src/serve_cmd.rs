@@ -120,6 +120,13 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         pace: Some(speed),
         wait_for_start: args.wait_for_start,
     };
+    if let Served::Sim(scenario) = &served {
+        // The simulator's picture of its world, for the console's imagery:
+        // drawn on its own thread, the server does not wait for it.
+        let scenario = (**scenario).clone();
+        let dir = args.runs_dir.join("imagery");
+        std::thread::spawn(move || write_sim_imagery(&scenario, &dir));
+    }
     let spawned = match served {
         Served::Hardware(_) if speed != 1.0 => {
             return Exit::BadInput("a real rover runs in real time only".into())
@@ -178,5 +185,20 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Some(s) if s.outcome == "success" => Exit::Success,
         Some(_) => Exit::Failure,
         None => Exit::Failure,
+    }
+}
+
+/// Writes `<dir>/<scenario>_sim.tif`; a scenario without a map has nothing
+/// to draw it over.
+fn write_sim_imagery(scenario: &Scenario, dir: &std::path::Path) {
+    match rover::mission::load_scenario_map(scenario) {
+        Ok(Some(map)) => match backend::imagery::write_sim_picture(scenario, &map, dir) {
+            Ok(path) => {
+                tracing::info!(target: "sim", file = %path.display(), "top-down picture of the world written")
+            }
+            Err(e) => eprintln!("comeback: the simulator's picture: {e}"),
+        },
+        Ok(None) => {}
+        Err(e) => eprintln!("comeback: the simulator's picture: {e}"),
     }
 }

@@ -8,7 +8,7 @@ use crate::live::Live;
 use axum::extract::{DefaultBodyLimit, Query, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
 use axum::response::{IntoResponse, Redirect, Response};
-use axum::routing::{get, post};
+use axum::routing::{get, post, put};
 use axum::Router;
 use include_dir::{include_dir, Dir};
 use std::collections::HashMap;
@@ -35,6 +35,9 @@ pub struct AppState {
     pub calibration_dir: PathBuf,
     /// Camera frames, encoded once for every client.
     pub camera: CameraFeed,
+    /// Offline imagery: the maps folder (uploads go there) and the
+    /// simulator's picture in `<runs>/imagery`.
+    pub imagery: Arc<crate::imagery::Catalog>,
 }
 
 impl AppState {
@@ -50,7 +53,12 @@ impl AppState {
     ) -> Self {
         let telemetry_json = crate::live::spawn_telemetry_json(&live);
         let camera = CameraFeed::spawn(live.frames.clone(), live.frame_demand.clone());
+        let imagery = Arc::new(crate::imagery::Catalog::new(vec![
+            maps_dir.clone(),
+            runs_dir.join("imagery"),
+        ]));
         Self {
+            imagery,
             token: token.into(),
             live,
             telemetry_json,
@@ -90,6 +98,13 @@ pub fn app(state: AppState) -> Router {
         .route("/maps/{name}/activate", post(api::map_edit::activate))
         .route("/maps/{name}/export", get(api::map_edit::export))
         .route("/plan", post(api::map_edit::plan))
+        .route("/imagery", get(api::imagery::list))
+        .route(
+            "/imagery/{name}",
+            put(api::imagery::upload).layer(DefaultBodyLimit::max(crate::imagery::MAX_UPLOAD)),
+        )
+        .route("/imagery/{name}/image.png", get(api::imagery::image))
+        .route("/imagery/{name}/tiles/{z}/{x}/{y}", get(api::imagery::tile))
         .route("/camera/frame.jpg", get(api::camera::frame))
         .route("/camera/stream", get(api::camera::stream))
         .route("/camera/detection", get(api::camera::detection))

@@ -5,6 +5,7 @@ pub mod auth;
 pub mod calibration;
 pub mod camera;
 pub mod error;
+pub mod imagery;
 pub mod map_edit;
 pub mod maps;
 pub mod mission;

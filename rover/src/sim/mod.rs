@@ -21,6 +21,7 @@ mod rng;
 mod rover_dynamics;
 mod scenario;
 mod sonar;
+pub mod topdown;
 mod wind;
 mod world;
 
