@@ -111,7 +111,9 @@ export class MissionMap {
           head.setAttribute("aria-expanded", String(open));
         };
         head.addEventListener("click", () => setOpen(box.classList.contains("collapsed")));
-        setOpen(!window.matchMedia("(max-width: 700px)").matches);
+        const phone = window.matchMedia("(max-width: 700px)");
+        setOpen(!phone.matches);
+        phone.addEventListener("change", () => setOpen(!phone.matches));
         for (const [key, o] of Object.entries(self.overlays)) {
           const lab = L.DomUtil.create("label", o.simOnly ? "sim-only" : "", box);
           lab.innerHTML = `<input type="checkbox" id="toggle-${key}" ${o.on ? "checked" : ""}> ${o.label}`;
