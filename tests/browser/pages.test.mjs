@@ -17,9 +17,12 @@ const PAGES = [
 const PHONE = { width: 390, height: 844 };
 const LAPTOP = { width: 1400, height: 1000 };
 
-/** Controls in the viewport whose centre is covered by something that is not them. */
+/** Controls in view (below the E-STOP bar) whose centre is covered by something that is not them. */
 function coveredControls(page) {
   return page.evaluate(() => {
+    // The fixed E-STOP bar's bottom: content scrolled above it is out of view, as under any fixed header.
+    const bar = document.getElementById("estop").getBoundingClientRect();
+    const top = bar.top <= 0 && bar.width >= innerWidth - 1 ? bar.bottom : 0;
     const sel = "button, input, select, a[href], .chip, label";
     const out = [];
     for (const el of document.querySelectorAll(sel)) {
@@ -28,7 +31,8 @@ function coveredControls(page) {
       if (r.width < 1 || r.height < 1) continue;
       const cx = r.left + r.width / 2;
       const cy = r.top + r.height / 2;
-      if (cx < 0 || cy < 0 || cx >= innerWidth || cy >= innerHeight) continue;
+      if (el.id === "estop" || el.closest("#estop")) continue;
+      if (r.top < top || cx < 0 || cy < 0 || cx >= innerWidth || cy >= innerHeight) continue;
       const hit = document.elementFromPoint(cx, cy);
       if (!hit || hit === el || el.contains(hit) || hit.contains(el) || hit.closest("label") === el.closest("label")) continue;
       out.push(`${el.tagName.toLowerCase()}#${el.id || el.className || el.textContent.trim().slice(0, 20)} under ${hit.tagName.toLowerCase()}#${hit.id || hit.className}`);
@@ -37,13 +41,16 @@ function coveredControls(page) {
   });
 }
 
-/** Pairs of controls in the viewport whose boxes overlap (neither inside the other). */
+/** Pairs of controls in view whose boxes overlap (neither inside the other); the E-STOP bar counts as one. */
 function overlappingControls(page) {
   return page.evaluate(() => {
+    // The fixed E-STOP bar's bottom: content scrolled above it is out of view, as under any fixed header.
+    const bar = document.getElementById("estop").getBoundingClientRect();
+    const top = bar.top <= 0 && bar.width >= innerWidth - 1 ? bar.bottom : 0;
     const els = [...document.querySelectorAll("button, select, input:not([type=hidden]), a[href], .chip")]
       .filter((e) => e.checkVisibility?.({ visibilityProperty: true, opacityProperty: true }))
       .map((e) => ({ e, r: e.getBoundingClientRect() }))
-      .filter(({ r }) => r.width >= 1 && r.height >= 1 && r.bottom > 0 && r.top < innerHeight && r.right > 0 && r.left < innerWidth);
+      .filter(({ e, r }) => r.width >= 1 && r.height >= 1 && (e.id === "estop" || r.top >= top) && r.top < innerHeight && r.right > 0 && r.left < innerWidth);
     const out = [];
     for (let i = 0; i < els.length; i += 1) {
       for (let j = i + 1; j < els.length; j += 1) {
@@ -101,6 +108,9 @@ describe("every page: the E-STOP, and a phone layout", () => {
     test(`${p.name} on a phone: nothing covers a control or the map`, async () => {
       await page.setViewportSize(PHONE);
       await page.goto(`${server.base}${p.path}`);
+      // Clear, so the latched banner of an earlier step is not in the way.
+      await page.evaluate(() => fetch("api/estop/clear", { method: "POST", headers: { "Content-Type": "application/json" }, body: "{}" }));
+      await page.waitForSelector("#estop-banner", { state: "hidden" });
       await page.waitForSelector(p.ready, { state: "attached" });
       await page.waitForTimeout(300);
       await screenshot(page, `${p.name}-phone`, { fullPage: false });
