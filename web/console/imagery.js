@@ -76,6 +76,10 @@ export class Imagery {
     }));
     const broken = list.filter((e) => e.error);
     this.note.textContent = broken.length ? `${broken.length} file(s) cannot be shown: ${broken.map((e) => e.error).join("; ")}` : "";
+    // The simulator writes its picture just after the server starts, and a
+    // team may drop a file in later: look again while there is none.
+    clearTimeout(this.retry);
+    if (!usable.length) this.retry = setTimeout(() => this.refresh(), 5000);
     const saved = localStorage.getItem(CHOICE_KEY);
     const pick = usable.some((e) => e.name === saved) ? saved : saved === "" ? "" : usable[0]?.name ?? "";
     this.select.value = pick;
