@@ -307,9 +307,8 @@ mod tests {
 
     #[test]
     fn replays_a_real_capture_line_by_line() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../shared/testdata/nmea/garmin17n.log");
-        let text = std::fs::read_to_string(&path).expect("GPSD capture in ../shared/testdata");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/nmea/garmin17n.log");
+        let text = std::fs::read_to_string(&path).expect("GPSD capture in tests/data/nmea");
         let expected: Vec<&str> = text
             .lines()
             .filter(|l| !l.is_empty() && !l.starts_with('#'))

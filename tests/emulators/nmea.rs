@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn checksums_match_a_real_receivers_sentences() {
-        // From the GPSD project's Garmin 17N capture (../shared/testdata/nmea).
+        // From the GPSD project's Garmin 17N capture (tests/data/nmea).
         assert_eq!(
             sentence("PGRME,1.7,M,2.4,M,3.0,M"),
             "$PGRME,1.7,M,2.4,M,3.0,M*2D\r\n"

@@ -220,8 +220,8 @@ pub fn decode_capture(bytes: &[u8]) -> (Vec<DecodedFix>, DecodeCounts) {
 }
 
 /// Conformance with GPSD's own decoding of the same captures
-/// (`../shared/testdata/nmea/NAME.log` and `NAME.log.chk`; the format is in
-/// `../shared/testdata/README.md`): every TPV report that follows a GGA or
+/// (`tests/data/nmea/NAME.log` and `NAME.log.chk`; the format is in
+/// `tests/data/README.md`): every TPV report that follows a GGA or
 /// RMC line must match our fix from that line to 1e-6 degree, and every TPV
 /// stamped with a time of day our latest fix shares must match that fix.
 /// Returns the number of TPVs compared.
@@ -299,11 +299,10 @@ mod tests {
 
     #[test]
     fn every_gpsd_capture_decodes_to_gpsd_positions() {
-        let dir =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/testdata/nmea");
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/nmea");
         let mut total = 0;
         let mut files = 0;
-        for entry in std::fs::read_dir(&dir).expect("../shared/testdata/nmea") {
+        for entry in std::fs::read_dir(&dir).expect("tests/data/nmea") {
             let path = entry.unwrap().path();
             if path.extension().and_then(|e| e.to_str()) != Some("log") {
                 continue;

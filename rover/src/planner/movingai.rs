@@ -165,17 +165,17 @@ mod tests {
 
     const MAP: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/testdata/movingai/arena.map"
+        "/../tests/data/movingai/yard.map"
     );
     const SCEN: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/testdata/movingai/arena.map.scen"
+        "/../tests/data/movingai/yard.map.scen"
     );
 
     #[test]
-    fn arena_scenarios_reproduce_published_optimal_lengths() {
-        let grid = load_map(MAP).expect("arena.map");
-        let scens = load_scenarios(SCEN).expect("arena.map.scen");
+    fn yard_scenarios_reproduce_independent_optimal_lengths() {
+        let grid = load_map(MAP).expect("yard.map");
+        let scens = load_scenarios(SCEN).expect("yard.map.scen");
         assert_eq!(scens.len(), 130);
         let mut ws = SearchWorkspace::new();
         for (i, s) in scens.iter().enumerate() {
@@ -185,7 +185,7 @@ mod tests {
                 .unwrap_or_else(|e| panic!("scenario {i}: {e}"));
             assert!(
                 (p.cost - s.optimal_length).abs() < 1e-4,
-                "scenario {i} {:?}->{:?}: got {}, published {}",
+                "scenario {i} {:?}->{:?}: got {}, Dijkstra (make_yard.py) {}",
                 s.start,
                 s.goal,
                 p.cost,
