@@ -16,25 +16,33 @@ pub struct MapArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum MapCommand {
-    /// Build a map file from zones.
+    /// Build a map file from zones (the Map Tool's rasteriser and checks);
+    /// prints its summary as one JSON line.
     Build {
         /// GeoJSON (or a QGroundControl .plan) with the no-go zones.
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         zones: PathBuf,
-        /// S,W,N,E in degrees (default: the file's bounds, if it has them).
-        #[arg(long, allow_hyphen_values = true)]
+        /// The mission area, S,W,N,E in degrees [default: the file's bounds,
+        /// if it has them].
+        #[arg(long, allow_hyphen_values = true, value_name = "S,W,N,E")]
         bounds: Option<String>,
         /// Cell size, metres.
-        #[arg(long, default_value_t = 70.0)]
+        #[arg(long, default_value_t = 70.0, value_name = "M")]
         cell: f64,
-        #[arg(long)]
+        /// The map file to write (JSON), written atomically; refused if it
+        /// exists, unless --overwrite.
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
-        /// Replace an existing file.
+        /// Replace an existing --out file.
         #[arg(long)]
         overwrite: bool,
     },
     /// Validate a map file and print its summary as one JSON line.
-    Check { file: PathBuf },
+    Check {
+        /// The map file (JSON, format v1) to validate.
+        #[arg(value_name = "FILE")]
+        file: PathBuf,
+    },
 }
 
 fn parse_bounds(text: &str) -> Result<Bounds, String> {
@@ -120,8 +128,7 @@ fn build(zones: PathBuf, bounds: Option<String>, cell: f64, out: PathBuf, overwr
             out.display()
         ));
     }
-    let tmp = out.with_extension("json.tmp");
-    if let Err(e) = std::fs::write(&tmp, map.to_json()).and_then(|_| std::fs::rename(&tmp, &out)) {
+    if let Err(e) = rover::atomic_write::write_atomic(&out, map.to_json().as_bytes()) {
         return Exit::BadInput(format!("{}: {e}", out.display()));
     }
     println!("{}", summary(&map, &out));

@@ -103,16 +103,11 @@ pub fn save(dir: &Path, name: &str, calibration: &Calibration) -> Result<(), Pro
         source,
     };
     std::fs::create_dir_all(dir).map_err(io)?;
-    let tmp = dir.join(format!(".{name}.toml.tmp-{}", std::process::id()));
     let text = format!(
         "# Calibration profile {name:?}, written by the calibration page.\n{}",
         calibration.to_toml()
     );
-    std::fs::write(&tmp, text).map_err(io)?;
-    std::fs::rename(&tmp, path(dir, name)).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    rover::atomic_write::write_atomic(&path(dir, name), text.as_bytes()).map_err(io)
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! Devices, their hardware drivers and the simulated world behind them, the thesis's primitive
 //! behaviours, the controller that fuses them, and the path planner.
 
+pub mod atomic_write;
 pub mod behaviors;
 pub mod controller;
 pub mod devices;

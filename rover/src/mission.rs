@@ -509,7 +509,10 @@ fn run_mission_with(
     layer.flush();
     if let Ok(summary) = &result {
         if let Ok(text) = serde_json::to_string_pretty(summary) {
-            let _ = std::fs::write(dir.join("summary.json"), text + "\n");
+            let _ = crate::atomic_write::write_atomic(
+                &dir.join("summary.json"),
+                (text + "\n").as_bytes(),
+            );
         }
         hooks.finished(summary);
     }

@@ -160,13 +160,10 @@ pub async fn put(
     (status, Json(out)).into_response()
 }
 
-/// Temporary file in the same folder, then rename: a reader sees the old
-/// file or the new one, never half of one.
+/// A reader sees the old file or the new one, never half of one.
 fn write_atomically(dir: &std::path::Path, name: &str, text: &str) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let tmp = dir.join(format!(".{name}.json.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, dir.join(format!("{name}.json")))
+    rover::atomic_write::write_atomic(&dir.join(format!("{name}.json")), text.as_bytes())
 }
 
 pub async fn delete(

@@ -590,9 +590,11 @@ impl Map {
     pub fn save(&mut self, path: impl AsRef<Path>) -> Result<(), MapError> {
         self.version += 1;
         let path = path.as_ref();
-        std::fs::write(path, self.to_json()).map_err(|source| MapError::Read {
-            file: path.display().to_string(),
-            source,
+        crate::atomic_write::write_atomic(path, self.to_json().as_bytes()).map_err(|source| {
+            MapError::Read {
+                file: path.display().to_string(),
+                source,
+            }
         })
     }
 
