@@ -11,7 +11,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 pub struct GpsDecodeArgs {
-    /// The capture (raw NMEA, `#` comment lines allowed); stdin without it.
+    /// The capture (raw NMEA, `#` comment lines allowed) [default: stdin].
+    #[arg(value_name = "FILE")]
     pub file: Option<PathBuf>,
 }
 

@@ -5,8 +5,11 @@
 
 pub mod api;
 pub mod camera;
+pub mod data_dir;
+pub mod doctor;
 pub mod live;
 pub mod profiles;
 pub mod server;
+pub mod shipped;
 
 pub use server::{app, AppState};

@@ -3,8 +3,10 @@
 //! command line, run, print. Anything a script reads goes to stdout, one
 //! JSON object per line; messages for humans go to stderr.
 //!
-//! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
+//! Exit codes: 0 success, 1 mission failure (or no path, or `doctor`
+//! found something missing), 2 bad input.
 
+mod doctor_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
@@ -15,11 +17,30 @@ mod sim_cmd;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// `comeback --version`: the crate's version and the commit it was built
+/// from (build.rs; "unknown" without git).
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (commit ",
+    env!("COMEBACK_GIT_COMMIT"),
+    ")"
+);
+
+const EXIT_CODES: &str = "\
+Without a command: the default simulated mission (`sim --speed 10`) with its console.
+
+Exit codes:
+  0  success (the mission succeeded; the command did what it was asked)
+  1  mission failure (any other outcome), no path (`plan`), or something the
+     configuration needs is missing or silent (`doctor`)
+  2  bad input: a message naming the file, field or flag on stderr, nothing on stdout";
+
 #[derive(Debug, Parser)]
 #[command(
     name = "comeback",
-    version,
-    about = "Autonomous CanSat come-back rover: controller and simulator"
+    version = VERSION,
+    about = "Autonomous CanSat come-back rover: controller and simulator",
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]
@@ -38,6 +59,9 @@ enum Command {
     Map(map_cmd::MapArgs),
     /// Decode a recorded NMEA capture into one JSON line per fix.
     GpsDecode(gps_decode_cmd::GpsDecodeArgs),
+    /// Check the rover computer and every device a configuration names
+    /// before a run.
+    Doctor(doctor_cmd::DoctorArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -63,6 +87,7 @@ fn main() -> ExitCode {
         Some(Command::Plan(args)) => plan_cmd::run(args),
         Some(Command::Map(args)) => map_cmd::run(args),
         Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
+        Some(Command::Doctor(args)) => doctor_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

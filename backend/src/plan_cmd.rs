@@ -14,15 +14,19 @@ const CLI_BUDGET_NODES: usize = 50_000_000;
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("source").required(true).args(["map", "grid"])))]
 pub struct PlanArgs {
-    /// A map file (format v1); --from/--to are LAT,LON.
-    #[arg(long)]
+    /// A map file (JSON, format v1, maps/README.md); --from/--to are
+    /// LAT,LON in degrees. Prints smoothed waypoints and costs in metres.
+    #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
-    /// A Moving AI .map grid; --from/--to are X,Y cells (column, row from the top).
-    #[arg(long)]
+    /// A Moving AI .map grid; --from/--to are X,Y cells (column, row from
+    /// the top). Prints the grid path and its cost in cells.
+    #[arg(long, value_name = "FILE")]
     pub grid: Option<PathBuf>,
-    #[arg(long, allow_hyphen_values = true)]
+    /// Where the path starts: LAT,LON (degrees) with --map, X,Y (cells) with --grid.
+    #[arg(long, allow_hyphen_values = true, value_name = "POINT")]
     pub from: String,
-    #[arg(long, allow_hyphen_values = true)]
+    /// Where the path ends: LAT,LON (degrees) with --map, X,Y (cells) with --grid.
+    #[arg(long, allow_hyphen_values = true, value_name = "POINT")]
     pub to: String,
     /// Print one JSON line (the only output form; kept for scripts' clarity).
     #[arg(long)]
@@ -31,7 +35,7 @@ pub struct PlanArgs {
 
 pub fn run(args: PlanArgs) -> Exit {
     match (&args.map, &args.grid) {
-        (Some(map), _) => plan_on_map(map, &args.from, &args.to),
+        (Some(map), _) => plan_on_map(&backend::shipped::resolve(map), &args.from, &args.to),
         (None, Some(grid)) => plan_on_grid(grid, &args.from, &args.to),
         (None, None) => Exit::BadInput("one of --map or --grid is required".into()),
     }

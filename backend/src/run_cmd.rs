@@ -6,6 +6,8 @@
 
 use crate::serve_cmd::{serve_blocking, ServeOptions, Served, ServerArgs};
 use crate::Exit;
+use backend::data_dir::DataDirArgs;
+use backend::shipped;
 use clap::Args;
 use rover::controller::config::RoverConfig;
 use rover::geo::LatLon;
@@ -14,36 +16,51 @@ use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// The rover configuration (devices, drivers, weights).
-    #[arg(long)]
+    /// The rover configuration (TOML, configs/*_hardware.toml): each
+    /// device's driver, port and line settings, the behaviours' weights. A
+    /// relative path not found from here is looked up beside the binary.
+    #[arg(long, value_name = "FILE")]
     pub config: PathBuf,
-    /// The no-go map to plan on.
-    #[arg(long)]
+    /// The no-go map to plan on (JSON, maps/README.md) [default: none, the
+    /// rover plans on an open field].
+    #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
-    /// The flag the rover returns to, LAT,LON.
-    #[arg(long, allow_hyphen_values = true)]
+    /// The flag the rover returns to, LAT,LON in degrees (WGS84).
+    #[arg(long, allow_hyphen_values = true, value_name = "LAT,LON")]
     pub flag: String,
-    /// The field's elevation above sea level, m (for the beacon's height above ground).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    /// The field's elevation above sea level, metres (for the beacon's
+    /// height above ground).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_hyphen_values = true,
+        value_name = "M"
+    )]
     pub ground_alt_m: f64,
-    #[arg(long, default_value_t = 7200.0)]
+    /// The mission ends (aborted) after this many seconds.
+    #[arg(long, default_value_t = 7200.0, value_name = "S")]
     pub time_limit_s: f64,
     #[command(flatten)]
     pub server: ServerArgs,
-    #[arg(long, default_value = "runs")]
-    pub runs_dir: PathBuf,
-    /// Print the summary as one JSON line when the mission ends.
+    #[command(flatten)]
+    pub data: DataDirArgs,
+    /// Print the summary as one JSON line on stdout when the mission ends.
     #[arg(long)]
     pub json: bool,
     /// Drive off at once instead of waiting for the console's start.
     #[arg(long)]
     pub start_now: bool,
-    #[arg(long, default_value = "debug")]
+    /// Most detailed level in the run log: error, warn, info, debug, trace.
+    #[arg(long, default_value = "debug", value_name = "LEVEL")]
     pub log_level: tracing::Level,
 }
 
 pub fn run(args: RunArgs) -> Exit {
-    let config = match RoverConfig::load(&args.config) {
+    let folders = args.data.folders();
+    if let Err(e) = folders.prepare(shipped::maps_dir().as_deref()) {
+        return Exit::BadInput(e.to_string());
+    }
+    let config = match RoverConfig::load(&shipped::resolve(&args.config)) {
         Ok(c) => c,
         Err(e) => return Exit::BadInput(e.to_string()),
     };
@@ -64,14 +81,16 @@ pub fn run(args: RunArgs) -> Exit {
         ));
     }
     let mission = HardwareMission {
-        map: args.map.clone(),
+        map: args.map.as_deref().map(shipped::resolve),
         flag,
         ground_alt_m: args.ground_alt_m,
         time_limit_s: args.time_limit_s,
     };
     let serve = ServeOptions {
         server: args.server,
-        runs_dir: args.runs_dir,
+        runs_dir: folders.runs,
+        maps_dir: folders.maps,
+        calibration_dir: folders.calibration,
         json: args.json,
         speed: 1.0,
         seed: None,

@@ -26,21 +26,28 @@ pub enum Served {
 /// `sim` and `run`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ServerArgs {
-    /// Where the console is served; port 0 picks a free one.
-    #[arg(long, default_value = "127.0.0.1:8080")]
+    /// The address the console is served on, HOST:PORT; 0.0.0.0:8080 serves
+    /// it to the rover's Wi-Fi, port 0 picks a free one.
+    #[arg(
+        long,
+        env = "COMEBACK_BIND",
+        default_value = "127.0.0.1:8080",
+        value_name = "HOST:PORT"
+    )]
     pub bind: String,
-    /// The console's access token (default: COMEBACK_TOKEN, else a random one).
-    #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
+    /// The console's access token, at least 8 printable characters
+    /// [default: a random one, printed in the console's link].
+    #[arg(
+        long,
+        env = "COMEBACK_TOKEN",
+        hide_env_values = true,
+        value_name = "TOKEN"
+    )]
     pub token: Option<String>,
-    /// Serve the console from this folder instead of the copy built in.
-    #[arg(long)]
+    /// Serve the console from this folder instead of the copy built in
+    /// (while editing web/).
+    #[arg(long, value_name = "DIR")]
     pub web_dir: Option<PathBuf>,
-    /// The map files the ground station lists and edits.
-    #[arg(long, default_value = "maps")]
-    pub maps_dir: PathBuf,
-    /// The calibration page's profiles (`<name>.toml`).
-    #[arg(long, default_value = "calibration")]
-    pub calibration_dir: PathBuf,
 }
 
 /// The serving side of `sim` and `run`.
@@ -48,6 +55,8 @@ pub struct ServerArgs {
 pub struct ServeOptions {
     pub server: ServerArgs,
     pub runs_dir: PathBuf,
+    pub maps_dir: PathBuf,
+    pub calibration_dir: PathBuf,
     pub json: bool,
     pub speed: f64,
     pub seed: Option<u64>,
@@ -57,9 +66,12 @@ pub struct ServeOptions {
 
 impl ServeOptions {
     pub fn from_sim(args: &SimArgs) -> Self {
+        let folders = args.data.folders();
         Self {
             server: args.server.clone(),
-            runs_dir: args.runs_dir.clone(),
+            runs_dir: folders.runs,
+            maps_dir: folders.maps,
+            calibration_dir: folders.calibration,
             json: args.json,
             speed: args.speed.unwrap_or(1.0),
             seed: args.seed,
@@ -135,10 +147,10 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         &token,
         live.clone(),
         args.runs_dir.clone(),
-        args.server.maps_dir.clone(),
+        args.maps_dir.clone(),
         args.server.web_dir.clone(),
     )
-    .with_calibration_dir(args.server.calibration_dir.clone());
+    .with_calibration_dir(args.calibration_dir.clone());
     println!("console: http://{addr}/?token={token}");
     let _ = std::io::stdout().flush();
     eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");

@@ -3,6 +3,8 @@
 
 use crate::serve_cmd::ServerArgs;
 use crate::Exit;
+use backend::data_dir::DataDirArgs;
+use backend::shipped;
 use clap::Args;
 use rover::controller::config::TaskRequest;
 use rover::mission::{self, MissionError, SimOptions};
@@ -19,21 +21,25 @@ pub struct SimArgs {
     /// Run to the end as fast as the CPU allows, without the console.
     #[arg(long)]
     pub headless: bool,
-    #[arg(long, default_value = DEFAULT_SCENARIO)]
+    /// The simulated world (TOML, scenarios/README.md): start, CanSat drop,
+    /// wind, flag, faults, seed. A relative path not found from here is
+    /// looked up beside the binary.
+    #[arg(long, default_value = DEFAULT_SCENARIO, value_name = "FILE")]
     pub scenario: PathBuf,
-    #[arg(long, default_value = DEFAULT_CONFIG)]
+    /// The rover configuration (TOML, configs/): devices, behaviours and
+    /// their weights. Looked up like --scenario.
+    #[arg(long, default_value = DEFAULT_CONFIG, value_name = "FILE")]
     pub config: PathBuf,
-    /// Overrides the scenario's seed.
+    /// Overrides the scenario's seed (the same seed gives the same run).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Print the summary as one JSON line.
+    /// Print the summary as one JSON line on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Where runs/<run_id>/log.jsonl goes.
-    #[arg(long, default_value = "runs")]
-    pub runs_dir: PathBuf,
-    /// Times faster than real time (without --headless).
-    #[arg(long)]
+    #[command(flatten)]
+    pub data: DataDirArgs,
+    /// Times faster than real time, without --headless [default: 1].
+    #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
     /// The console (without --headless).
     #[command(flatten)]
@@ -41,11 +47,12 @@ pub struct SimArgs {
     /// Hold the rover until the console sends start.
     #[arg(long)]
     pub wait_for_start: bool,
-    /// Narrow the abstract behaviours, e.g. "3", "1,3" or "2".
-    #[arg(long)]
+    /// Narrow the abstract behaviours to these, comma-separated: "3" (home),
+    /// "1,3" (long game), "2" (short game) [default: the configuration's].
+    #[arg(long, value_name = "LIST")]
     pub tasks: Option<String>,
     /// Most detailed level in the run log: error, warn, info, debug, trace.
-    #[arg(long, default_value = "debug")]
+    #[arg(long, default_value = "debug", value_name = "LEVEL")]
     pub log_level: tracing::Level,
 }
 
@@ -71,7 +78,18 @@ pub fn run(args: SimArgs) -> Exit {
             return Exit::BadInput(format!("--speed {speed}: must be a positive number"));
         }
     }
-    let (scenario, mut config) = match mission::load_inputs(&args.scenario, &args.config) {
+    let folders = args.data.folders();
+    let prepared = if args.headless {
+        folders.prepare_runs()
+    } else {
+        folders.prepare(shipped::maps_dir().as_deref())
+    };
+    if let Err(e) = prepared {
+        return Exit::BadInput(e.to_string());
+    }
+    let scenario_path = shipped::resolve(&args.scenario);
+    let config_path = shipped::resolve(&args.config);
+    let (scenario, mut config) = match mission::load_inputs(&scenario_path, &config_path) {
         Ok(v) => v,
         Err(e) => return Exit::BadInput(e.to_string()),
     };
@@ -86,7 +104,7 @@ pub fn run(args: SimArgs) -> Exit {
     }
     let opts = SimOptions {
         seed: args.seed,
-        runs_dir: args.runs_dir,
+        runs_dir: folders.runs,
         log_level: args.log_level,
         pace: None,
         wait_for_start: false,

@@ -10,8 +10,17 @@ fn comeback(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_comeback"))
         .args(args)
         .current_dir(repo(""))
+        // Nothing a test runs writes into the checkout.
+        .env("COMEBACK_DATA_DIR", data_dir())
         .output()
         .expect("comeback runs")
+}
+
+/// A data folder of its own for each command a test runs.
+fn data_dir() -> std::path::PathBuf {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    std::env::temp_dir().join(format!("comeback-cli-data-{}-{n}", std::process::id()))
 }
 
 fn stdout_json(out: &Output) -> serde_json::Value {
@@ -160,9 +169,8 @@ fn bad_scenario_config_and_map_files_exit_2_naming_file_and_field() {
 
 #[test]
 fn plan_on_the_moving_ai_grid_matches_the_benchmark() {
-    // First case of arena.map.scen with an optimal length of more than 30.
-    let scen =
-        std::fs::read_to_string(repo("../shared/testdata/movingai/arena.map.scen")).expect("scen");
+    // First case of yard.map.scen with an optimal length of more than 30.
+    let scen = std::fs::read_to_string(repo("tests/data/movingai/yard.map.scen")).expect("scen");
     let line = scen
         .lines()
         .skip(1)
@@ -176,7 +184,7 @@ fn plan_on_the_moving_ai_grid_matches_the_benchmark() {
     let out = comeback(&[
         "plan",
         "--grid",
-        "../shared/testdata/movingai/arena.map",
+        "tests/data/movingai/yard.map",
         "--from",
         &from,
         "--to",
@@ -282,6 +290,7 @@ fn run_serves_the_console_and_reports_devices_it_could_not_open() {
     use std::io::BufRead;
     let runs = scratch("cli", "run");
     let mut child = Command::new(env!("CARGO_BIN_EXE_comeback"))
+        .env("COMEBACK_DATA_DIR", data_dir())
         .args([
             "run",
             "--config",
@@ -416,7 +425,7 @@ fn map_build_and_check_share_the_rasteriser_and_refuse_bad_zones() {
 #[test]
 fn gps_decode_agrees_with_gpsd_on_every_capture() {
     use rover::drivers::nmea_decode::{compare_with_gpsd, DecodedFix};
-    let dir = repo("../shared/testdata/nmea");
+    let dir = repo("tests/data/nmea");
     let mut total = 0;
     for entry in std::fs::read_dir(&dir).expect("testdata") {
         let path = entry.expect("entry").path();

@@ -30,7 +30,7 @@ use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 /// One hardware-in-the-loop run at a time.
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+pub(super) static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The serial devices (telemetry's `kind`, the rig's port names).
 const SERIAL_KINDS: [&str; 5] = ["drive", "gps", "compass", "arm", "beacon"];

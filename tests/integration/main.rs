@@ -4,6 +4,7 @@
 
 mod configs;
 mod degradation;
+mod doctor;
 mod hil;
 mod long_game;
 mod served;

@@ -105,6 +105,8 @@ impl Served {
             .args(args)
             .args(["--bind", "127.0.0.1:0", "--token", TOKEN])
             .current_dir(repo(""))
+            // Whatever the run writes stays in the test's folder.
+            .env("COMEBACK_DATA_DIR", dir.join("data"))
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::from(stderr))
