@@ -51,8 +51,9 @@ pub struct Check {
     /// Whether the configuration needs it: a needed check that fails
     /// makes the exit code 1.
     pub needed: bool,
-    /// Figures a script may want (counts, fix quality, frame size, ...).
-    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    /// Figures a script may want (counts, fix quality, frame size, ...),
+    /// beside the other fields in the JSON.
+    #[serde(flatten)]
     pub data: serde_json::Map<String, serde_json::Value>,
 }
 
@@ -160,6 +161,8 @@ mod tests {
         let j = r.to_json();
         assert_eq!(j["ok"], false);
         assert_eq!(j["missing"][0], "beacon");
+        let with = Check::new("gps", Status::Ok, true, "").with("fix_quality", 1);
+        assert_eq!(serde_json::to_value(&with).unwrap()["fix_quality"], 1);
         let t = r.table();
         assert!(t.contains("beacon    FAIL    no answer"), "{t}");
         assert!(t.contains("NOT READY: missing or silent: beacon"), "{t}");
