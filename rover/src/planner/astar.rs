@@ -4,15 +4,23 @@
 //! keeps a rover from clipping the corner of a no-go zone).
 //!
 //! Speed matters because the controller re-plans during a run. The search
-//! keeps everything in flat arrays indexed by the grid's padded cell index
-//! (the grid's blocked border removes bounds checks), reuses those arrays
-//! between searches through a generation stamp instead of clearing them, and
-//! never allocates per node. Costs are fixed-point integers (see [`STRAIGHT`]), so
-//! priority ties are exact and can be broken towards the larger `g` — which
-//! on open ground walks straight down the optimal line instead of flooding
-//! the plateau of equal-`f` cells. The reported cost is recomputed in `f64`
-//! from the path's move counts. The budget counts expanded nodes, not time,
-//! so a plan is reproducible on any machine.
+//! reads the grid's padded byte map (its blocked border removes bounds
+//! checks) and keeps its own per-cell state in one flat array of 16-byte
+//! nodes laid out in 16×16-cell tiles. Profiling the open 4000×4000 grid
+//! showed the old row-major arrays spent the search in cache and TLB misses:
+//! every diagonal step landed on a new page of each of four arrays, and on a
+//! fresh workspace every such page had to be faulted in. With tiles, the
+//! eight neighbours of a cell almost always share its 4 KiB tile, a
+//! diagonal path faults in one tile per 16 steps, and the node array is
+//! allocated zeroed so the kernel hands out only the pages a search touches
+//! (a cold search costs what it visits, not the grid's size). Node state is
+//! reused between searches through a generation stamp instead of clearing.
+//! Costs are fixed-point integers (see [`STRAIGHT`]), so priority ties are
+//! exact and can be broken towards the larger `g` — which on open ground
+//! walks straight down the optimal line instead of flooding the plateau of
+//! equal-`f` cells. The reported cost is recomputed in `f64` from the path's
+//! move counts. The budget counts expanded nodes, not time, so a plan is
+//! reproducible on any machine.
 
 use super::grid::{Cell, Grid};
 
@@ -32,6 +40,11 @@ const TIE_SHIFT: u32 = 12;
 /// far beyond any grid a u32 index can hold in practice; saturating there
 /// would only cost optimality, never completeness).
 const F_MAX: u64 = (1 << (64 - TIE_BITS)) - 1;
+
+/// Side of a node tile is `1 << TILE_SHIFT` cells: 16×16 nodes of 16 bytes
+/// are exactly one 4 KiB page.
+const TILE_SHIFT: usize = 4;
+const TILE_MASK: usize = (1 << TILE_SHIFT) - 1;
 
 /// Heap priority: `f` in the high bits, then (inverted) `g`, so that one
 /// integer comparison orders by smaller `f`, then larger `g`. The tie-break
@@ -70,43 +83,57 @@ pub struct GridPath {
     pub expanded: usize,
 }
 
-/// Open-list entry: the smaller [`priority`] pops first.
+/// Per-cell search state, `[g, meta]`: `g` is the best known fixed-point
+/// cost from the start; `meta` holds the stamp (`2k` = open in search `k`,
+/// `2k + 1` = closed, anything smaller = not seen in this search) shifted
+/// left by 3 above the index into [`OFFSETS`] of the move that reached the
+/// cell, and in its high 32 bits the cell's heap slot while it is open.
+/// An array of `u64` pairs so that `vec![…; n]` allocates zeroed memory.
+type Node = [u64; 2];
+
+#[inline(always)]
+fn stamp_of(n: &Node) -> u32 {
+    (n[1] as u32) >> 3
+}
+
+#[inline(always)]
+fn set_pos(n: &mut Node, pos: usize) {
+    n[1] = (n[1] & 0xFFFF_FFFF) | ((pos as u64) << 32);
+}
+
+#[inline(always)]
+fn pos_of(n: &Node) -> usize {
+    (n[1] >> 32) as usize
+}
+
+/// Open-list entry: the smaller [`priority`] pops first. `cell` is the
+/// grid's padded index, `node` the tiled index of the cell's [`Node`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Entry {
     priority: u64,
-    index: u32,
+    cell: u32,
+    node: u32,
 }
 
 /// An indexed 4-ary min-heap of [`Entry`]. Profiling showed the open list is
-/// almost all of the search's time. Four children per node halves the depth;
-/// picking the smallest child is written so the compiler can use conditional
-/// moves; and `pos` (heap slot of every open cell) gives a real decrease-key,
-/// so a cell whose cost improves is moved up instead of pushed again — on the
-/// wall benchmark that removes more than half of all pops.
+/// most of the search's time on flooded grids. Four children per node halves
+/// the depth; picking the smallest child is written so the compiler can use
+/// conditional moves; and the heap slot kept in every open node gives a real
+/// decrease-key, so a cell whose cost improves is moved up instead of pushed
+/// again — on the wall benchmark that removes more than half of all pops.
 #[derive(Debug, Default)]
 struct OpenList {
     v: Vec<Entry>,
-    /// Heap slot per padded cell index; valid only for cells open in the
-    /// current search (the workspace's stamp says which).
-    pos: Vec<u32>,
 }
 
 impl OpenList {
-    fn reset(&mut self, n: usize) {
-        self.v.clear();
-        if self.pos.len() < n {
-            self.pos.resize(n, 0);
-        }
-    }
-
     /// Inserts a new entry (`open == false`) or lowers the priority of the
     /// cell's existing entry (`open == true`).
     #[inline(always)]
-    fn push_or_decrease(&mut self, e: Entry, open: bool) {
+    fn push_or_decrease(&mut self, nodes: &mut [Node], e: Entry, open: bool) {
         let v = &mut self.v;
-        let pos = &mut self.pos;
         let mut hole = if open {
-            pos[e.index as usize] as usize
+            pos_of(&nodes[e.node as usize])
         } else {
             v.push(e);
             v.len() - 1
@@ -118,17 +145,16 @@ impl OpenList {
                 break;
             }
             v[hole] = pe;
-            pos[pe.index as usize] = hole as u32;
+            set_pos(&mut nodes[pe.node as usize], hole);
             hole = parent;
         }
         v[hole] = e;
-        pos[e.index as usize] = hole as u32;
+        set_pos(&mut nodes[e.node as usize], hole);
     }
 
     #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
+    fn pop(&mut self, nodes: &mut [Node]) -> Option<Entry> {
         let v = &mut self.v;
-        let pos = &mut self.pos;
         let last = v.pop()?;
         if v.is_empty() {
             return Some(last);
@@ -154,12 +180,56 @@ impl OpenList {
             }
             let me = v[m];
             v[hole] = me;
-            pos[me.index as usize] = hole as u32;
+            set_pos(&mut nodes[me.node as usize], hole);
             hole = m;
         }
         v[hole] = last;
-        pos[last.index as usize] = hole as u32;
+        set_pos(&mut nodes[last.node as usize], hole);
         Some(top)
+    }
+}
+
+/// Where a padded cell's node lives: 16×16 tiles in row-major tile order,
+/// row-major inside a tile. A row of tiles is a power of two long, so a
+/// node's coordinates come back from its index with shifts and masks (no
+/// division in the search loop); the tiles past the grid's right edge are
+/// never touched, so their pages are never mapped.
+#[derive(Debug, Clone, Copy)]
+struct Tiles {
+    /// log2 of the tiles per row.
+    across_shift: u32,
+}
+
+impl Tiles {
+    fn of(grid: &Grid) -> Self {
+        let across = grid.padded_width().div_ceil(1 << TILE_SHIFT);
+        Self {
+            across_shift: across.next_power_of_two().trailing_zeros(),
+        }
+    }
+
+    /// Nodes needed for every padded cell of `grid`.
+    fn len(&self, grid: &Grid) -> usize {
+        let rows = (grid.padded_cells().len() / grid.padded_width()).div_ceil(1 << TILE_SHIFT);
+        (rows << self.across_shift) << (2 * TILE_SHIFT)
+    }
+
+    #[inline(always)]
+    fn index(&self, px: usize, py: usize) -> usize {
+        let tile = ((py >> TILE_SHIFT) << self.across_shift) | (px >> TILE_SHIFT);
+        (tile << (2 * TILE_SHIFT)) | ((py & TILE_MASK) << TILE_SHIFT) | (px & TILE_MASK)
+    }
+
+    /// Padded coordinates of node `n`.
+    #[inline(always)]
+    fn coords(&self, n: usize) -> (usize, usize) {
+        let tile = n >> (2 * TILE_SHIFT);
+        let tx = tile & ((1 << self.across_shift) - 1);
+        let ty = tile >> self.across_shift;
+        (
+            (tx << TILE_SHIFT) | (n & TILE_MASK),
+            (ty << TILE_SHIFT) | ((n >> TILE_SHIFT) & TILE_MASK),
+        )
     }
 }
 
@@ -168,13 +238,7 @@ impl OpenList {
 /// the returned path.
 #[derive(Debug, Default)]
 pub struct SearchWorkspace {
-    /// Best known fixed-point cost from the start, valid where `stamp` says so.
-    g: Vec<u64>,
-    /// `2k` = open in search `k`, `2k + 1` = closed in search `k`, anything
-    /// smaller = not seen in this search. Saves clearing the arrays.
-    stamp: Vec<u32>,
-    /// Index into [`OFFSETS`] of the move that reached the cell.
-    parent: Vec<u8>,
+    nodes: Vec<Node>,
     heap: OpenList,
     search: u32,
 }
@@ -191,6 +255,9 @@ const OFFSETS: [(i64, i64); 8] = [
     (1, -1),
     (-1, -1),
 ];
+
+/// Stamps live in 29 bits of [`Node`]'s meta word.
+const STAMP_LIMIT: u32 = (1 << 28) - 1;
 
 impl SearchWorkspace {
     pub fn new() -> Self {
@@ -231,11 +298,13 @@ impl SearchWorkspace {
             return Err(PlanError::BudgetExhausted { expanded: 0 });
         }
 
-        let (open, closed) = self.begin(grid.padded_cells().len());
+        let tiles = Tiles::of(grid);
+        let (open, closed) = self.begin(tiles.len(grid));
         let cells = grid.padded_cells();
         let pw = grid.padded_width();
         let off: [isize; 8] = OFFSETS.map(|(dx, dy)| (dx + dy * pw as i64) as isize);
-        let (gx, gy) = (goal.x as i64, goal.y as i64);
+        // Padded coordinates throughout: grid coordinates plus one.
+        let (gx, gy) = (i64::from(goal.x) + 1, i64::from(goal.y) + 1);
         let heuristic = |x: i64, y: i64| -> u64 {
             let dx = (x - gx).unsigned_abs();
             let dy = (y - gy).unsigned_abs();
@@ -245,35 +314,35 @@ impl SearchWorkspace {
 
         let s = grid.padded_index(start);
         let t = grid.padded_index(goal);
-        let g = &mut self.g[..];
-        let stamp = &mut self.stamp[..];
-        let parent = &mut self.parent[..];
+        let (sx, sy) = (start.x as usize + 1, start.y as usize + 1);
+        let sn = tiles.index(sx, sy);
+        let nodes = &mut self.nodes[..];
         let heap = &mut self.heap;
-        g[s] = 0;
-        stamp[s] = open;
+        nodes[sn] = [0, u64::from(open << 3)];
         heap.push_or_decrease(
+            nodes,
             Entry {
-                priority: priority(heuristic(start.x as i64, start.y as i64), 0),
-                index: s as u32,
+                priority: priority(heuristic(sx as i64, sy as i64), 0),
+                cell: s as u32,
+                node: sn as u32,
             },
             false,
         );
 
         let mut expanded = 0usize;
-        while let Some(Entry { index, .. }) = heap.pop() {
-            let i = index as usize;
+        while let Some(Entry { cell, node, .. }) = heap.pop(nodes) {
+            let i = cell as usize;
             if expanded == budget {
                 return Err(PlanError::BudgetExhausted { expanded });
             }
-            stamp[i] = closed;
+            let here = &mut nodes[node as usize];
+            here[1] = u64::from((closed << 3) | (here[1] as u32 & 7));
+            let ge = here[0];
             expanded += 1;
-            let ge = g[i];
             if i == t {
-                return Ok(reconstruct(grid, parent, s, t, &off, expanded));
+                return Ok(reconstruct(grid, &tiles, nodes, s, t, expanded));
             }
-            // Padded coordinates minus one = grid coordinates.
-            let x = (i % pw) as i64 - 1;
-            let y = (i / pw) as i64 - 1;
+            let (px, py) = tiles.coords(node as usize);
 
             // Straight moves; remember which are free for the diagonals.
             // (The relax step is written out in both loops on purpose: a
@@ -285,19 +354,23 @@ impl SearchWorkspace {
                     continue;
                 }
                 free[k] = true;
+                let (dx, dy) = OFFSETS[k];
+                let (nx, ny) = ((px as i64 + dx) as usize, (py as i64 + dy) as usize);
+                let nj = tiles.index(nx, ny);
                 let ng = ge + STRAIGHT;
-                let sj = stamp[j];
-                if sj == closed || (sj == open && g[j] <= ng) {
+                let n = &mut nodes[nj];
+                let sj = stamp_of(n);
+                if sj == closed || (sj == open && n[0] <= ng) {
                     continue;
                 }
-                g[j] = ng;
-                stamp[j] = open;
-                parent[j] = k as u8;
-                let (dx, dy) = OFFSETS[k];
+                n[0] = ng;
+                n[1] = (n[1] & !0xFFFF_FFFF) | u64::from((open << 3) | k as u32);
                 heap.push_or_decrease(
+                    nodes,
                     Entry {
-                        priority: priority(ng + heuristic(x + dx, y + dy), ng),
-                        index: j as u32,
+                        priority: priority(ng + heuristic(nx as i64, ny as i64), ng),
+                        cell: j as u32,
+                        node: nj as u32,
                     },
                     sj == open,
                 );
@@ -314,19 +387,23 @@ impl SearchWorkspace {
                 if cells[j] != 0 {
                     continue;
                 }
+                let (dx, dy) = OFFSETS[k];
+                let (nx, ny) = ((px as i64 + dx) as usize, (py as i64 + dy) as usize);
+                let nj = tiles.index(nx, ny);
                 let ng = ge + DIAGONAL;
-                let sj = stamp[j];
-                if sj == closed || (sj == open && g[j] <= ng) {
+                let n = &mut nodes[nj];
+                let sj = stamp_of(n);
+                if sj == closed || (sj == open && n[0] <= ng) {
                     continue;
                 }
-                g[j] = ng;
-                stamp[j] = open;
-                parent[j] = k as u8;
-                let (dx, dy) = OFFSETS[k];
+                n[0] = ng;
+                n[1] = (n[1] & !0xFFFF_FFFF) | u64::from((open << 3) | k as u32);
                 heap.push_or_decrease(
+                    nodes,
                     Entry {
-                        priority: priority(ng + heuristic(x + dx, y + dy), ng),
-                        index: j as u32,
+                        priority: priority(ng + heuristic(nx as i64, ny as i64), ng),
+                        cell: j as u32,
+                        node: nj as u32,
                     },
                     sj == open,
                 );
@@ -335,20 +412,19 @@ impl SearchWorkspace {
         Err(PlanError::NoPath { expanded })
     }
 
-    /// Sizes the arrays and starts a new generation; returns its open and
-    /// closed stamps.
+    /// Sizes the node array and starts a new generation; returns its open
+    /// and closed stamps.
     fn begin(&mut self, n: usize) -> (u32, u32) {
-        if self.g.len() < n {
-            self.g.resize(n, 0);
-            self.stamp.resize(n, 0);
-            self.parent.resize(n, 0);
-        }
-        self.heap.reset(n);
-        if self.search >= u32::MAX / 2 - 1 {
-            // Stamps would wrap: forget everything once every 2³¹ searches.
-            self.stamp.fill(0);
+        if self.nodes.len() < n || self.search >= STAMP_LIMIT / 2 - 1 {
+            // A fresh zeroed array, not `resize`: the kernel maps zero pages
+            // lazily, so a search touches (and pays for) only what it visits.
+            // Stamps restart with it (every 2^27 searches they would wrap).
+            let len = n.max(self.nodes.len());
+            self.nodes = Vec::new();
+            self.nodes = vec![[0u64; 2]; len];
             self.search = 0;
         }
+        self.heap.v.clear();
         self.search += 1;
         (2 * self.search, 2 * self.search + 1)
     }
@@ -358,25 +434,30 @@ impl SearchWorkspace {
 /// moves for an exact `f64` cost.
 fn reconstruct(
     grid: &Grid,
-    parent: &[u8],
+    tiles: &Tiles,
+    nodes: &[Node],
     s: usize,
     t: usize,
-    off: &[isize; 8],
     expanded: usize,
 ) -> GridPath {
+    let pw = grid.padded_width();
+    let (mut px, mut py) = (t % pw, t / pw);
     let mut cells = Vec::new();
     let (mut straight, mut diagonal) = (0u64, 0u64);
     let mut i = t;
-    cells.push(grid.cell_of_padded(i));
+    // Padded coordinates minus one = grid coordinates.
+    cells.push(Cell::new(px as u32 - 1, py as u32 - 1));
     while i != s {
-        let k = parent[i] as usize;
+        let k = (nodes[tiles.index(px, py)][1] & 7) as usize;
         if k < 4 {
             straight += 1;
         } else {
             diagonal += 1;
         }
-        i = (i as isize - off[k]) as usize;
-        cells.push(grid.cell_of_padded(i));
+        let (dx, dy) = OFFSETS[k];
+        (px, py) = ((px as i64 - dx) as usize, (py as i64 - dy) as usize);
+        i = py * pw + px;
+        cells.push(Cell::new(px as u32 - 1, py as u32 - 1));
     }
     cells.reverse();
     GridPath {
@@ -505,6 +586,90 @@ mod tests {
         let p = astar(&g, Cell::new(0, 0), Cell::new(1, 1), usize::MAX).expect("path");
         assert_eq!(p.cost, 2.0);
         assert_eq!(p.cells.len(), 3);
+    }
+
+    /// Optimal cost by the `pathfinding` crate's Dijkstra (same moves, same
+    /// corner rule), from the path's move counts.
+    fn reference_cost(g: &Grid, start: Cell, goal: Cell) -> Option<f64> {
+        let free = |x: i64, y: i64| !g.is_blocked_i(x, y);
+        let (path, _) = pathfinding::directed::dijkstra::dijkstra(
+            &(i64::from(start.x), i64::from(start.y)),
+            |&(x, y)| {
+                OFFSETS
+                    .iter()
+                    .filter(move |&&(dx, dy)| {
+                        free(x + dx, y + dy)
+                            && (dx == 0 || dy == 0 || (free(x + dx, y) && free(x, y + dy)))
+                    })
+                    .map(move |&(dx, dy)| {
+                        (
+                            (x + dx, y + dy),
+                            if dx != 0 && dy != 0 {
+                                1_414_214u64
+                            } else {
+                                1_000_000
+                            },
+                        )
+                    })
+                    .collect::<Vec<_>>()
+            },
+            |&(x, y)| (x, y) == (i64::from(goal.x), i64::from(goal.y)),
+        )?;
+        Some(
+            path.windows(2)
+                .map(|w| {
+                    if w[0].0 != w[1].0 && w[0].1 != w[1].1 {
+                        std::f64::consts::SQRT_2
+                    } else {
+                        1.0
+                    }
+                })
+                .sum(),
+        )
+    }
+
+    /// The benchmark's shapes (open, wall with a gap, 20 % random), small,
+    /// on sizes that do and do not fill whole 16×16 node tiles, including
+    /// one-cell-wide strips: the same optimal cost as an independent
+    /// Dijkstra, with one workspace reused across all of them.
+    #[test]
+    fn costs_match_an_independent_dijkstra_on_benchmark_shapes() {
+        let mut ws = SearchWorkspace::new();
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for (w, h) in [(1, 40), (40, 1), (16, 16), (17, 31), (64, 20), (90, 77)] {
+            let mut cases = vec![Grid::new(w, h)];
+            if w > 2 {
+                cases.push(walled(w, h, w / 2, Some(h.saturating_sub(2))));
+            }
+            let mut r = Grid::new(w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    r.set_blocked(Cell::new(x, y), rnd() < u64::MAX / 5);
+                }
+            }
+            cases.push(r);
+            for mut g in cases {
+                let (s, t) = (Cell::new(0, 0), Cell::new(w - 1, h - 1));
+                g.set_blocked(s, false);
+                g.set_blocked(t, false);
+                let want = reference_cost(&g, s, t);
+                let got = ws.search(&g, s, t, usize::MAX);
+                match (&got, want) {
+                    (Ok(p), Some(c)) => {
+                        assert!((p.cost - c).abs() < 1e-9, "{w}x{h}: {} vs {c}", p.cost);
+                        assert_eq!(path_cost(&g, &p.cells), Some(p.cost));
+                    }
+                    (Err(PlanError::NoPath { .. }), None) => {}
+                    _ => panic!("{w}x{h}: ours {got:?}, reference {want:?}"),
+                }
+            }
+        }
     }
 
     #[test]

@@ -317,11 +317,6 @@ impl Grid {
     pub(crate) fn padded_index(&self, c: Cell) -> usize {
         (c.y as usize + 1) * self.padded_width() + c.x as usize + 1
     }
-
-    pub(crate) fn cell_of_padded(&self, i: usize) -> Cell {
-        let pw = self.padded_width();
-        Cell::new((i % pw - 1) as u32, (i / pw - 1) as u32)
-    }
 }
 
 /// The 8 neighbour offsets (dx, dy): 4 straight then 4 diagonal.

@@ -19,8 +19,10 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Cell size limits (metres): below 1 m GPS noise dominates, above 500 m a
 /// cell is bigger than most no-go zones.
 pub const CELL_M_RANGE: (f64, f64) = (1.0, 500.0);
-/// Most cells a map may have (keeps a search well under a second).
-pub const MAX_CELLS: u64 = 4_000_000;
+/// Most cells a map may have: 4096 × 4096, so 4 km × 4 km at 1 m cells (the
+/// finest map a team would draw) fits; `bench_planner` rasterises and plans
+/// on such a map well under a second.
+pub const MAX_CELLS: u64 = 4096 * 4096;
 
 /// Geographic bounds of a map, degrees (WGS84).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
