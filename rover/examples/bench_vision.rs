@@ -1,155 +1,237 @@
-//! Vision benchmark: our detector on 640x480 frames from the simulated
-//! camera (morning, noon, late afternoon, a noisy sensor), and
-//! with `--features opencv` OpenCV's usual colour-blob pipeline on the same
-//! frames in the same run (cvtColor to HSV, inRange with a box derived from
-//! the patch's HSV statistics, morphologyEx open 3x3,
-//! connectedComponentsWithStats). One JSON object per line on stdout:
-//! `frames, ours_ms, ours_min_ms, blobs` and, with OpenCV, `opencv_ms,
-//! opencv_min_ms, ratio (ours/opencv), same_blobs`. Times are medians (and
-//! minima) over repetitions, per frame.
+//! Vision benchmark, judged against the truth: our detector and, with
+//! `--features opencv`, OpenCV's usual colour-blob pipeline (cvtColor to
+//! HSV, inRange with a box derived from the patch's HSV statistics,
+//! morphologyEx open 3x3, connectedComponentsWithStats) on the same frames
+//! of the vision benchmark set (`rover::sim::vision_set`): 500 frames with
+//! the parachute 2-60 m away, off-centre and partly out of view, in three
+//! lights, with the hills' distractor, the arm in view, 2-10 counts of
+//! sensor noise and half of them JPEG-compressed at the camera stream's
+//! quality, plus 100 frames with distractors only. Both pipelines are tuned
+//! from the same sample patch (calibrated once per light) and see the same
+//! frames; the renderer's truth mask scores the largest blob of each
+//! (correct when its centroid lies on the parachute).
+//!
+//! One JSON object per line on stdout, per group of frames (`all`, each
+//! light, each distance band, `edge`, `jpeg`, `no_parachute`): `frames`,
+//! `ours_ms`, `peer_ms`, `ratio` (median time per frame; each frame is
+//! timed `REPS` times by both and the median kept), and per pipeline
+//! `precision`, `recall`, `centroid_err_px` (median over correct
+//! detections), `area_err_pct`, plus `agree` (share of the timed frames on
+//! which the two largest blobs agree: both none, or centroids within 1 px
+//! and areas within 2 %). The `all` line carries the goals.
 //!
 //! `cargo run --release -p rover --example bench_vision [--features opencv]`
 
 use rover::devices::{Blob, Frame};
-use rover::sim::{render_scene, LightingParams, SceneSetup};
+use rover::sim::vision_set::{score_frame, vision_set, DayLight, FrameScore, Tally, VisionCase};
+use rover::sim::{render_scene, TruthMask};
 use rover::vision::{sample_patch, Detector, VisionConfig};
+use std::collections::BTreeMap;
 use std::time::Instant;
 
-const W: u32 = 640;
-const H: u32 = 480;
-const REPS: usize = 200;
+/// Seed of the set; the same seed gives the same 600 frames.
+const SEED: u64 = 17;
+const WITH_PARACHUTE: usize = 500;
+const WITHOUT: usize = 100;
+/// Timed runs per frame and pipeline (the median is kept).
+const REPS: usize = 5;
 
-/// One frame set: the simulated camera's view of the parachute ~6 m ahead
-/// in one light.
-struct Light {
-    name: &'static str,
-    sun_elevation_deg: f64,
-    sun_azimuth_deg: f64,
-    noise_sigma: f64,
+/// Compresses and decodes a frame, as the camera stream does.
+fn jpeg_round_trip(frame: &Frame, quality: u8) -> Frame {
+    let mut out = Vec::new();
+    jpeg_encoder::Encoder::new(&mut out, quality)
+        .encode(
+            frame.pixels(),
+            frame.width() as u16,
+            frame.height() as u16,
+            jpeg_encoder::ColorType::Rgb,
+        )
+        .expect("jpeg encodes");
+    let img = image::load_from_memory_with_format(&out, image::ImageFormat::Jpeg)
+        .expect("jpeg decodes")
+        .into_rgb8();
+    Frame::from_rgb(frame.width(), frame.height(), img.into_raw(), frame.index).expect("same size")
 }
 
-impl Light {
-    fn scene(&self, distance: f64, right_deg: f64) -> SceneSetup {
-        let mut s = SceneSetup {
-            lighting: LightingParams {
-                sun_elevation_deg: self.sun_elevation_deg,
-                sun_azimuth_deg: self.sun_azimuth_deg,
-            },
-            ..SceneSetup::default()
-        };
-        s.camera.noise_sigma = self.noise_sigma;
-        s.with_cansat_at(distance, right_deg.to_radians())
-    }
+/// Our detector's configuration in `light`, calibrated from its sample patch.
+fn calibrated(light: DayLight) -> VisionConfig {
+    let mut config = VisionConfig {
+        ignore_above_row: Some(95),
+        ..VisionConfig::default()
+    };
+    let (clean, _) = render_scene(&light.calibration_scene(), 0, 1);
+    config.reference = Some(sample_patch(&clean, &config));
+    config
 }
 
-fn median_min(mut t: Vec<f64>) -> (f64, f64) {
+fn median(mut t: Vec<f64>) -> f64 {
     t.sort_by(f64::total_cmp);
-    (t[t.len() / 2], t[0])
+    t[t.len() / 2]
 }
 
-/// Same blobs: same count, centroids within 1 px, areas within 2%.
+/// Median of `REPS` timed runs of `f`, in ms, and its last result.
+fn timed<T>(mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::with_capacity(REPS);
+    let mut last = None;
+    for _ in 0..REPS {
+        let t = Instant::now();
+        let r = f();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        last = Some(std::hint::black_box(r));
+    }
+    (median(times), last.expect("REPS > 0"))
+}
+
+/// Same largest blob: both none, or centroids within 1 px and areas within 2 %.
 #[cfg_attr(not(feature = "opencv"), allow(dead_code))]
-fn same_blobs(a: &[Blob], b: &[Blob]) -> bool {
-    a.len() == b.len()
-        && a.iter().zip(b).all(|(p, q)| {
+fn agree(a: Option<&Blob>, b: Option<&Blob>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(p), Some(q)) => {
             (p.centroid_x - q.centroid_x).abs() <= 1.0
                 && (p.centroid_y - q.centroid_y).abs() <= 1.0
                 && (f64::from(p.area) - f64::from(q.area)).abs()
                     <= 0.02 * f64::from(p.area.max(q.area))
-        })
+        }
+        _ => false,
+    }
+}
+
+/// What one group of frames adds up to.
+#[derive(Default)]
+struct Group {
+    ours: Tally,
+    ours_ms: Vec<f64>,
+    peer: Tally,
+    peer_ms: Vec<f64>,
+    agree: usize,
+}
+
+/// The groups a frame belongs to.
+fn groups(case: &VisionCase) -> Vec<String> {
+    let mut g = vec!["all".to_string(), case.light.name().to_string()];
+    match case.placed {
+        None => g.push("no_parachute".into()),
+        Some((d, right)) => {
+            g.push(
+                match d {
+                    d if d < 10.0 => "2-10m",
+                    d if d < 30.0 => "10-30m",
+                    _ => "30-60m",
+                }
+                .into(),
+            );
+            if right.abs() > 0.9 * case.scene.camera.hfov_deg / 2.0 {
+                g.push("edge".into());
+            }
+        }
+    }
+    if case.jpeg {
+        g.push("jpeg".into());
+    }
+    g
+}
+
+fn tally_json(t: &Tally) -> serde_json::Value {
+    serde_json::json!({
+        "precision": round(t.precision()),
+        "recall": round(t.recall()),
+        "centroid_err_px": t.median_centroid_err_px().map(round),
+        "area_err_pct": t.median_area_err_pct().map(round),
+        "detections": t.detections,
+        "correct": t.correct,
+        "findable": t.findable,
+    })
 }
 
 fn main() {
-    let sets = [
-        Light {
-            name: "morning",
-            sun_elevation_deg: 12.0,
-            sun_azimuth_deg: 80.0,
-            noise_sigma: 3.0,
-        },
-        Light {
-            name: "noon",
-            sun_elevation_deg: 72.0,
-            sun_azimuth_deg: 180.0,
-            noise_sigma: 3.0,
-        },
-        Light {
-            name: "late_afternoon",
-            sun_elevation_deg: 12.0,
-            sun_azimuth_deg: 280.0,
-            noise_sigma: 3.0,
-        },
-        Light {
-            name: "noisy",
-            sun_elevation_deg: 40.0,
-            sun_azimuth_deg: 140.0,
-            noise_sigma: 10.0,
-        },
-    ];
-    for light in &sets {
-        // Calibrated in this light, as the team does before a run.
-        let mut config = VisionConfig {
-            ignore_above_row: Some(95),
-            ..VisionConfig::default()
-        };
-        let (clean, _) = render_scene(&light.scene(6.0, 0.0), 0, 1);
-        config.reference = Some(sample_patch(&clean, &config));
+    let cases = vision_set(SEED, WITH_PARACHUTE, WITHOUT);
+    let mut detectors: BTreeMap<DayLight, Detector> = DayLight::ALL
+        .iter()
+        .map(|&l| (l, Detector::new(calibrated(l)).expect("config")))
+        .collect();
+    #[cfg(feature = "opencv")]
+    let mut peers: BTreeMap<DayLight, opencv_peer::Peer> = DayLight::ALL
+        .iter()
+        .map(|&l| {
+            (
+                l,
+                opencv_peer::Peer::new(&calibrated(l)).expect("opencv setup"),
+            )
+        })
+        .collect();
+    let mut out: BTreeMap<String, Group> = BTreeMap::new();
+    let mut mask = TruthMask::default();
+    let mut codec = jpeg_round_trip;
+    for case in &cases {
+        let frame = case.render(&mut mask, &mut codec);
+        let det = detectors.get_mut(&case.light).expect("every light");
+        let (ours_ms, d) = timed(|| det.detect(&frame).expect("detect"));
+        let ours_best = d.blobs.blobs.first().copied();
+        let ours: FrameScore = score_frame(ours_best.as_ref(), &mask);
         #[cfg(feature = "opencv")]
-        let mut peer = opencv_peer::Peer::new(&config).expect("opencv setup");
-        // A few frames per set: the parachute at different places, new noise each.
-        let frames: Vec<Frame> = [(5.0, -8.0), (6.0, 0.0), (7.0, 6.0), (8.0, 12.0)]
-            .iter()
-            .enumerate()
-            .map(|(i, &(d, right))| render_scene(&light.scene(d, right), i as u64 + 1, 1).0)
-            .collect();
-        let mut det = Detector::new(config.clone()).expect("config");
-        let ours = det.detect(&frames[0]).expect("detect");
-        let mut times = Vec::with_capacity(REPS);
-        for i in 0..REPS {
-            let t0 = Instant::now();
-            let d = det.detect(&frames[i % frames.len()]).expect("detect");
-            times.push(t0.elapsed().as_secs_f64() * 1e3);
-            std::hint::black_box(d);
+        let (peer_ms, peer, agreed) = {
+            let mat = opencv_peer::to_mat(&frame).expect("mat");
+            let p = peers.get_mut(&case.light).expect("every light");
+            let (ms, blobs) = timed(|| p.detect(&mat).expect("opencv"));
+            let best = blobs.first().copied();
+            (
+                Some(ms),
+                Some(score_frame(best.as_ref(), &mask)),
+                agree(ours_best.as_ref(), best.as_ref()),
+            )
+        };
+        #[cfg(not(feature = "opencv"))]
+        let (peer_ms, peer, agreed): (Option<f64>, Option<FrameScore>, bool) = (None, None, false);
+        for name in groups(case) {
+            let g = out.entry(name).or_default();
+            g.ours.add(&ours);
+            g.ours_ms.push(ours_ms);
+            if let (Some(ms), Some(p)) = (peer_ms, peer.as_ref()) {
+                g.peer.add(p);
+                g.peer_ms.push(ms);
+                g.agree += usize::from(agreed);
+            }
         }
-        let (ours_ms, ours_min_ms) = median_min(times);
-        #[cfg_attr(not(feature = "opencv"), allow(unused_mut))]
+    }
+    let order = [
+        "all",
+        "morning",
+        "noon",
+        "late_afternoon",
+        "2-10m",
+        "10-30m",
+        "30-60m",
+        "edge",
+        "jpeg",
+        "no_parachute",
+    ];
+    for name in order {
+        let Some(g) = out.remove(name) else { continue };
+        let ours_ms = median(g.ours_ms.clone());
         let mut line = serde_json::json!({
-            "frames": light.name,
-            "width": W,
-            "height": H,
+            "frames": name,
+            "count": g.ours.frames,
+            "seed": SEED,
             "reps": REPS,
             "ours_ms": round(ours_ms),
-            "ours_min_ms": round(ours_min_ms),
-            "blobs": ours.blobs.blobs.len(),
-            "fallback": ours.fallback,
+            "ours": tally_json(&g.ours),
         });
-        #[cfg(feature = "opencv")]
-        {
-            let mats: Vec<opencv::core::Mat> = frames
-                .iter()
-                .map(|f| opencv_peer::to_mat(f).expect("mat"))
-                .collect();
-            let theirs = peer.detect(&mats[0]).expect("opencv");
-            let mut times = Vec::with_capacity(REPS);
-            for i in 0..REPS {
-                let t0 = Instant::now();
-                let b = peer.detect(&mats[i % mats.len()]).expect("opencv");
-                times.push(t0.elapsed().as_secs_f64() * 1e3);
-                std::hint::black_box(b);
+        if !g.peer_ms.is_empty() {
+            let peer_ms = median(g.peer_ms.clone());
+            line["peer_ms"] = round(peer_ms).into();
+            line["ratio"] = round(ours_ms / peer_ms).into();
+            line["opencv"] = tally_json(&g.peer);
+            line["agree"] = round(g.agree as f64 / g.peer.frames as f64).into();
+            #[cfg(feature = "opencv")]
+            {
+                line["opencv_threads"] = opencv::core::get_num_threads().unwrap_or(0).into();
             }
-            let (opencv_ms, opencv_min_ms) = median_min(times);
-            line["opencv_ms"] = round(opencv_ms).into();
-            line["opencv_min_ms"] = round(opencv_min_ms).into();
-            line["ratio"] = round(ours_ms / opencv_ms).into();
-            line["opencv_blobs"] = theirs.len().into();
-            line["same_blobs"] = same_blobs(&ours.blobs.blobs, &theirs).into();
-            // The largest blob of each, to show how far apart they are.
-            let first = |b: Option<&Blob>| {
-                b.map(|b| serde_json::json!([round(b.centroid_x), round(b.centroid_y), b.area]))
-            };
-            line["ours_first"] = first(ours.blobs.blobs.first()).into();
-            line["opencv_first"] = first(theirs.first()).into();
-            line["opencv_threads"] = opencv::core::get_num_threads().unwrap_or(0).into();
+        }
+        if name == "all" {
+            line["goal"] = serde_json::json!(
+                "ours precision and recall >= opencv's, centroid_err_px <= 1, ratio <= 0.25"
+            );
         }
         println!("{line}");
     }

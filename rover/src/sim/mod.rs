@@ -21,6 +21,7 @@ mod rng;
 mod rover_dynamics;
 mod scenario;
 mod sonar;
+pub mod vision_set;
 mod wind;
 mod world;
 
@@ -31,7 +32,7 @@ pub use camera::{CameraSetup, SimCamera};
 pub use compass::SimCompass;
 pub use drive::SimDrive;
 pub use gps::SimGps;
-pub use render::{render_scene, PixelRect, RenderTruth, Renderer, SceneSetup};
+pub use render::{render_scene, PixelRect, RenderTruth, Renderer, SceneSetup, TruthMask};
 pub use scenario::{
     ArmInView, ArmParams, BeaconParams, CameraOptions, CameraParams, CansatParams, CompassParams,
     Fault, FaultDevice, FaultKind, FlagParams, GpsParams, ImageEdge, LightingParams, Obstacle,

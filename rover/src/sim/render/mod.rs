@@ -125,6 +125,72 @@ pub struct RenderTruth {
     pub arm_rect: Option<PixelRect>,
 }
 
+/// The parachute's pixels as a bitmap: exactly the pixels [`RenderTruth`]
+/// counts in `parachute_area_px`, so a detector can be scored against the
+/// truth ("is this centroid on the parachute?"), not against another
+/// detector.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct TruthMask {
+    width: u32,
+    height: u32,
+    /// One bit per pixel, row-major, 64 pixels per word.
+    bits: Vec<u64>,
+}
+
+impl TruthMask {
+    /// An empty mask of `width × height` pixels.
+    pub fn new(width: u32, height: u32) -> Self {
+        let n = width as usize * height as usize;
+        Self {
+            width,
+            height,
+            bits: vec![0; n.div_ceil(64)],
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Whether pixel (x, y) shows the parachute; false outside the frame.
+    pub fn get(&self, x: u32, y: u32) -> bool {
+        if x >= self.width || y >= self.height {
+            return false;
+        }
+        let i = y as usize * self.width as usize + x as usize;
+        self.bits[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    /// Whether the pixel containing the point (x, y) (pixel centres at
+    /// integer coordinates, as centroids are) shows the parachute.
+    pub fn contains_point(&self, x: f64, y: f64) -> bool {
+        let (px, py) = (x.round(), y.round());
+        px >= 0.0 && py >= 0.0 && self.get(px as u32, py as u32)
+    }
+
+    /// Number of parachute pixels.
+    pub fn count(&self) -> u32 {
+        self.bits.iter().map(|w| w.count_ones()).sum()
+    }
+
+    fn set(&mut self, x: u32, y: u32) {
+        let i = y as usize * self.width as usize + x as usize;
+        self.bits[i / 64] |= 1 << (i % 64);
+    }
+
+    fn reset(&mut self, width: u32, height: u32) {
+        if (self.width, self.height) != (width, height) {
+            *self = Self::new(width, height);
+        } else {
+            self.bits.fill(0);
+        }
+    }
+}
+
 /// A renderer for one camera: the precomputed geometry and the run's
 /// ground texture, reused across frames.
 #[derive(Debug, Clone)]
@@ -170,12 +236,35 @@ impl Renderer {
     /// seed and the index only; a scene with another camera rebuilds the
     /// precomputed geometry first.
     pub fn render(&mut self, scene: &SceneSetup, frame_index: u64) -> (Frame, RenderTruth) {
+        self.render_inner(scene, frame_index, None)
+    }
+
+    /// [`Renderer::render`], also filling `mask` with the parachute's
+    /// pixels (resized to the frame if needed).
+    pub fn render_with_mask(
+        &mut self,
+        scene: &SceneSetup,
+        frame_index: u64,
+        mask: &mut TruthMask,
+    ) -> (Frame, RenderTruth) {
+        self.render_inner(scene, frame_index, Some(mask))
+    }
+
+    fn render_inner(
+        &mut self,
+        scene: &SceneSetup,
+        frame_index: u64,
+        mut mask: Option<&mut TruthMask>,
+    ) -> (Frame, RenderTruth) {
         if scene.camera != self.camera {
             self.camera = scene.camera;
             self.geometry = CameraGeometry::new(&scene.camera);
         }
         let g = &self.geometry;
         let (w, h) = (g.width, g.height);
+        if let Some(m) = mask.as_deref_mut() {
+            m.reset(w as u32, h as u32);
+        }
         let cam = &self.camera;
         let origin = Point::new(
             (scene.rover.x / ground::PERIOD_M).floor() * ground::PERIOD_M,
@@ -301,6 +390,9 @@ impl Renderer {
                                 lin[x as usize] = k;
                                 if !covered(x, yu) {
                                     acc.add(x, yu);
+                                    if let Some(m) = mask.as_deref_mut() {
+                                        m.set(x, yu);
+                                    }
                                 }
                             }
                             Some(Hit::Can(k)) => {
