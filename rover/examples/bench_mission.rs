@@ -1,15 +1,34 @@
-//! Simulation speed: whole missions run headless, as fast as the CPU
-//! allows, against the real clock. One JSON line per run:
-//! `mission, seed, mission_time_s, wall_time_s, ratio` (mission time per
-//! wall second; goals: >= 1000 for the long game, >= 300 for the complete
-//! mission with the camera rendering).
+//! Simulation speed: whole missions run as fast as the CPU allows, against
+//! the real clock, with a ground station that takes every telemetry
+//! snapshot. One JSON line per run: `mission, seed, mission_time_s,
+//! wall_time_s, ratio` (mission time per wall second; goals: >= 1000 for the
+//! long game, >= 300 for the complete mission with the camera rendering)
+//! and `stages`: the mean and p99 cost of each stage of a tick in µs
+//! (sense, behaviours, planner, vision, fusion, telemetry, log; see
+//! `rover::tick_budget`), so a slowdown shows where it came from. Stage
+//! timing is on for these runs only; it adds two clock reads per stage.
 //!
 //! `cargo run --release -p rover --example bench_mission`
 
 use rover::controller::config::RoverConfig;
-use rover::mission::{run_sim, SimOptions};
+use rover::controller::telemetry::Telemetry;
+use rover::mission::{run_sim_with, MissionHooks, SimOptions};
 use rover::sim::Scenario;
+use rover::tick_budget;
 use std::path::PathBuf;
+
+/// A ground station that wants every snapshot and drops it: telemetry is
+/// built each tick, as when the console is open.
+struct Watching;
+
+impl MissionHooks for Watching {
+    fn wants_telemetry(&self) -> bool {
+        true
+    }
+    fn publish(&mut self, telemetry: Telemetry) {
+        std::hint::black_box(telemetry);
+    }
+}
 
 fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -45,7 +64,21 @@ fn main() {
                 runs_dir: runs.clone(),
                 ..SimOptions::default()
             };
-            let s = run_sim(&scenario, &config, &opts).expect("runs");
+            tick_budget::enable();
+            let s = run_sim_with(&scenario, &config, &opts, &mut Watching).expect("runs");
+            let (ticks, costs) = tick_budget::take_report();
+            let stages: serde_json::Map<String, serde_json::Value> = costs
+                .iter()
+                .map(|c| {
+                    (
+                        c.stage.name().to_string(),
+                        serde_json::json!({
+                            "mean_us": (c.mean_us * 100.0).round() / 100.0,
+                            "p99_us": (c.p99_us * 100.0).round() / 100.0,
+                        }),
+                    )
+                })
+                .collect();
             println!(
                 "{}",
                 serde_json::json!({
@@ -55,6 +88,8 @@ fn main() {
                     "mission_time_s": s.mission_time_s,
                     "wall_time_s": (s.wall_time_s * 1e4).round() / 1e4,
                     "ratio": (s.mission_time_s / s.wall_time_s).round(),
+                    "ticks": ticks,
+                    "stages": stages,
                 })
             );
         }

@@ -14,6 +14,7 @@ use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
 use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::tick_budget::{self, Stage};
 use crate::vision::{
     sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
     VisionView,
@@ -595,9 +596,11 @@ fn run_loop(
         if aborted {
             s.controller.abort();
         }
-        if let Some(world) = &s.world {
-            world.step_to(now);
-        }
+        tick_budget::time(Stage::Sense, || {
+            if let Some(world) = &s.world {
+                world.step_to(now);
+            }
+        });
         let watching = hooks.wants_frames() && s.robot.camera_vision().is_some();
         let view_due = watching
             && last_view_capture.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0 / VIEW_FPS);
@@ -608,12 +611,12 @@ fn run_loop(
         if view_due {
             last_view_capture = Some(Instant::now());
         }
-        let sensors = s.robot.sense(now);
+        let sensors = tick_budget::time(Stage::Sense, || s.robot.sense(now));
         if let Some(view) = s.robot.camera_vision().and_then(|c| c.take_view()) {
             hooks.publish_frame(view);
         }
         let health = s.robot.health(now);
-        let out = s.controller.tick(&sensors, &health);
+        let out = tick_budget::time(Stage::Behaviours, || s.controller.tick(&sensors, &health));
         s.robot.drive(out.drive, now);
         if let Some(cmd) = out.arm {
             s.robot.arm(cmd, now);
@@ -621,6 +624,7 @@ fn run_loop(
         s.robot.want_blobfinder(out.wants_camera);
         ticks += 1;
         if hooks.wants_telemetry() {
+            let _stage = tick_budget::enter(Stage::Telemetry);
             let mut t = s.controller.telemetry(health);
             t.mission_state = match (state, out.end) {
                 (_, Some(_)) => t.mission_state,
@@ -637,6 +641,7 @@ fn run_loop(
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
             hooks.publish(t);
         }
+        tick_budget::end_tick();
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
         if let Some(pace) = opts.pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {

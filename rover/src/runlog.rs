@@ -184,6 +184,13 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
     }
 
     fn on_event(&self, event: &Event<'_>, _ctx: Context<'_, S>) {
+        crate::tick_budget::time(crate::tick_budget::Stage::Log, || self.record(event));
+    }
+}
+
+impl RunLogLayer {
+    /// Writes one event as a JSON line (and hands it to the tap).
+    fn record(&self, event: &Event<'_>) {
         let meta = event.metadata();
         if *meta.level() > self.max_level {
             return;

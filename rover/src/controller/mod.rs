@@ -23,6 +23,7 @@ use crate::behaviors::waypoint_tracker::{DataState, WaypointTracker};
 use crate::devices::{ArmCommand, DeviceHealth, DeviceKind, DeviceStatus, DriveCommand, Sensors};
 use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
 use crate::planner::Map;
+use crate::tick_budget::{self, Stage};
 use abstract_behaviors::{AbstractBehavior, Selection};
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
 use config::{ControllerParams, RoverConfig, Weights};
@@ -385,12 +386,15 @@ impl Controller {
             AbstractBehavior::ShortGame => self.short_game(sensors, now),
         };
         self.reports = self.behavior_reports(behavior);
-        let (trajectory, wanted) = match output {
-            BehaviorOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
-            BehaviorOutput::Direct(cmd) => (Vector2::ZERO, cmd),
-        };
+        let (trajectory, cmd) = tick_budget::time(Stage::Fusion, || {
+            let (trajectory, wanted) = match output {
+                BehaviorOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
+                BehaviorOutput::Direct(cmd) => (Vector2::ZERO, cmd),
+            };
+            let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
+            (trajectory, cmd)
+        });
         self.fused = trajectory;
-        let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
         tracing::debug!(
             target: "controller",
             behavior = behavior.number(),
@@ -558,7 +562,9 @@ impl Controller {
             return Vector2::ZERO;
         };
         if self.tasks.planner {
-            self.astar.update(self.pose, Some(goal), now);
+            tick_budget::time(Stage::Planner, || {
+                self.astar.update(self.pose, Some(goal), now)
+            });
         }
         match self.astar.route().filter(|_| self.tasks.planner) {
             Some(route) => {
@@ -793,11 +799,13 @@ fn rng_for(seed: u64, component: &str) -> rand_chacha::ChaCha8Rng {
 
 /// Fuses named trajectories with an abstract behaviour's weights.
 fn abstract_fuse(outputs: &[(&str, Vector2)], weights: &BTreeMap<String, f64>) -> Vector2 {
-    let weighted: Vec<(Vector2, f64)> = outputs
-        .iter()
-        .map(|(name, v)| (*v, Weights::weight(weights, name)))
-        .collect();
-    fusion::fuse(&weighted)
+    tick_budget::time(Stage::Fusion, || {
+        let weighted: Vec<(Vector2, f64)> = outputs
+            .iter()
+            .map(|(name, v)| (*v, Weights::weight(weights, name)))
+            .collect();
+        fusion::fuse(&weighted)
+    })
 }
 
 #[cfg(test)]

@@ -189,9 +189,10 @@ impl Blobfinder for CameraBlobfinder {
         else {
             return Ok(None);
         };
-        let detection = self.detector.detect(&frame).map_err(|e| {
-            DeviceError::new("blobfinder", DeviceErrorKind::Protocol, e.to_string())
-        })?;
+        let detection = crate::tick_budget::time(crate::tick_budget::Stage::Vision, || {
+            self.detector.detect(&frame)
+        })
+        .map_err(|e| DeviceError::new("blobfinder", DeviceErrorKind::Protocol, e.to_string()))?;
         tracing::debug!(
             target: "vision",
             frame = frame.index,
