@@ -663,7 +663,8 @@ mod tests {
                 match (&got, want) {
                     (Ok(p), Some(c)) => {
                         assert!((p.cost - c).abs() < 1e-9, "{w}x{h}: {} vs {c}", p.cost);
-                        assert_eq!(path_cost(&g, &p.cells), Some(p.cost));
+                        let check = path_cost(&g, &p.cells).expect("a legal path");
+                        assert!((check - p.cost).abs() < 1e-9, "{w}x{h}: {check}");
                     }
                     (Err(PlanError::NoPath { .. }), None) => {}
                     _ => panic!("{w}x{h}: ours {got:?}, reference {want:?}"),
