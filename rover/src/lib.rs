@@ -12,4 +12,5 @@ pub mod mission;
 pub mod planner;
 pub mod runlog;
 pub mod sim;
+pub mod tick_budget;
 pub mod vision;
