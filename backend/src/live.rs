@@ -285,7 +285,7 @@ pub fn spawn_sim(
     config: RoverConfig,
     opts: SimOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
-    spawn_loop(opts.pace.is_some(), move |ends| {
+    spawn_loop(opts.pace.is_some() && opts.stepper.is_none(), move |ends| {
         mission::run_sim_with(&scenario, &config, &opts, ends).map(|_| ())
     })
 }

@@ -119,6 +119,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         log_level: args.log_level,
         pace: Some(speed),
         wait_for_start: args.wait_for_start,
+        stepper: None,
     };
     let spawned = match served {
         Served::Hardware(_) if speed != 1.0 => {

@@ -90,6 +90,7 @@ pub fn run(args: SimArgs) -> Exit {
         log_level: args.log_level,
         pace: None,
         wait_for_start: false,
+        stepper: None,
     };
     let summary = match mission::run_sim(&scenario, &config, &opts) {
         Ok(s) => s,

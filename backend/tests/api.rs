@@ -9,7 +9,8 @@ use axum::http::{header, Request, StatusCode};
 use backend::live::{self, Live, LiveEnds};
 use backend::{app, AppState};
 use rover::mission::{MissionCommand, MissionHooks, SimOptions};
-use serde_json::Value;
+use rover::stepper::Stepper;
+use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -213,27 +214,58 @@ async fn telemetry_has_every_documented_key() {
     assert!(t["preconditions"]["cansat_acquired"].is_boolean());
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
-    let (live, ends) = Live::idle();
-    let router = app(state(live, scratch("api", "commands")));
-    for (path, expect) in [
-        ("/api/mission/start", "Start"),
-        ("/api/mission/pause", "Pause"),
-        ("/api/mission/resume", "Resume"),
-        ("/api/estop", "Estop"),
-        ("/api/estop/clear", "EstopClear"),
-        ("/api/mission/abort", "Abort"),
-    ] {
+    let (scenario, config) = white_lake();
+    let stepper = Stepper::new();
+    let opts = SimOptions {
+        wait_for_start: true,
+        ..stepped_options(scratch("api", "commands-runs"), &stepper)
+    };
+    let (live, handle) = live::spawn_sim(scenario, config, opts).expect("spawn");
+    let router = app(state(live.clone(), scratch("api", "commands")));
+    step(&stepper, 1).await;
+    assert_eq!(live.telemetry.borrow().mission_state, "ready");
+    // Each command, posted between two ticks, shows in the telemetry of
+    // the very next tick.
+    type Check = fn(&rover::controller::telemetry::Telemetry) -> bool;
+    let steps: [(&str, &str, Check); 5] = [
+        ("/api/mission/start", "running", |t| {
+            t.mission_state == "running"
+        }),
+        ("/api/mission/pause", "paused", |t| {
+            t.mission_state == "paused"
+        }),
+        ("/api/mission/resume", "running again", |t| {
+            t.mission_state == "running"
+        }),
+        ("/api/estop", "E-STOP latched", |t| {
+            t.estop && t.actuator.speed == 0.0
+        }),
+        ("/api/estop/clear", "E-STOP cleared", |t| !t.estop),
+    ];
+    for (path, what, check) in steps {
         let req = Request::post(path)
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
             .body(Body::empty())
             .expect("req");
         let (s, _, _) = call(&router, req).await;
         assert_eq!(s, StatusCode::ACCEPTED, "{path}");
-        let got = ends.commands.try_recv().expect("queued");
-        assert_eq!(format!("{got:?}"), expect);
+        let tick = step(&stepper, 1).await;
+        let t = live.telemetry.borrow().clone();
+        assert!(check(&t), "{path}: not {what} at tick {tick}: {t:?}");
     }
+    let req = Request::post("/api/mission/abort")
+        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+        .body(Body::empty())
+        .expect("req");
+    assert_eq!(call(&router, req).await.0, StatusCode::ACCEPTED);
+    let tick = step(&stepper, 1).await;
+    let _ = tokio::task::spawn_blocking(move || handle.join()).await;
+    let summary = live.run.borrow().summary.clone().expect("finished");
+    assert_eq!(format!("{:?}", summary.reason), "Aborted");
+    assert_eq!(summary.ticks, tick, "aborted on the tick after the POST");
+
     let req = Request::post("/api/mission/launch")
         .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
         .body(Body::empty())
@@ -248,7 +280,6 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
         (s, error_code(&body)),
         (StatusCode::NOT_FOUND, "not_found".into())
     );
-    drop(ends);
 }
 
 #[tokio::test]
@@ -349,7 +380,7 @@ where
     loop {
         let msg = tokio::time::timeout(Duration::from_secs(10), ws.next())
             .await
-            .expect("a message in time")
+            .expect("timed out waiting for a message")
             .expect("open")
             .expect("ok");
         if let tokio_tungstenite::tungstenite::Message::Text(t) = msg {
@@ -358,12 +389,34 @@ where
     }
 }
 
-fn sim_options(runs: PathBuf, speed: f64) -> SimOptions {
+/// A mission on the stepped clock: it runs a tick only when `stepper`
+/// grants one.
+fn stepped_options(runs: PathBuf, stepper: &Stepper) -> SimOptions {
     SimOptions {
         runs_dir: runs,
-        pace: Some(speed),
+        stepper: Some(stepper.clone()),
         ..SimOptions::default()
     }
+}
+
+/// The mission time of the last of `ticks` ticks (white_lake's configs tick
+/// at 10 Hz).
+fn mission_time(ticks: u64) -> f64 {
+    (ticks - 1) as f64 * 0.1
+}
+
+fn is_time(t: &Value, want: f64) -> bool {
+    t.as_f64().is_some_and(|t| (t - want).abs() < 1e-6)
+}
+
+/// Runs `n` more ticks and returns how many the loop has finished (the
+/// wait blocks, so it runs off the async workers).
+async fn step(stepper: &Stepper, n: u64) -> u64 {
+    let s = stepper.clone();
+    tokio::task::spawn_blocking(move || s.step(n, Duration::from_secs(60)))
+        .await
+        .expect("join")
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn white_lake() -> (rover::sim::Scenario, rover::controller::config::RoverConfig) {
@@ -376,95 +429,131 @@ fn white_lake() -> (rover::sim::Scenario, rover::controller::config::RoverConfig
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
-    use futures_util::SinkExt;
+    use futures_util::{SinkExt, StreamExt};
     use tokio_tungstenite::tungstenite::client::IntoClientRequest;
     let (scenario, config) = white_lake();
+    let stepper = Stepper::new();
     let (live, handle) = live::spawn_sim(
         scenario,
         config,
-        sim_options(scratch("api", "ws-runs"), 20.0),
+        stepped_options(scratch("api", "ws-runs"), &stepper),
     )
     .expect("spawn");
     let addr = serve_live("ws", live.clone()).await;
-    let mut req = format!("ws://{addr}/api/ws")
-        .into_client_request()
-        .expect("request");
-    req.headers_mut().insert(
-        "authorization",
-        format!("Bearer {TOKEN}").parse().expect("header"),
-    );
-    let (mut ws, _) = tokio_tungstenite::connect_async(req)
+    let connect = || {
+        let mut req = format!("ws://{addr}/api/ws")
+            .into_client_request()
+            .expect("request");
+        req.headers_mut().insert(
+            "authorization",
+            format!("Bearer {TOKEN}").parse().expect("header"),
+        );
+        tokio_tungstenite::connect_async(req)
+    };
+    let (mut ws, _) = connect().await.expect("connects");
+    // A viewer that asks for every record and then never reads a byte.
+    let (mut stalled, _) = connect().await.expect("connects");
+    let all = r#"{"type":"subscribe","logs":{"components":[],"level":"trace"}}"#;
+    stalled
+        .send(tokio_tungstenite::tungstenite::Message::Text(all.into()))
         .await
-        .expect("connects");
-    // Telemetry comes unasked, at 5 Hz or more.
-    let started = std::time::Instant::now();
-    let mut frames = 0;
-    while frames < 6 {
-        let m = next_json(&mut ws).await;
-        if m["type"] == "telemetry" {
-            assert!(m["data"].get("mission_state").is_some());
-            frames += 1;
+        .expect("send");
+    // Telemetry comes unasked: after each tick, that tick's snapshot
+    // reaches the viewer (the newest one always does).
+    for _ in 0..6 {
+        let tick = step(&stepper, 1).await;
+        let want = mission_time(tick);
+        loop {
+            let m = next_json(&mut ws).await;
+            assert_ne!(m["type"], "log", "no log records before subscribing");
+            if m["type"] == "telemetry" && is_time(&m["data"]["t"], want) {
+                assert!(m["data"].get("mission_state").is_some());
+                break;
+            }
         }
-        assert_ne!(m["type"], "log", "no log records before subscribing");
     }
+    // The loop runs every tick it is given while one viewer never reads:
+    // 300 ticks (30 s of mission time) go by, and the reading viewer gets
+    // the last tick's snapshot.
+    let tick = step(&stepper, 300).await;
+    let last = mission_time(tick);
     assert!(
-        started.elapsed() < Duration::from_millis(1500),
-        "6 frames took {:?}",
-        started.elapsed()
+        is_time(&json!(live.telemetry.borrow().t), last),
+        "the loop kept pace with the stepped clock"
     );
+    loop {
+        let m = next_json(&mut ws).await;
+        assert_ne!(m["type"], "log", "no log records before subscribing");
+        if m["type"] == "telemetry" && is_time(&m["data"]["t"], last) {
+            break;
+        }
+    }
     let sub = r#"{"type":"subscribe","logs":{"components":["controller"],"level":"debug"}}"#;
     ws.send(tokio_tungstenite::tungstenite::Message::Text(sub.into()))
         .await
         .expect("send");
-    let mut logs = 0;
-    let deadline = std::time::Instant::now() + Duration::from_secs(10);
-    while logs < 5 && std::time::Instant::now() < deadline {
+    loop {
         let m = next_json(&mut ws).await;
-        if m["type"] == "log" {
-            assert_eq!(m["data"]["component"], "controller", "{m}");
-            logs += 1;
+        if m["type"] == "event" && m["data"]["msg"] == "subscribed" {
+            break;
         }
     }
-    assert_eq!(logs, 5, "controller records arrive after subscribing");
-    assert_eq!(
-        live.telemetry.borrow().tick_overruns,
-        0,
-        "serving never slowed a tick"
-    );
+    // Controller records come after subscribing, and only those: ten ticks
+    // at a time, reading whatever arrived in between.
+    let mut logs = 0;
+    let mut ticks = tick;
+    while logs < 5 {
+        assert!(
+            ticks < tick + 3000,
+            "{logs} controller records in {} ticks after subscribing",
+            ticks - tick
+        );
+        ticks = step(&stepper, 10).await;
+        while let Ok(Some(msg)) = tokio::time::timeout(Duration::from_millis(200), ws.next()).await
+        {
+            if let tokio_tungstenite::tungstenite::Message::Text(text) = msg.expect("open") {
+                let m: Value = serde_json::from_str(&text).expect("json");
+                if m["type"] == "log" {
+                    assert_eq!(m["data"]["component"], "controller", "{m}");
+                    logs += 1;
+                }
+            }
+        }
+    }
     live.command(MissionCommand::Abort);
+    stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
+    drop(stalled);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estop_latches_in_telemetry_until_cleared() {
     let (scenario, config) = white_lake();
+    let stepper = Stepper::new();
     let (live, handle) = live::spawn_sim(
         scenario,
         config,
-        sim_options(scratch("api", "estop-runs"), 50.0),
+        stepped_options(scratch("api", "estop-runs"), &stepper),
     )
     .expect("spawn");
-    let wait_for = |pred: &dyn Fn(&rover::controller::telemetry::Telemetry) -> bool| {
-        let deadline = std::time::Instant::now() + Duration::from_secs(20);
-        while std::time::Instant::now() < deadline {
-            if pred(&live.telemetry.borrow()) {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        false
-    };
-    assert!(wait_for(&|t| t.t > 1.0), "the mission runs");
+    step(&stepper, 20).await;
+    assert!(live.telemetry.borrow().t > 1.0, "the mission runs");
     assert!(live.command(MissionCommand::Estop));
+    step(&stepper, 1).await;
+    let t = live.telemetry.borrow().clone();
     assert!(
-        wait_for(&|t| t.estop && t.actuator.speed == 0.0),
-        "latched: the rover is told to stop"
+        t.estop && t.actuator.speed == 0.0,
+        "latched on the next tick: the rover is told to stop: {t:?}"
     );
-    std::thread::sleep(Duration::from_millis(300));
-    assert!(live.telemetry.borrow().estop, "still latched");
+    // Three seconds of mission time later, still latched.
+    step(&stepper, 30).await;
+    let t = live.telemetry.borrow().clone();
+    assert!(t.estop && t.actuator.speed == 0.0, "still latched: {t:?}");
     assert!(live.command(MissionCommand::EstopClear));
-    assert!(wait_for(&|t| !t.estop), "cleared");
+    step(&stepper, 1).await;
+    assert!(!live.telemetry.borrow().estop, "cleared on the next tick");
     live.command(MissionCommand::Abort);
+    stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
     assert_eq!(format!("{:?}", summary.reason), "Aborted");

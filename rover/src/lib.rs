@@ -11,4 +11,5 @@ pub mod mission;
 pub mod planner;
 pub mod runlog;
 pub mod sim;
+pub mod stepper;
 pub mod vision;

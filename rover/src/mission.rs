@@ -3,7 +3,8 @@
 //! on a stepped clock, the run log, and the summary a script reads.
 //!
 //! Headless runs go as fast as the CPU allows; `pace` makes the loop keep
-//! to a multiple of real time for watching.
+//! to a multiple of real time for watching; a `Stepper` (tests) runs one
+//! tick per grant.
 
 use crate::controller::config::{DeviceEntry, RoverConfig};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
@@ -14,6 +15,7 @@ use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
 use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::stepper::Stepper;
 use crate::vision::{
     sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
     VisionView,
@@ -47,6 +49,9 @@ pub struct SimOptions {
     pub pace: Option<f64>,
     /// Hold the rover until the ground station sends `start`.
     pub wait_for_start: bool,
+    /// A stepped clock (tests): each tick waits for the stepper's grant,
+    /// `pace` is ignored and no tick counts as an overrun.
+    pub stepper: Option<Stepper>,
 }
 
 impl Default for SimOptions {
@@ -57,6 +62,7 @@ impl Default for SimOptions {
             log_level: tracing::Level::DEBUG,
             pace: None,
             wait_for_start: false,
+            stepper: None,
         }
     }
 }
@@ -507,6 +513,9 @@ fn run_mission_with(
         Ok(run_loop(setup, config, opts, &clock, run_id.clone(), hooks))
     });
     layer.flush();
+    if let Some(stepper) = &opts.stepper {
+        stepper.finish(result.as_ref().ok().map(|s| s.ticks));
+    }
     if let Ok(summary) = &result {
         if let Ok(text) = serde_json::to_string_pretty(summary) {
             let _ = std::fs::write(dir.join("summary.json"), text + "\n");
@@ -554,10 +563,15 @@ fn run_loop(
         LoopState::Running
     };
     let mut aborted = false;
+    // A stepped loop keeps no pace: its ticks wait for the test instead.
+    let pace = opts.pace.filter(|_| opts.stepper.is_none());
     let reason = loop {
+        if let Some(stepper) = &opts.stepper {
+            stepper.await_tick(ticks);
+        }
         let now = ticks as f64 * dt;
         clock.set(now);
-        if let Some(pace) = opts.pace {
+        if let Some(pace) = pace {
             let due = Duration::from_secs_f64(now / pace);
             if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
                 std::thread::sleep(wait);
@@ -638,7 +652,7 @@ fn run_loop(
             hooks.publish(t);
         }
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
-        if let Some(pace) = opts.pace {
+        if let Some(pace) = pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {
                 overruns += 1;
                 tracing::warn!(target: "mission", overruns, took_ms = tick_start.elapsed().as_secs_f64() * 1e3, "tick overran its period");
