@@ -17,6 +17,7 @@ use http_body_util::BodyExt;
 use rover::controller::config::RoverConfig;
 use rover::mission::{MissionCommand, SimOptions};
 use rover::sim::Scenario;
+use rover::stepper::Stepper;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -30,11 +31,16 @@ struct Bench {
     runs: PathBuf,
     profiles: PathBuf,
     handle: Option<std::thread::JoinHandle<()>>,
+    /// The stepped clock, when the bench runs on one.
+    stepper: Option<Stepper>,
 }
 
 impl Drop for Bench {
     fn drop(&mut self) {
         self.live.command(MissionCommand::Abort);
+        if let Some(stepper) = &self.stepper {
+            stepper.release();
+        }
         if let Some(h) = self.handle.take() {
             let _ = h.join();
         }
@@ -42,6 +48,22 @@ impl Drop for Bench {
 }
 
 async fn bench(label: &str, pace: f64, change: impl FnOnce(&mut Scenario)) -> Bench {
+    bench_on(label, Some(pace), None, change).await
+}
+
+/// The bench on a stepped clock: it runs a tick only when the test grants one.
+async fn stepped_bench(label: &str) -> (Bench, Stepper) {
+    let stepper = Stepper::new();
+    let b = bench_on(label, None, Some(stepper.clone()), |_| {}).await;
+    (b, stepper)
+}
+
+async fn bench_on(
+    label: &str,
+    pace: Option<f64>,
+    stepper: Option<Stepper>,
+    change: impl FnOnce(&mut Scenario),
+) -> Bench {
     let mut scenario = Scenario::load(&repo("scenarios/calibration.toml")).expect("scenario");
     change(&mut scenario);
     let config = RoverConfig::load(&repo("configs/blob.toml")).expect("config");
@@ -50,8 +72,9 @@ async fn bench(label: &str, pace: f64, change: impl FnOnce(&mut Scenario)) -> Be
     let profiles = dir.join("calibration");
     let opts = SimOptions {
         runs_dir: runs.clone(),
-        pace: Some(pace),
+        pace,
         wait_for_start: true,
+        stepper: stepper.clone(),
         ..SimOptions::default()
     };
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("mission thread");
@@ -69,6 +92,7 @@ async fn bench(label: &str, pace: f64, change: impl FnOnce(&mut Scenario)) -> Be
         runs,
         profiles,
         handle: Some(handle),
+        stepper,
     }
 }
 
@@ -117,7 +141,7 @@ async fn detection_at(router: &Router, revision: u64) -> Value {
         }
         assert!(
             Instant::now() < end,
-            "no frame with revision {revision}: {d}"
+            "timed out waiting for a frame with revision {revision}: {d}"
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
@@ -529,10 +553,25 @@ async fn the_mjpeg_stream_and_single_frames_decode() {
     assert_eq!(call(&b.router, anonymous).await.0, StatusCode::UNAUTHORIZED);
 }
 
+/// Runs `n` more ticks and returns how many the loop has finished (the wait
+/// blocks, so it runs off the async workers; it fails only if the loop stops
+/// ticking).
+async fn step(stepper: &Stepper, n: u64) -> u64 {
+    let s = stepper.clone();
+    tokio::task::spawn_blocking(move || s.step(n, Duration::from_secs(60)))
+        .await
+        .expect("join")
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The loop never waits on a stream client: on a stepped clock, every tick
+/// granted runs while two clients that never read hold their streams open,
+/// and a client that reads meanwhile still gets newer and newer frames.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_stalled_stream_client_leaves_tick_overruns_at_zero() {
+async fn a_stalled_stream_client_never_holds_up_the_loop() {
+    use std::sync::atomic::{AtomicU64, Ordering};
     use tokio::io::AsyncWriteExt;
-    let b = bench("stalled", 1.0, |_| {}).await;
+    let (b, stepper) = stepped_bench("stalled").await;
     let addr = serve(b.router.clone()).await;
     // Two clients that ask for streams and never read a byte.
     let mut stalled = Vec::new();
@@ -545,31 +584,73 @@ async fn a_stalled_stream_client_leaves_tick_overruns_at_zero() {
         tcp.write_all(request.as_bytes()).await.expect("write");
         stalled.push(tcp);
     }
-    // A client that reads meanwhile still gets its frames.
-    let (_, mut parts) = open_parts(&addr, "/api/camera/stream?view=mask").await;
-    let t0 = b.live.telemetry.borrow().t;
-    let mut seen = 0;
-    while seen < 40 {
-        parts.next().await;
-        seen += 1;
+    let end = Instant::now() + Duration::from_secs(30);
+    while b.live.frame_demand.streams() < 2 {
+        assert!(
+            Instant::now() < end,
+            "timed out waiting for the stalled streams to open"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    drop(parts);
-    let t = telemetry_until(&b.live, "8 s of mission time", |t| {
-        t["t"].as_f64().expect("t") >= t0 + 8.0
-    })
-    .await;
+    // A client that reads meanwhile, counting its parts and keeping the
+    // newest frame index (plus one).
+    let (_, mut parts) = open_parts(&addr, "/api/camera/stream?view=mask").await;
+    let seen = std::sync::Arc::new(AtomicU64::new(0));
+    let newest = std::sync::Arc::new(AtomicU64::new(0));
+    let reader = {
+        let (seen, newest) = (seen.clone(), newest.clone());
+        tokio::spawn(async move {
+            loop {
+                let (h, _) = parts.next().await;
+                let index: u64 = h
+                    .iter()
+                    .find(|(n, _)| n == "x-frame-index")
+                    .and_then(|(_, v)| v.parse().ok())
+                    .expect("index");
+                // Stored as index + 1: 0 means none yet.
+                assert!(
+                    index + 1 > newest.load(Ordering::SeqCst),
+                    "newer frames only"
+                );
+                newest.store(index + 1, Ordering::SeqCst);
+                seen.fetch_add(1, Ordering::SeqCst);
+            }
+        })
+    };
+    // Tick by tick until the reader has 40 parts: every step must complete.
+    let mut ticks = step(&stepper, 1).await;
+    let end = Instant::now() + Duration::from_secs(60);
+    while seen.load(Ordering::SeqCst) < 40 {
+        assert!(
+            Instant::now() < end,
+            "timed out waiting for 40 parts at the reading client ({} after {ticks} ticks)",
+            seen.load(Ordering::SeqCst)
+        );
+        ticks = step(&stepper, 1).await;
+        // Keeps the mission from racing ahead of the 15 fps stream.
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    reader.abort();
+    // And with only the stalled clients left, 200 more ticks all run.
+    let granted = ticks + 200;
+    assert_eq!(step(&stepper, 200).await, granted);
     assert!(
         b.live.frame_demand.streams() >= 2,
-        "the stalled streams are open"
+        "the stalled streams are still open"
     );
-    let latest = b
-        .live
-        .frames
-        .borrow()
-        .clone()
-        .expect("frames were captured");
-    assert!(latest.view.stamp >= t0 + 6.0, "frames kept coming");
-    assert_eq!(t["tick_overruns"], 0, "{t}");
+    let t = b.live.telemetry.borrow().t;
+    assert!(
+        (t - (granted - 1) as f64 * 0.1).abs() < 1e-6,
+        "the mission clock is at the last tick granted: {t}"
+    );
+    assert!(
+        b.live
+            .frames
+            .borrow()
+            .as_ref()
+            .is_some_and(|f| f.view.stamp > 0.0),
+        "frames were captured while the stalled clients watched"
+    );
     drop(stalled);
 }
 
@@ -610,7 +691,7 @@ async fn a_shaded_patch_falls_back_to_the_reference_and_telemetry_and_log_say_so
         }
         assert!(
             Instant::now() < end,
-            "no fallback record in {}",
+            "timed out waiting for a fallback record in {}",
             log_path.display()
         );
         tokio::time::sleep(Duration::from_millis(100)).await;

@@ -293,17 +293,33 @@ async fn import_and_export_geojson_and_plan() {
     assert_eq!(resp.status(), StatusCode::UNPROCESSABLE_ENTITY);
 }
 
+/// Runs `n` more ticks of a stepped mission and returns how many the loop
+/// has finished (the wait blocks, so it runs off the async workers).
+async fn step(stepper: &rover::stepper::Stepper, n: u64) -> u64 {
+    let s = stepper.clone();
+    tokio::task::spawn_blocking(move || s.step(n, std::time::Duration::from_secs(60)))
+        .await
+        .expect("join")
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The mission on a stepped clock, so "the next tick" is exact whatever
+/// the machine's load: the map is activated between two ticks, the loop
+/// applies it on the next one, and the planner has re-planned on it by the
+/// tick after that at the latest.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
+async fn an_activated_map_is_planned_on_by_the_tick_after_it_is_applied() {
     let maps = scratch("map-tool", "live");
     let (scenario, config) = (
         rover::sim::Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario"),
         rover::controller::config::RoverConfig::load(&repo("configs/gps_cmps_beacon.toml"))
             .expect("config"),
     );
+    let dt = 1.0 / config.controller.tick_hz;
+    let stepper = rover::stepper::Stepper::new();
     let opts = rover::mission::SimOptions {
         runs_dir: scratch("map-tool", "live-runs"),
-        pace: Some(40.0),
+        stepper: Some(stepper.clone()),
         ..Default::default()
     };
     let (live, handle) = backend::live::spawn_sim(scenario, config, opts).expect("spawn");
@@ -314,64 +330,76 @@ async fn an_activated_map_is_planned_on_within_a_second_of_mission_time() {
         maps.clone(),
         None,
     ));
-    // Wait for the rover to be on its way (the beacon GOOD, a plan made).
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    // Run until the rover is on its way (the beacon GOOD, a plan made):
+    // White Lake's beacon needs about 560 s of mission time.
+    let mut ticks = 0;
     while live.telemetry.borrow().planner.status != "ok" {
         assert!(
-            std::time::Instant::now() < deadline,
-            "the mission never planned"
+            ticks < 20_000,
+            "no plan in {ticks} ticks: {:?}",
+            live.telemetry.borrow().planner
         );
-        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        ticks = step(&stepper, 100).await;
     }
-    // A new no-go square on the way, saved and activated.
+    let first_plan = live.telemetry.borrow().clone();
+    // A new no-go line across the way, saved and activated between ticks.
     let wall = json!({"type": "Feature", "properties": {"name": "new wall", "kind": "line", "margin_m": 10, "width_m": 10},
         "geometry": {"type": "LineString", "coordinates": [[-119.9735, 39.7925], [-119.9640, 39.7925]]}});
     let (s, saved) = call(&router, "PUT", "/api/maps/rerouted", Some(json!({
         "zones": {"type": "FeatureCollection", "features": [wall]},
         "bounds": {"south": 39.780, "west": -119.990, "north": 39.810, "east": -119.950}, "cell_m": 70}))).await;
     assert_eq!(s, StatusCode::CREATED, "{saved}");
-    let t0 = live.telemetry.borrow().t;
     let (s, _) = call(&router, "POST", "/api/maps/rerouted/activate", None).await;
     assert_eq!(s, StatusCode::ACCEPTED);
+    assert_eq!(
+        live.telemetry.borrow().t,
+        first_plan.t,
+        "nothing ticks between grants"
+    );
+    // The next tick applies it.
+    step(&stepper, 1).await;
+    let applied = live.telemetry.borrow().clone();
+    assert_eq!(
+        applied.map.as_ref().map(|m| m.name.as_str()),
+        Some("rerouted"),
+        "the tick after the POST runs on the new map"
+    );
+    // Planned on it by the following tick at the latest.
+    step(&stepper, 1).await;
+    let t = live.telemetry.borrow().clone();
+    let planned_at = t.t - t.planner.age_s.expect("a plan");
+    assert!(
+        planned_at >= applied.t - 1e-9,
+        "the plan at {planned_at:.1} s predates the map applied at {:.1} s: {:?}",
+        applied.t,
+        t.planner
+    );
+    assert!(
+        (planned_at - applied.t) / dt <= 1.0 + 1e-9,
+        "re-planned {:.0} ticks after the map was applied",
+        (planned_at - applied.t) / dt
+    );
+    assert_eq!(t.planner.status, "ok", "{:?}", t.planner);
+    // Every leg of the new route stays out of the new cells.
     let map = rover::planner::Map::load(maps.join("rerouted.json")).expect("saved map");
-    loop {
-        let t = live.telemetry.borrow().clone();
-        if t.map.as_ref().is_some_and(|m| m.name == "rerouted")
-            && t.planner.age_s.is_some_and(|a| a < t.t - t0)
-        {
-            assert!(
-                t.t - t0 <= 1.0 + 0.2,
-                "re-planned {:.2} s of mission time after the activation",
-                t.t - t0
-            );
-            // Every leg of the new route stays out of the new cells.
-            let pts: Vec<rover::geo::Point> = t
-                .planner
-                .path
-                .iter()
-                .map(|p| {
-                    map.zone
-                        .to_point(rover::geo::LatLon::new(p[0], p[1]))
-                        .expect("utm")
-                })
-                .collect();
-            for w in pts.windows(2) {
-                assert!(
-                    !map.segment_crosses_blocked(w[0], w[1]),
-                    "the route crosses the new zone"
-                );
-            }
-            break;
-        }
-        assert!(
-            t.t - t0 < 5.0,
-            "no re-plan on the new map: map {:?} planner {:?} t {} t0 {t0}",
-            t.map,
-            t.planner.age_s,
-            t.t
-        );
-        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-    }
+    let legs = |path: &[[f64; 2]]| -> Vec<rover::geo::Point> {
+        path.iter()
+            .map(|p| {
+                map.zone
+                    .to_point(rover::geo::LatLon::new(p[0], p[1]))
+                    .expect("utm")
+            })
+            .collect()
+    };
+    let crosses = |pts: &[rover::geo::Point]| {
+        pts.windows(2)
+            .any(|w| map.segment_crosses_blocked(w[0], w[1]))
+    };
+    assert!(
+        !crosses(&legs(&t.planner.path)),
+        "the route crosses the new zone"
+    );
     live.command(rover::mission::MissionCommand::Abort);
+    stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
 }
