@@ -297,7 +297,15 @@ mod tests {
         let mut bf =
             CameraBlobfinder::new(Box::new(Scripted(script)), VisionConfig::default()).unwrap();
         let before = bf.read(1.0).unwrap().unwrap();
-        assert!(before.value.blobs.is_empty() || before.value.blobs[0].area < 100);
+        // Thresholds from the shaded patch: the parachute is not found,
+        // only a speck of a few pixels at most (27 px on this frame; the
+        // parachute has thousands).
+        let (chute_area, chute_x, chute_y) = chute_truth();
+        assert!(
+            before.value.blobs.iter().all(|b| b.area * 20 < chute_area),
+            "nothing near the parachute's {chute_area} px: {:?}",
+            before.value.blobs
+        );
 
         let mut cfg = bf.config().clone();
         let noon = render(&Scene::default());
@@ -310,6 +318,12 @@ mod tests {
 
         let after = bf.read(2.0).unwrap().unwrap();
         assert_eq!(after.value.blobs.len(), 1);
+        // The one blob is the parachute.
+        let b = &after.value.blobs[0];
+        assert!(
+            (b.centroid_x - chute_x).abs() < 3.0 && (b.centroid_y - chute_y).abs() < 3.0,
+            "{b:?} vs the parachute at ({chute_x:.1}, {chute_y:.1})"
+        );
         assert!(bf.last_detection().unwrap().fallback);
     }
 
