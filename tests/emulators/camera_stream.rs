@@ -206,7 +206,11 @@ mod tests {
     fn wait_for(stream: &CameraStream, what: impl Fn(&StreamStats) -> bool) {
         let deadline = std::time::Instant::now() + Duration::from_secs(10);
         while !what(&stream.stats()) {
-            assert!(std::time::Instant::now() < deadline, "{:?}", stream.stats());
+            assert!(
+                std::time::Instant::now() < deadline,
+                "timed out waiting for the stream: {:?}",
+                stream.stats()
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
     }

@@ -275,7 +275,11 @@ mod tests {
         c.send(b"$PGRMO,,2\r\n");
         let deadline = Instant::now() + Duration::from_secs(10);
         while emu.device().bytes_from_driver < 11 || emu.stats().line.is_none() {
-            assert!(Instant::now() < deadline, "{:?}", emu.stats());
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for the driver's bytes: {:?}",
+                emu.stats()
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
         assert_eq!(emu.stats().line.map(|l| l.baud), Some(4800));

@@ -89,7 +89,7 @@ pub(crate) mod test_support {
                 }
                 assert!(
                     Instant::now() < deadline,
-                    "no {:?} within {PATIENCE:?}; got {:?}",
+                    "timed out waiting for {:?} ({PATIENCE:?}); got {:?}",
                     String::from_utf8_lossy(end),
                     String::from_utf8_lossy(&self.pending)
                 );

@@ -421,7 +421,11 @@ mod tests {
     fn wait_for(emu: &Emulator<Shout>, what: impl Fn(&LinkStats) -> bool) {
         let deadline = Instant::now() + Duration::from_secs(10);
         while !what(&emu.stats()) {
-            assert!(Instant::now() < deadline, "{:?}", emu.stats());
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for the link stats: {:?}",
+                emu.stats()
+            );
             std::thread::sleep(Duration::from_millis(5));
         }
     }

@@ -208,7 +208,7 @@ impl Served {
             }
             assert!(
                 Instant::now() < deadline,
-                "/api/config still {}: {}; stderr:\n{}",
+                "timed out waiting for /api/config: still {}: {}; stderr:\n{}",
                 a.status,
                 a.body,
                 self.stderr()

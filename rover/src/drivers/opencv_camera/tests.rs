@@ -222,7 +222,7 @@ fn poll<T>(
         if let Some(v) = done(cam.capture(now)) {
             return v;
         }
-        assert!(Instant::now() < deadline, "gave up waiting on the camera");
+        assert!(Instant::now() < deadline, "timed out waiting for the camera");
         std::thread::sleep(Duration::from_millis(2));
     }
 }
@@ -230,7 +230,7 @@ fn poll<T>(
 fn wait_for(what: &str, mut cond: impl FnMut() -> bool) {
     let deadline = Instant::now() + Duration::from_secs(60);
     while !cond() {
-        assert!(Instant::now() < deadline, "gave up waiting for {what}");
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
         std::thread::sleep(Duration::from_millis(2));
     }
 }
@@ -616,7 +616,7 @@ fn rendered_frames_through_an_mjpeg_file_find_the_parachute() {
     while seen.len() < FRAMES as usize {
         assert!(
             Instant::now() < deadline,
-            "saw only frames {:?}",
+            "timed out waiting for every frame: saw only {:?}",
             seen.keys()
         );
         now += 0.002;
