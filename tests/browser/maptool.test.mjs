@@ -1,11 +1,13 @@
 // maptool.test.mjs: the A* Map Tool against a running simulation. Opens
-// White Lake, draws a polygon with Geoman (clicking points on the map,
-// snapping off) across the direct route from the rover to the CanSat area,
-// watches the preview's blocked-cell count rise, saves it under a new name
-// (and answers the 409 with "overwrite"), previews an A* path on it,
-// makes it the active map and checks that the running mission re-plans:
-// telemetry names the new map and its planner path stays out of the new
-// cells (decoded from GET /api/maps/{name}). Steps share one server and one
+// White Lake, starts the mission and pauses it once it has planned its
+// route, draws a polygon with Geoman (clicking points on the map, snapping
+// off) across that route, watches the preview's blocked-cell count rise,
+// saves it under a new name (and answers the 409 with "overwrite"),
+// previews an A* path on it, makes it the active map and checks that the
+// mission re-plans: telemetry names the new map, its planner path stays out
+// of the new cells (decoded from GET /api/maps/{name}) and differs from the
+// route it replaced, which crossed them. Page errors are allowed only where
+// a refusal is the point (the 409, the 422). Steps share one server and one
 // page, in order; the server is killed by pid at the end, also on failure.
 
 import { after, before, describe, test } from "node:test";
@@ -27,20 +29,27 @@ const CANSAT = [39.7975, -119.966];
 const mission = (s) => Math.ceil((s / SPEED) * 1000 * 1.5) + 10000;
 
 /**
- * A band across the direct route, 62 % of the way out (beyond White Lake's
- * own line at 50 %): 800 m long, 80 m thick. The rover holds still until
- * the beacon is GOOD (~560 s of mission time) and then needs ~130 s to get
- * here, so the new map arrives well before it.
+ * A band across `route` ([[lat, lon], ...], the mission's planned path),
+ * 62 % of its length out (beyond White Lake's own line at 50 % of the
+ * direct route): 800 m long, 80 m thick, square to the leg it cuts, so the
+ * route planned before it always crosses it.
  */
-function band() {
+function band(route) {
   const kx = 111320 * Math.cos((ROVER[0] * Math.PI) / 180);
   const ky = 110950;
-  const d = [(CANSAT[1] - ROVER[1]) * kx, (CANSAT[0] - ROVER[0]) * ky];
-  const len = Math.hypot(...d);
-  const u = [d[0] / len, d[1] / len]; // along the route (east, north)
+  const xy = route.map(([lat, lon]) => [lon * kx, lat * ky]);
+  const legs = xy.slice(1).map((b, k) => Math.hypot(b[0] - xy[k][0], b[1] - xy[k][1]));
+  let along = 0.62 * legs.reduce((a, b) => a + b, 0);
+  let k = 0;
+  while (k < legs.length - 1 && along > legs[k]) {
+    along -= legs[k];
+    k += 1;
+  }
+  const [a, b] = [xy[k], xy[k + 1]];
+  const u = [(b[0] - a[0]) / legs[k], (b[1] - a[1]) / legs[k]]; // along the leg (east, north)
   const v = [u[1], -u[0]]; // across it
-  const c = [ROVER[1] * kx + 0.62 * d[0], ROVER[0] * ky + 0.62 * d[1]];
-  const at = (a, b) => [(c[1] + a * u[1] + b * v[1]) / ky, (c[0] + a * u[0] + b * v[0]) / kx];
+  const c = [a[0] + along * u[0], a[1] + along * u[1]];
+  const at = (p, q) => [(c[1] + p * u[1] + q * v[1]) / ky, (c[0] + p * u[0] + q * v[0]) / kx];
   return [at(-40, -400), at(40, -400), at(40, 400), at(-40, 400)];
 }
 
@@ -116,11 +125,26 @@ describe("A* Map Tool", () => {
     await screenshot(page, "maptool-opened", { fullPage: false });
   });
 
-  test("a polygon drawn with Geoman across the route raises the blocked-cell count", async () => {
+  test("a polygon drawn with Geoman across the mission's route raises the blocked-cell count", async () => {
+    // The mission's own route first: started, planned once the beacon is
+    // GOOD, then paused so the rover waits for the new map before the band.
+    const started = await api(page, "POST", "mission/start");
+    assert.ok(started.status < 300, `mission/start: ${JSON.stringify(started)}`);
+    await until(async () => {
+      const t = await telemetry(page);
+      return t.mission_state === "running" && t.planner?.path?.length >= 2;
+    }, { timeoutMs: mission(700), everyMs: 100, what: "a running mission with a planned path (beacon GOOD)" });
+    const paused = await api(page, "POST", "mission/pause");
+    assert.ok(paused.status < 300, `mission/pause: ${JSON.stringify(paused)}`);
+    const held = await until(async () => {
+      const t = await telemetry(page);
+      return t.mission_state === "paused" ? t : null;
+    }, { what: "the mission paused" });
+    oldPath = held.planner.path;
     await page.click('[data-testid="tool-polygon"]');
     assert.equal(await page.evaluate(() => window.maptool.map.pm.globalDrawModeEnabled()), true, "draw mode on");
     const box = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y }; });
-    const pts = await page.evaluate((ll) => ll.map((p) => window.maptool.map.latLngToContainerPoint(p)), band());
+    const pts = await page.evaluate((ll) => ll.map((p) => window.maptool.map.latLngToContainerPoint(p)), band(oldPath));
     for (const p of [...pts, pts[0]]) {
       await page.mouse.click(box.x + p.x, box.y + p.y);
       await new Promise((r) => setTimeout(r, 150));
@@ -157,8 +181,11 @@ describe("A* Map Tool", () => {
     assert.ok(fs.existsSync(path.join(mapsDir, `${NEW_MAP}.json`)), "the file is in --maps-dir");
     assert.equal(await page.$eval("#dirty", (e) => e.hidden), true, "saved: nothing unsaved");
     const v1 = JSON.parse(fs.readFileSync(path.join(mapsDir, `${NEW_MAP}.json`), "utf8")).version;
-    await page.click('[data-testid="save"]');
-    await page.waitForSelector("#overwrite-bar", { state: "visible" });
+    // The second save is refused with a 409 on purpose: that one error is expected here.
+    await browser.expecting(/status of 409/, async () => {
+      await page.click('[data-testid="save"]');
+      await page.waitForSelector("#overwrite-bar", { state: "visible" });
+    }, { count: 1 });
     await page.click('[data-testid="overwrite"]');
     await until(async () => (await page.$eval("#save-status", (e) => e.dataset.state)) === "ok", { what: "overwritten" });
     const saved = JSON.parse(fs.readFileSync(path.join(mapsDir, `${NEW_MAP}.json`), "utf8"));
@@ -186,20 +213,17 @@ describe("A* Map Tool", () => {
     await screenshot(page, "maptool-path", { fullPage: false });
   });
 
-  test("making it the active map: the running mission re-plans around the new cells", async () => {
-    const started = await api(page, "POST", "mission/start");
-    assert.ok(started.status < 300, `mission/start: ${JSON.stringify(started)}`);
-    const t0 = await until(async () => {
-      const t = await telemetry(page);
-      return t.mission_state === "running" && t.planner?.path?.length >= 2 ? t : null;
-    }, { timeoutMs: mission(700), everyMs: 100, what: "a running mission with a planned path (beacon GOOD)" });
-    oldPath = t0.planner.path;
+  test("making it the active map and resuming: the mission re-plans around the new cells", async () => {
     await page.click('[data-testid="activate"]');
     await until(async () => {
       const s = await page.$eval("#activate-status", (e) => e.dataset.state);
       if (s === "error") throw new Error(`activate: ${await page.textContent("#activate-status")}`);
       return s === "ok";
     }, { what: "activation sent" });
+    // Let go again: a held rover does not plan, a running one re-plans on
+    // the new map at its next tick.
+    const resumed = await api(page, "POST", "mission/resume");
+    assert.ok(resumed.status < 300, `mission/resume: ${JSON.stringify(resumed)}`);
 
     const file = (await api(page, "GET", `maps/${NEW_MAP}`)).json;
     const oldFile = (await api(page, "GET", "maps/white_lake")).json;
@@ -207,6 +231,8 @@ describe("A* Map Tool", () => {
     const fresh = newlyBlocked(gridOf(oldFile), grid);
     assert.ok(fresh.some((v) => v), "the new map blocks new cells");
     const oldHits = pathHits(grid, fresh, oldPath);
+    // The band was drawn across the route it replaces.
+    assert.ok(oldHits.length > 0, `the route before activation crosses the band: ${JSON.stringify(oldPath)}`);
     let last;
     const t = await until(async () => {
       last = await telemetry(page);
@@ -223,21 +249,21 @@ describe("A* Map Tool", () => {
     // The page shows it too.
     await until(() => page.$eval("#active-map", (e, names) => names.includes(e.dataset.name), [NEW_MAP, file.name]),
       { what: "#active-map names the new map" });
-    if (oldHits.length) {
-      assert.notDeepEqual(t.planner.path, oldPath, "the path changed");
-    } else {
-      console.log("# note: the path before activation did not cross the band either");
-    }
+    assert.notDeepEqual(t.planner.path, oldPath, "the path changed");
     console.log(`# re-planned: ${oldPath.length} -> ${t.planner.path.length} waypoints; old path crossed the new cells ${oldHits.length} time(s)`);
     await screenshot(page, "maptool-activated", { fullPage: false });
   });
 
   test("a zone the server refuses shows its message next to it", async () => {
-    await page.fill('[data-testid="zone-1-name"]', "");
-    const msg = await until(async () => {
-      const e = await page.$('[data-testid="zone-1-error"]:not([hidden])');
-      return e ? e.textContent() : null;
-    }, { what: "an error on zone 1's row" });
+    // The preview of a nameless zone is refused with a 422 on purpose: expected here only.
+    let msg;
+    await browser.expecting(/status of 422/, async () => {
+      await page.fill('[data-testid="zone-1-name"]', "");
+      msg = await until(async () => {
+        const e = await page.$('[data-testid="zone-1-error"]:not([hidden])');
+        return e ? e.textContent() : null;
+      }, { what: "an error on zone 1's row" });
+    }, { count: 1 });
     assert.match(msg, /name/);
     assert.equal(await page.$eval("#preview-status", (e) => e.dataset.state), "error");
     assert.equal(await page.$eval('[data-testid="zone-0-error"]', (e) => e.hidden), true, "zone 0 is fine");
@@ -277,6 +303,6 @@ describe("A* Map Tool", () => {
   });
 
   test("no page errors", () => {
-    assert.deepEqual(browser.errors.filter((e) => !/status of 4\d\d/.test(e)), []);
+    assert.deepEqual(browser.errors, [], "no page errors beyond the 409 and the 422 expected when they came");
   });
 });

@@ -33,16 +33,21 @@ describe("WebSocket reconnect", () => {
     await page.selectOption("#log-level", "debug");
     await until(() => page.$$eval("#log-view .log-line", (l) => l.length > 0), { what: "debug log lines" });
 
-    await first.stop();
-    await until(async () => ["reconnecting", "offline"].includes(await state()), { what: "reconnecting" });
-    await screenshot(page, "reconnecting");
+    // While the server is away, and only then, failed connections and
+    // loads are expected.
+    const outage = await browser.expecting(/WebSocket|ERR_CONNECTION_REFUSED|Failed to load resource/, async () => {
+      await first.stop();
+      await until(async () => ["reconnecting", "offline"].includes(await state()), { what: "reconnecting" });
+      await screenshot(page, "reconnecting");
 
-    second = await startServer({ speed: 5, token: TOKEN, bind: `127.0.0.1:${first.port}` });
-    await page.$eval("#log-view", (v) => { v.textContent = ""; });
-    await until(async () => (await state()) === "connected", { timeoutMs: 20000, what: "connected again" });
+      second = await startServer({ speed: 5, token: TOKEN, bind: `127.0.0.1:${first.port}` });
+      await page.$eval("#log-view", (v) => { v.textContent = ""; });
+      await until(async () => (await state()) === "connected", { timeoutMs: 20000, what: "connected again" });
+    });
+    console.log(`# ${outage.length} error(s) during the outage, as expected: ${outage.join(" | ")}`);
     // Only a re-sent subscription brings log records (debug ones included).
     await until(() => page.$$eval('#log-view .log-line[data-level="debug"]', (l) => l.length > 0),
       { what: "debug log lines after the reconnect" });
-    assert.deepEqual(browser.errors.filter((e) => !/WebSocket|ERR_CONNECTION_REFUSED|Failed to load resource/.test(e)), []);
+    assert.deepEqual(browser.errors, [], "no page errors outside the outage");
   });
 });

@@ -12,7 +12,11 @@ export const SCREENSHOTS = path.resolve(path.dirname(new URL(import.meta.url).pa
 const ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
   "--disable-background-networking", "--disable-component-update", "--disable-sync"];
 
-/** {context, page, errors, close()}; errors collects page errors and console errors. */
+/**
+ * {context, page, errors, expecting(pattern, fn, {count}), close()}; errors
+ * collects page errors and console errors, except those `expecting` sets
+ * aside while its `fn` runs.
+ */
 export async function openBrowser() {
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), "comeback-chromium-"));
   const context = await chromium.launchPersistentContext(profile, {
@@ -23,12 +27,35 @@ export async function openBrowser() {
   });
   const page = context.pages()[0] ?? await context.newPage();
   const errors = [];
-  page.on("pageerror", (e) => errors.push(`pageerror: ${e.message}`));
-  page.on("console", (m) => { if (m.type() === "error") errors.push(`console: ${m.text()}`); });
+  // Windows in which some errors are expected: {pattern, seen}.
+  const windows = [];
+  const record = (msg) => {
+    const w = windows.find((x) => x.pattern.test(msg));
+    if (w) w.seen.push(msg);
+    else errors.push(msg);
+  };
+  page.on("pageerror", (e) => record(`pageerror: ${e.message}`));
+  page.on("console", (m) => { if (m.type() === "error") record(`console: ${m.text()}`); });
   return {
     context,
     page,
     errors,
+    /**
+     * Runs fn() with errors matching `pattern` expected: they are returned,
+     * not collected. With `count`, waits (after fn) until that many came,
+     * so an expected error that never happens fails too.
+     */
+    async expecting(pattern, fn, { count = 0, what = `${count} page error(s) matching ${pattern}` } = {}) {
+      const w = { pattern, seen: [] };
+      windows.push(w);
+      try {
+        await fn();
+        if (count > 0) await until(() => w.seen.length >= count, { timeoutMs: 5000, everyMs: 50, what });
+      } finally {
+        windows.splice(windows.indexOf(w), 1);
+      }
+      return w.seen;
+    },
     async close() {
       await context.close().catch(() => {});
       fs.rmSync(profile, { recursive: true, force: true });
@@ -52,7 +79,7 @@ export async function until(fn, { timeoutMs = 10000, everyMs = 100, what = "cond
   for (;;) {
     last = await fn();
     if (last) return last;
-    if (Date.now() > end) throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
+    if (Date.now() > end) throw new Error(`timed out waiting for ${what} (${timeoutMs} ms)`);
     await new Promise((r) => setTimeout(r, everyMs));
   }
 }
