@@ -1,13 +1,12 @@
 //! Renders the simulated camera's view of a landed parachute under a few
 //! lighting conditions and failure options, writes them as PPM files into a
-//! directory (default `frames/`) for eyeballing, and prints the render time
-//! per frame as one JSON object per line.
+//! directory (default `frames/`) for eyeballing. (Render timing:
+//! `examples/bench_render.rs`.)
 //!
 //! `cargo run --release -p rover --example render_frames -- [dir]`
 
-use rover::sim::{render_scene, ArmInView, LightingParams, Renderer, SceneSetup};
+use rover::sim::{render_scene, ArmInView, LightingParams, SceneSetup};
 use std::io::Write;
-use std::time::Instant;
 
 fn main() -> std::io::Result<()> {
     let dir = std::env::args().nth(1).unwrap_or_else(|| "frames".into());
@@ -68,42 +67,5 @@ fn main() -> std::io::Result<()> {
         );
     }
 
-    // The peer: writing a frame's bytes from a per-pixel hash, the least
-    // any per-pixel renderer does. The ratio is what the load-independent
-    // comparison reads (DESIGN: ratios, not absolute times).
-    let peer_ms = {
-        let n = 200u64;
-        let start = Instant::now();
-        let mut sum = 0u64;
-        for i in 0..n {
-            let mut px = vec![0u8; 640 * 480 * 3];
-            for (k, p) in px.iter_mut().enumerate() {
-                let mut z = (k as u64) ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-                z = (z ^ (z >> 31)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-                *p = (z >> 56) as u8;
-            }
-            sum += std::hint::black_box(px)[7] as u64;
-        }
-        std::hint::black_box(sum);
-        start.elapsed().as_secs_f64() * 1000.0 / n as f64
-    };
-    // Timing: a reused renderer, as the simulated camera uses it.
-    for (name, scene) in &cases {
-        let mut r = Renderer::new(&scene.camera, 1);
-        let n = 200;
-        let start = Instant::now();
-        let mut sum = 0u64;
-        for i in 0..n {
-            let (frame, _) = r.render(scene, i);
-            sum += frame.pixels()[0] as u64;
-        }
-        let ms = start.elapsed().as_secs_f64() * 1000.0 / n as f64;
-        println!(
-            "{{\"bench\":\"render_frame\",\"case\":\"{name}\",\"width\":{},\"height\":{},\"ms_per_frame\":{ms:.3},\"peer_hash_fill_ms\":{peer_ms:.3},\"ratio\":{:.2},\"check\":{sum}}}",
-            scene.camera.width,
-            scene.camera.height,
-            ms / peer_ms
-        );
-    }
     Ok(())
 }

@@ -383,24 +383,3 @@ fn other_sizes_render_and_odd_widths_work() {
     let (cx, _) = t.parachute_centroid.expect("visible");
     assert!((cx - 80.0).abs() < 3.0, "{cx}");
 }
-
-#[test]
-fn prints_render_time_per_frame() {
-    let s = SceneSetup {
-        options: CameraOptions {
-            hill_blob: true,
-            ..CameraOptions::default()
-        },
-        ..setup().with_cansat_at(20.0, 0.5)
-    };
-    let mut r = Renderer::new(&s.camera, SEED);
-    let n = 30;
-    let start = std::time::Instant::now();
-    for i in 0..n {
-        std::hint::black_box(r.render(&s, i));
-    }
-    let ms = start.elapsed().as_secs_f64() * 1000.0 / n as f64;
-    println!(
-        "{{\"bench\":\"render_frame_test\",\"width\":640,\"height\":480,\"ms_per_frame\":{ms:.3}}}"
-    );
-}
