@@ -371,7 +371,11 @@ mod tests {
         drive.read_until(b"W");
         let deadline = Instant::now() + Duration::from_secs(30);
         while rig.truth().speed_mps > 0.0 {
-            assert!(Instant::now() < deadline, "timed out waiting for the rover to stop: {:?}", rig.truth());
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for the rover to stop: {:?}",
+                rig.truth()
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
         assert_eq!(

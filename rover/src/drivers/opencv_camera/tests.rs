@@ -222,7 +222,10 @@ fn poll<T>(
         if let Some(v) = done(cam.capture(now)) {
             return v;
         }
-        assert!(Instant::now() < deadline, "timed out waiting for the camera");
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for the camera"
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
 }
