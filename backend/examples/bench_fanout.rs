@@ -1,9 +1,13 @@
-//! Fan-out benchmark: a 10 Hz real-time simulated mission served to 0 and
-//! then 100 WebSocket viewers, one of which never reads. Prints one JSON
-//! line: `tick_p99_ms_no_clients`, `tick_p99_ms_100_clients`, `ratio`
-//! (goal <= 1.1: viewers must not slow the control tick), `latency_p99_ms`
-//! (publish to delivery at the reading viewers; goal < 20), `overruns`
-//! (ticks longer than their period) and `peak_rss_mb` (goal < 64).
+//! Fan-out benchmark: the same 10 Hz real-time simulated mission (same
+//! scenario, same seed) run twice behind the server, once with no viewers
+//! and once with 100 WebSocket viewers (one of which never reads), and
+//! measured over the same window of mission time, so both windows see the
+//! same mission phase. Prints one JSON line: `tick_p99_ms_no_clients`,
+//! `tick_p99_ms_100_clients`, `ratio` (goal <= 1.1: viewers must not slow
+//! the control tick), `overruns_no_clients` and `overruns_100_clients`
+//! (ticks longer than their period, in each window), `latency_p99_ms`
+//! (publish to delivery at the reading viewers; goal < 20) and
+//! `peak_rss_mb` (goal < 64).
 //!
 //! `cargo run --release -p backend --example bench_fanout [-- SECONDS]`
 
@@ -15,7 +19,7 @@ use rover::mission::{MissionCommand, SimOptions};
 use rover::sim::Scenario;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::Message;
 
@@ -65,46 +69,94 @@ fn peak_rss_mb() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-/// Collects `last_tick_ms` from every published snapshot for `secs`.
-async fn tick_times(live: &live::Live, secs: f64) -> Vec<f64> {
+/// Mission time at which the measured window starts: the viewers (in the
+/// run that has them) are connected and settled by then.
+const WINDOW_START_S: f64 = 5.0;
+
+/// One tick as telemetry showed it.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    t: f64,
+    tick_ms: f64,
+    overruns: u64,
+}
+
+/// Every published snapshot until mission time `end`.
+async fn samples_until(live: &live::Live, end: f64) -> Vec<Sample> {
     let mut rx = live.telemetry.clone();
     let mut out = Vec::new();
-    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(secs);
-    while let Ok(Ok(())) = tokio::time::timeout_at(deadline, rx.changed()).await {
-        out.push(rx.borrow_and_update().last_tick_ms);
+    while rx.changed().await.is_ok() {
+        let t = rx.borrow_and_update().clone();
+        out.push(Sample {
+            t: t.t,
+            tick_ms: t.last_tick_ms,
+            overruns: t.tick_overruns,
+        });
+        if t.t >= end {
+            break;
+        }
     }
     out
 }
 
-#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
-async fn main() {
-    let secs: f64 = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(20.0);
+/// What one run measured over the window `[start, end)` of mission time.
+struct Window {
+    ticks: usize,
+    tick_ms: Vec<f64>,
+    overruns: u64,
+    latency_ms: Vec<f64>,
+}
+
+fn window(samples: &[Sample], start: f64, end: f64, latency_ms: Vec<f64>) -> Window {
+    let inside: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.t >= start && s.t < end)
+        .collect();
+    let before = samples
+        .iter()
+        .rfind(|s| s.t < start)
+        .map_or(0, |s| s.overruns);
+    let after = inside.last().map_or(before, |s| s.overruns);
+    Window {
+        ticks: inside.len(),
+        tick_ms: inside.iter().map(|s| s.tick_ms).collect(),
+        overruns: after - before,
+        latency_ms,
+    }
+}
+
+/// One run: the mission from its start, served, with `viewers` WebSocket
+/// viewers connected at once (the first never reads), measured until the
+/// window ends.
+async fn run(viewers: usize, secs: f64) -> Window {
     let scenario = Scenario::load(&repo("scenarios/white_lake.toml")).expect("scenario");
     let config = RoverConfig::load(&repo("configs/gps_cmps_beacon.toml")).expect("config");
-    let runs = std::env::temp_dir().join(format!("comeback-bench-fanout-{}", std::process::id()));
+    let runs = std::env::temp_dir().join(format!(
+        "comeback-bench-fanout-{}-{viewers}",
+        std::process::id()
+    ));
     let opts = SimOptions {
         runs_dir: runs.clone(),
         pace: Some(1.0),
         ..SimOptions::default()
     };
-    let (live, handle) = live::spawn_sim(scenario, config, opts).expect("mission thread");
-
-    let quiet = tick_times(&live, secs).await;
-
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
+    let (live, handle) = live::spawn_sim(scenario, config, opts).expect("mission thread");
+    let end = WINDOW_START_S + secs;
+    let collector = {
+        let live = live.clone();
+        tokio::spawn(async move { samples_until(&live, end).await })
+    };
     let state = AppState::new(TOKEN, live.clone(), runs.clone(), repo("maps"), None);
     tokio::spawn(async move {
         let _ = axum::serve(listener, app(state)).await;
     });
     let latencies = Arc::new(Mutex::new(Vec::new()));
     let mut sockets = Vec::new();
-    for i in 0..100 {
+    for i in 0..viewers {
         let mut req = format!("ws://{addr}/api/ws")
             .into_client_request()
             .expect("request");
@@ -127,40 +179,62 @@ async fn main() {
                 if let Message::Text(text) = msg {
                     let received = now_ms();
                     if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
-                        if let Some(sent) = v["data"]["published_unix_ms"].as_f64() {
-                            latencies.lock().expect("lock").push(received - sent);
+                        if let (Some(sent), Some(t)) = (
+                            v["data"]["published_unix_ms"].as_f64(),
+                            v["data"]["t"].as_f64(),
+                        ) {
+                            latencies.lock().expect("lock").push((t, received - sent));
                         }
                     }
                 }
             }
         });
     }
-    // Let the connection storm settle before measuring.
-    tokio::time::sleep(Duration::from_secs(2)).await;
-    latencies.lock().expect("lock").clear();
-    let busy = tick_times(&live, secs).await;
-    let overruns = live.telemetry.borrow().tick_overruns;
+    let samples = collector.await.expect("collector");
     live.command(MissionCommand::Abort);
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
-    let latency = latencies.lock().expect("lock").clone();
-    let (a, b) = (p99(quiet.clone()), p99(busy.clone()));
+    drop(sockets);
+    let _ = std::fs::remove_dir_all(&runs);
+    let latency = latencies
+        .lock()
+        .expect("lock")
+        .iter()
+        .filter(|(t, _)| *t >= WINDOW_START_S && *t < end)
+        .map(|(_, l)| *l)
+        .collect();
+    window(&samples, WINDOW_START_S, end, latency)
+}
+
+fn ms(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let secs: f64 = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(20.0);
+    let quiet = run(0, secs).await;
+    let busy = run(100, secs).await;
+    let (a, b) = (p99(quiet.tick_ms.clone()), p99(busy.tick_ms.clone()));
     println!(
         "{}",
         serde_json::json!({
             "seconds_each": secs,
-            "ticks_no_clients": quiet.len(),
-            "ticks_100_clients": busy.len(),
-            "tick_p99_ms_no_clients": (a * 1e3).round() / 1e3,
-            "tick_p99_ms_100_clients": (b * 1e3).round() / 1e3,
-            "tick_p50_ms_no_clients": (p50(quiet.clone()) * 1e3).round() / 1e3,
-            "tick_p50_ms_100_clients": (p50(busy.clone()) * 1e3).round() / 1e3,
-            "ratio": ((b / a) * 1e3).round() / 1e3,
-            "latency_p99_ms": (p99(latency.clone()) * 1e2).round() / 1e2,
-            "latency_samples": latency.len(),
-            "overruns": overruns,
+            "window_mission_s": [WINDOW_START_S, WINDOW_START_S + secs],
+            "ticks_no_clients": quiet.ticks,
+            "ticks_100_clients": busy.ticks,
+            "tick_p99_ms_no_clients": ms(a),
+            "tick_p99_ms_100_clients": ms(b),
+            "tick_p50_ms_no_clients": ms(p50(quiet.tick_ms.clone())),
+            "tick_p50_ms_100_clients": ms(p50(busy.tick_ms.clone())),
+            "ratio": ms(b / a),
+            "overruns_no_clients": quiet.overruns,
+            "overruns_100_clients": busy.overruns,
+            "latency_p99_ms": (p99(busy.latency_ms.clone()) * 1e2).round() / 1e2,
+            "latency_samples": busy.latency_ms.len(),
             "peak_rss_mb": (peak_rss_mb() * 10.0).round() / 10.0,
         })
     );
-    drop(sockets);
-    let _ = std::fs::remove_dir_all(&runs);
 }
