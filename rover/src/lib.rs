@@ -12,5 +12,6 @@ pub mod mission;
 pub mod planner;
 pub mod runlog;
 pub mod sim;
+pub mod stepper;
 pub mod tick_budget;
 pub mod vision;
