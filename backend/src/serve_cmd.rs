@@ -175,7 +175,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     }
     let summary = live.run.borrow().summary.clone();
     match summary {
-        Some(s) if s.outcome == "success" => Exit::Success,
+        Some(s) if s.outcome == rover::controller::outcome::Outcome::Success => Exit::Success,
         Some(_) => Exit::Failure,
         None => Exit::Failure,
     }

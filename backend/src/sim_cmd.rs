@@ -112,10 +112,10 @@ pub fn print_summary(
         }
     } else {
         println!(
-            "run {}: {} ({:?}) after {:.0} s of mission time in {:.2} s; stopped {} from the flag; travelled {:.0} m; entered no-go: {}; log: {}/{}/log.jsonl",
+            "run {}: {} ({}) after {:.0} s of mission time in {:.2} s; stopped {} from the flag; travelled {:.0} m; entered no-go: {}; log: {}/{}/log.jsonl",
             summary.run_id,
-            summary.outcome,
-            summary.reason,
+            summary.outcome.name(),
+            summary.reason.name(),
             summary.mission_time_s,
             summary.wall_time_s,
             summary.stop_distance_to_flag_m.map_or("?".into(), |d| format!("{d:.1} m")),
@@ -125,7 +125,7 @@ pub fn print_summary(
             summary.run_id
         );
     }
-    if summary.outcome == "success" {
+    if summary.outcome == rover::controller::outcome::Outcome::Success {
         Exit::Success
     } else {
         Exit::Failure

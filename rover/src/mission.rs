@@ -8,6 +8,7 @@
 use crate::controller::config::{DeviceEntry, RoverConfig};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
+use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
@@ -66,9 +67,12 @@ impl Default for SimOptions {
 pub struct Summary {
     pub run_id: String,
     pub seed: u64,
-    /// `success` or `failure`.
-    pub outcome: &'static str,
-    pub reason: EndReason,
+    /// `success`, `returned_without_cansat`, `stranded`, `aborted` or `estop`.
+    pub outcome: Outcome,
+    /// Why (`completed`, `camera_lost`, `pickup_failed`, `time_limit`, ...).
+    pub reason: Reason,
+    /// Where a stranded rover stopped, [lat, lon] (its own estimate).
+    pub stranded_at: Option<[f64; 2]>,
     pub mission_time_s: f64,
     pub wall_time_s: f64,
     /// True distance from the rover's final position to the flag.
@@ -87,6 +91,8 @@ pub struct Summary {
     pub ticks: u64,
     /// Ticks that took longer than their period (paced runs only).
     pub tick_overruns: u64,
+    /// Ticks on which the fence guard overrode the command.
+    pub fence_interventions: u64,
 }
 
 /// Loads a scenario's map, when it names one.
@@ -243,6 +249,7 @@ pub fn setup_hardware(
             map: map.clone(),
             map_name,
             seed: 0,
+            time_limit_s: Some(mission.time_limit_s),
         },
     );
     Ok(MissionSetup {
@@ -321,6 +328,7 @@ pub fn setup_sim(
                 .and_then(|s| s.to_str())
                 .map(String::from),
             seed,
+            time_limit_s: Some(scenario.time_limit_s),
         },
     );
     Ok(MissionSetup {
@@ -673,15 +681,24 @@ fn run_loop(
     // partial missions (no arm, no drive) succeed by completing their task.
     let tasks = s.controller.tasks();
     let truth_required = tasks.pickup_with_arm && tasks.short_game;
-    let success = reason.is_success() && (!truth_required || end.cansat_in_basket);
-    if reason.is_success() && !success {
+    let mut verdict = crate::controller::verdict_of(reason, s.controller.given_up());
+    if verdict.outcome == Outcome::Success && truth_required && !end.cansat_in_basket {
         tracing::warn!(target: "mission", "the controller finished but the CanSat is not in the basket");
+        verdict.outcome = Outcome::ReturnedWithoutCansat;
+        verdict.reason = Reason::CansatNotAboard;
     }
+    tracing::info!(target: "mission", event = "mission_outcome", outcome = verdict.outcome.name(), reason = verdict.reason.name(), "outcome");
+    let stranded_at = (verdict.outcome == Outcome::Stranded)
+        .then(|| s.controller.pose())
+        .flatten()
+        .and_then(|p| s.zone.to_lat_lon(p.position).ok())
+        .map(|l| [l.lat, l.lon]);
     let summary = Summary {
         run_id,
         seed: s.seed,
-        outcome: if success { "success" } else { "failure" },
-        reason,
+        outcome: verdict.outcome,
+        reason: verdict.reason,
+        stranded_at,
         mission_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
         stop_distance_to_flag_m: end.stop_distance_to_flag_m,
@@ -693,6 +710,7 @@ fn run_loop(
         phases: s.controller.phases().to_vec(),
         ticks,
         tick_overruns: overruns,
+        fence_interventions: s.controller.fence_interventions(),
     };
     tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
     summary

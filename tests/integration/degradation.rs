@@ -2,7 +2,7 @@
 //! that fails for a while, one that never comes back, the time limit.
 
 use super::support::*;
-use rover::controller::EndReason;
+use rover::controller::outcome::{Outcome, Reason};
 use rover::sim::Scenario;
 
 fn white_lake_with(extra: &str) -> Scenario {
@@ -20,7 +20,7 @@ fn a_gps_outage_mid_drive_is_ridden_out() {
     );
     let runs = TempRuns::new("gps-outage");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
-    assert_eq!(s.reason, EndReason::Completed, "{s:?}");
+    assert_eq!(s.outcome, Outcome::Success, "{s:?}");
     assert!(!s.entered_no_go, "{s:?}");
     let log = std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log");
     assert!(
@@ -36,8 +36,9 @@ fn a_compass_that_never_returns_ends_the_mission_with_device_failure() {
         white_lake_with("[[faults]]\ndevice = \"compass\"\nat_s = 650\nkind = \"error\"\n");
     let runs = TempRuns::new("compass-gone");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
-    assert_eq!(s.reason, EndReason::DeviceFailure, "{s:?}");
-    assert_eq!(s.outcome, "failure");
+    assert_eq!(s.reason, Reason::DeviceFailure, "{s:?}");
+    assert_eq!(s.outcome, Outcome::Stranded);
+    assert!(s.stranded_at.is_some(), "a stranded rover says where: {s:?}");
     // It held still rather than driving blind: the timeout is 120 s.
     assert!(
         s.mission_time_s > 650.0 + 120.0 && s.mission_time_s < 650.0 + 125.0,
@@ -46,7 +47,7 @@ fn a_compass_that_never_returns_ends_the_mission_with_device_failure() {
 }
 
 #[test]
-fn the_time_limit_ends_a_run_as_timeout() {
+fn a_short_time_limit_sends_the_rover_home_on_its_time_budget() {
     let text = std::fs::read_to_string(repo("scenarios/white_lake.toml")).expect("scenario");
     let text = text.replace("time_limit_s = 3600", "time_limit_s = 300");
     let scenario = Scenario::from_toml(
@@ -56,6 +57,10 @@ fn the_time_limit_ends_a_run_as_timeout() {
     .expect("valid");
     let runs = TempRuns::new("timeout");
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
-    assert_eq!(s.reason, EndReason::Timeout, "{s:?}");
+    // Still waiting for the beacon at the start when the time left is
+    // what the drive home needs (none) plus the margin: it ends there.
+    assert_eq!(s.outcome, Outcome::ReturnedWithoutCansat, "{s:?}");
+    assert_eq!(s.reason, Reason::TimeBudget, "{s:?}");
+    assert!(s.mission_time_s < 300.0, "before the limit: {s:?}");
     assert_eq!(s.phases.len(), 1, "still waiting for the beacon: {s:?}");
 }

@@ -19,14 +19,14 @@ fn long_game_succeeds_for_seeds_1_to_20_without_entering_a_zone() {
                 for &seed in chunk {
                     let s = run(scenario, config, seed, runs);
                     let behaviours: Vec<u8> = s.phases.iter().map(|p| p.behavior).collect();
-                    let ok = s.outcome == "success"
+                    let ok = s.outcome == rover::controller::outcome::Outcome::Success
                         && !s.entered_no_go
                         && s.cansat_acquired
                         && s.stop_distance_to_flag_m.is_some_and(|d| d <= 5.0)
                         && behaviours == vec![1, 3];
                     if !ok {
                         failures.lock().expect("lock").push(format!(
-                            "seed {seed}: {} {:?}, stop {:?} m, no-go {}, acquired {}, phases {:?}",
+                            "seed {seed}: {:?} {:?}, stop {:?} m, no-go {}, acquired {}, phases {:?}",
                             s.outcome,
                             s.reason,
                             s.stop_distance_to_flag_m,

@@ -4,6 +4,7 @@
 
 mod configs;
 mod degradation;
+mod failures;
 mod hil;
 mod long_game;
 mod served;

@@ -6,7 +6,7 @@
 //! camera does not break determinism.
 
 use super::support::*;
-use rover::controller::EndReason;
+use rover::controller::outcome::{Outcome, Reason};
 use rover::mission::Summary;
 use std::sync::Mutex;
 
@@ -46,7 +46,7 @@ fn run_seeds(
 }
 
 fn complete(s: &Summary) -> bool {
-    s.outcome == "success"
+    s.outcome == Outcome::Success
         && s.cansat_in_basket
         && !s.entered_no_go
         && s.stop_distance_to_flag_m.is_some_and(|d| d <= 5.0)
@@ -84,7 +84,7 @@ fn every_table_3_1_row_runs_the_mission_its_devices_allow() {
     // opencv_blob: a camera (and arm) without a drive: it cannot move; it
     // tracks until the timeout and cycles the arm.
     let f = run_seeds("short_game", "opencv_blob", &[1], |s| {
-        s.reason == EndReason::Completed
+        s.reason == Reason::Completed
             && s.distance_travelled_m < 0.5
             && behaviours(s) == [2]
             && s.pickup_attempts == 1
@@ -92,12 +92,12 @@ fn every_table_3_1_row_runs_the_mission_its_devices_allow() {
     assert!(f.is_empty(), "{}", f.join("\n"));
     // blob: "just 2": drives to the parachute and picks it up.
     let f = run_seeds("short_game", "blob", &[1, 2], |s| {
-        s.outcome == "success" && s.cansat_in_basket && behaviours(s) == [2]
+        s.outcome == Outcome::Success && s.cansat_in_basket && behaviours(s) == [2]
     });
     assert!(f.is_empty(), "{}", f.join("\n"));
     // stage: 2 then 3, no beacon.
     let f = run_seeds("short_game", "stage", &[1, 2], |s| {
-        s.outcome == "success"
+        s.outcome == Outcome::Success
             && s.cansat_in_basket
             && behaviours(s) == [2, 3]
             && s.stop_distance_to_flag_m.is_some_and(|d| d <= 5.0)
@@ -105,12 +105,12 @@ fn every_table_3_1_row_runs_the_mission_its_devices_allow() {
     assert!(f.is_empty(), "{}", f.join("\n"));
     // gps_cmps: only 3.
     let f = run_seeds("white_lake", "gps_cmps", &[1], |s| {
-        s.outcome == "success" && behaviours(s) == [3]
+        s.outcome == Outcome::Success && behaviours(s) == [3]
     });
     assert!(f.is_empty(), "{}", f.join("\n"));
     // gps_cmps_beacon: 1 then 3, assuming the CanSat acquired at the estimate.
     let f = run_seeds("white_lake", "gps_cmps_beacon", &[1], |s| {
-        s.outcome == "success"
+        s.outcome == Outcome::Success
             && behaviours(s) == [1, 3]
             && s.cansat_acquired
             && s.pickup_attempts == 0
@@ -131,7 +131,7 @@ fn task_requests_narrow_a_run() {
     assert_eq!(behaviours(&s), vec![1, 3], "{s:?}");
     assert_eq!(s.pickup_attempts, 0);
     assert_eq!(
-        s.outcome, "success",
+        s.outcome, Outcome::Success,
         "a long game without pickup needs no basket: {s:?}"
     );
 }
@@ -145,7 +145,7 @@ fn the_spiral_search_finds_a_parachute_behind_the_rover() {
         rover::sim::Scenario::from_toml(&facing_away, &path.display().to_string()).expect("valid");
     let runs = TempRuns::new("spiral");
     let s = run(&scenario, &config("blob"), 1, &runs);
-    assert_eq!(s.outcome, "success", "{s:?}");
+    assert_eq!(s.outcome, Outcome::Success, "{s:?}");
     assert!(s.cansat_in_basket);
     let log = std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log");
     assert!(

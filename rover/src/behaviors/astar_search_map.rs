@@ -3,10 +3,14 @@
 //!
 //! It plans at a low rate (every `replan_interval_s`, about 20 s) or when its
 //! goal changes, and otherwise keeps relaying the last route. It reports an
-//! error state when the search budget is spent, there is no path, or start
-//! or goal are off the map; the controller then sends the goal straight to
-//! waypoint_attract (thesis 3.2.3). A start or goal inside a blocked cell is
-//! planned from/to the nearest free cell, and logged.
+//! error state when the search budget is spent or there is no path; it then
+//! tries again every `retry_interval_s` with `retry_budget_factor` times the
+//! budget, while the controller holds the rover still (and, after a bounded
+//! time, treats the goal as unreachable). Never a straight line through a
+//! known zone. A start or goal off the map is planned from/to the map's
+//! point nearest it, the rest driven straight (no zones are known outside
+//! the map). A start or goal inside a blocked cell is planned from/to the
+//! nearest free cell, and logged.
 
 use super::pose_estimator::Pose;
 use crate::geo::Point;
@@ -25,6 +29,10 @@ pub struct AStarSearchMapConfig {
     pub budget_nodes: usize,
     /// Smoothed legs keep this far from blocked cells, metres.
     pub clearance_m: f64,
+    /// After no path or a spent budget, plan again this soon...
+    pub retry_interval_s: f64,
+    /// ...with this many times the budget.
+    pub retry_budget_factor: usize,
 }
 
 impl Default for AStarSearchMapConfig {
@@ -34,6 +42,8 @@ impl Default for AStarSearchMapConfig {
             goal_change_m: 25.0,
             budget_nodes: 250_000,
             clearance_m: route::DEFAULT_CLEARANCE_M,
+            retry_interval_s: 2.0,
+            retry_budget_factor: 4,
         }
     }
 }
@@ -143,9 +153,13 @@ impl AStarSearchMap {
         let goal_changed = self
             .planned_goal
             .is_none_or(|g| g.distance(goal) > self.cfg.goal_change_m);
-        let due = self
-            .planned_at
-            .is_none_or(|t| now - t >= self.cfg.replan_interval_s);
+        let failing = matches!(self.status, PlanStatus::NoPath | PlanStatus::BudgetExhausted);
+        let interval = if failing {
+            self.cfg.retry_interval_s
+        } else {
+            self.cfg.replan_interval_s
+        };
+        let due = self.planned_at.is_none_or(|t| now - t >= interval);
         if !goal_changed && !due {
             return false;
         }
@@ -160,15 +174,34 @@ impl AStarSearchMap {
             self.set_status(PlanStatus::NoPose, "no position to plan from");
             return true;
         };
+        let budget = if failing {
+            self.cfg.budget_nodes.saturating_mul(self.cfg.retry_budget_factor.max(1))
+        } else {
+            self.cfg.budget_nodes
+        };
+        let start_in = nearest_on_map(&map, pose.position);
+        let goal_in = nearest_on_map(&map, goal);
+        if start_in != pose.position {
+            tracing::info!(target: "astar_search_map", x = start_in.x, y = start_in.y, "start is off the map: driving straight to the map's nearest point, planning from there");
+        }
+        if goal_in != goal {
+            tracing::info!(target: "astar_search_map", x = goal_in.x, y = goal_in.y, "goal is off the map: planning to the map's point nearest it, then straight on");
+        }
         match route::plan_with(
             &mut self.workspace,
             &map,
-            pose.position,
-            goal,
-            self.cfg.budget_nodes,
+            start_in,
+            goal_in,
+            budget,
             self.cfg.clearance_m,
         ) {
-            Ok(route) => {
+            Ok(mut route) => {
+                if start_in != pose.position {
+                    route.waypoints.insert(0, start_in);
+                }
+                if goal_in != goal {
+                    route.waypoints.push(goal);
+                }
                 if let Some(cell) = route.start_moved {
                     tracing::info!(target: "astar_search_map", x = cell.x, y = cell.y, "start is in a blocked cell: planning from the nearest free cell");
                 }
@@ -201,6 +234,11 @@ impl AStarSearchMap {
         true
     }
 
+    /// Whether the last plan failed for want of a path or of budget.
+    pub fn failing(&self) -> bool {
+        matches!(self.status, PlanStatus::NoPath | PlanStatus::BudgetExhausted)
+    }
+
     fn set_status(&mut self, status: PlanStatus, why: &str) {
         if status != self.status {
             tracing::warn!(target: "astar_search_map", status = status.name(), reason = why, "planner error");
@@ -209,6 +247,25 @@ impl AStarSearchMap {
         self.route.clear();
         self.cost_m = None;
     }
+}
+
+/// `p` itself on the map, else the map's point nearest it (half a cell
+/// inside the edge).
+fn nearest_on_map(map: &Map, p: Point) -> Point {
+    if map.cell_of(p).is_some() {
+        return p;
+    }
+    let (x, y) = map.to_cell_coords(p);
+    let w = f64::from(map.grid.width());
+    let h = f64::from(map.grid.height());
+    let clamp = |v: f64, max: f64| {
+        if v.is_finite() {
+            v.clamp(0.5, (max - 0.5).max(0.5))
+        } else {
+            max / 2.0
+        }
+    };
+    map.from_cell_coords((clamp(x, w), clamp(y, h)))
 }
 
 #[cfg(test)]
@@ -251,7 +308,37 @@ mod tests {
             goal_change_m: 25.0,
             budget_nodes: 100_000,
             clearance_m: 20.0,
+            retry_interval_s: 2.0,
+            retry_budget_factor: 4,
         }
+    }
+
+    #[test]
+    fn off_the_map_it_plans_to_the_edge_and_goes_straight_on() {
+        let map = walled_map(true);
+        let mut a = AStarSearchMap::new(cfg(), Some(map.clone()));
+        // The goal 500 m west of the map, the start on it beyond the wall.
+        let off = Point::new(map.origin.x - 500.0, map.from_cell_coords((0.0, 3.5)).y);
+        let start = f64::from(map.grid.width() / 2) + 5.5;
+        a.update(pose_at(&map, start, 3.5), Some(off), 0.0);
+        assert_eq!(a.status(), PlanStatus::Ok);
+        let route = a.route().expect("route").to_vec();
+        assert_eq!(*route.last().expect("goal"), off);
+        let edge = route[route.len() - 2];
+        assert!(map.cell_of(edge).is_some(), "the last planned point is on the map");
+        let mut prev = map.from_cell_coords((start, 3.5));
+        for &w in &route {
+            assert!(!map.segment_crosses_blocked(prev, w), "no leg crosses the wall");
+            prev = w;
+        }
+        // Start off the map: straight to the map's nearest point first.
+        let goal = map.from_cell_coords((2.5, 2.5));
+        let mut b = AStarSearchMap::new(cfg(), Some(map.clone()));
+        b.update(Some(Pose { position: off, heading: 0.0, speed_mps: 0.0 }), Some(goal), 0.0);
+        assert_eq!(b.status(), PlanStatus::Ok);
+        let first = b.route().expect("route")[0];
+        assert!(map.cell_of(first).is_some());
+        assert!(first.x - map.origin.x < map.cell_m, "{first:?}");
     }
 
     #[test]
@@ -292,19 +379,9 @@ mod tests {
         assert_eq!(a.status(), PlanStatus::NoPath);
         assert!(a.route().is_none() && a.cost_m().is_none());
 
-        let off = Point::new(map.origin.x - 500.0, map.origin.y);
-        a.update(pose_at(&map, 2.5, 2.5), Some(off), 100.0);
-        assert_eq!(a.status(), PlanStatus::GoalOffMap);
-        a.update(
-            Some(Pose {
-                position: off,
-                heading: 0.0,
-                speed_mps: 0.0,
-            }),
-            Some(goal),
-            200.0,
-        );
-        assert_eq!(a.status(), PlanStatus::StartOffMap);
+        // Failing, it tries again soon with a larger budget.
+        assert!(a.update(pose_at(&map, 2.5, 2.5), Some(goal), 2.0));
+        assert_eq!(a.status(), PlanStatus::NoPath);
         a.update(None, Some(goal), 300.0);
         assert_eq!(a.status(), PlanStatus::NoPose);
 

@@ -5,9 +5,12 @@
 //! within 5 m of the flag, so this filter predicts the position from the
 //! commanded motion between fixes and blends each fix in (an alpha-beta
 //! filter whose beta term learns how far the commanded motion is off).
-//! Heading comes straight from the compass: it is the one source of truth
-//! for direction.
+//! Heading comes from the compass plus a configured offset (magnetic
+//! declination, grid convergence) and whatever `heading_check` learned,
+//! or from the GPS course over ground while heading_check distrusts the
+//! compass (thesis 4.1: a compass that reset itself mid-run).
 
+use super::heading_check::{HeadingCheck, HeadingCheckConfig, HeadingSource};
 use crate::devices::{DriveCommand, Sensors};
 use crate::geo::{bearing_deg_to_heading, Point, UtmZone};
 use serde::{Deserialize, Serialize};
@@ -25,6 +28,12 @@ pub struct PoseEstimatorConfig {
     pub compass_timeout_s: f64,
     /// Drive speed at command 1.0, metres per second (for the prediction).
     pub top_speed_mps: f64,
+    /// Added to every compass bearing, degrees: true bearing = compass +
+    /// offset (magnetic declination east-positive, minus grid convergence;
+    /// about +13 at White Lake). heading_check learns what remains.
+    pub compass_offset_deg: f64,
+    /// The compass-versus-GPS-course consistency check.
+    pub heading: HeadingCheckConfig,
 }
 
 impl Default for PoseEstimatorConfig {
@@ -35,6 +44,8 @@ impl Default for PoseEstimatorConfig {
             gps_timeout_s: 3.0,
             compass_timeout_s: 2.0,
             top_speed_mps: 4.5,
+            compass_offset_deg: 0.0,
+            heading: HeadingCheckConfig::default(),
         }
     }
 }
@@ -60,11 +71,17 @@ pub struct PoseEstimator {
     last_compass: Option<f64>,
     last_update: Option<f64>,
     speed_mps: f64,
+    heading_check: HeadingCheck,
 }
 
 impl PoseEstimator {
     pub fn new(cfg: PoseEstimatorConfig, zone: UtmZone) -> Self {
+        // heading_check works in math angles: a bearing offset turns the
+        // other way.
+        let heading_check =
+            HeadingCheck::new(cfg.heading.clone(), -cfg.compass_offset_deg);
         Self {
+            heading_check,
             cfg,
             zone,
             position: None,
@@ -81,11 +98,35 @@ impl PoseEstimator {
     /// force since the previous tick.
     pub fn update(&mut self, sensors: &Sensors, last_command: DriveCommand) {
         let now = sensors.now;
-        if let Some(c) = sensors.compass.as_ref().filter(|r| r.valid) {
-            if c.value.bearing_deg.is_finite() {
-                self.heading = Some(bearing_deg_to_heading(c.value.bearing_deg));
-                self.last_compass = Some(c.stamp);
-            }
+        let compass = sensors
+            .compass
+            .as_ref()
+            .filter(|r| r.valid && r.value.bearing_deg.is_finite())
+            .map(|c| (c.stamp, bearing_deg_to_heading(c.value.bearing_deg)));
+        let new_fix = sensors
+            .gps
+            .as_ref()
+            .filter(|r| r.valid && r.value.quality > 0)
+            .filter(|r| self.last_fix.is_none_or(|t| r.stamp > t))
+            .and_then(|r| {
+                self.zone
+                    .to_point(r.value.position)
+                    .ok()
+                    .map(|p| (r.stamp, p))
+            });
+        let heading = self.heading_check.update(
+            now,
+            compass.map(|c| c.1),
+            new_fix,
+            last_command.speed,
+            last_command.turn,
+        );
+        if let Some(h) = heading {
+            self.heading = Some(h);
+            self.last_compass = Some(match self.heading_check.source() {
+                HeadingSource::Compass => compass.map_or(now, |c| c.0),
+                HeadingSource::GpsCourse => now,
+            });
         }
         let dt = self.last_update.map_or(0.0, |t| (now - t).max(0.0));
         self.last_update = Some(now);
@@ -164,6 +205,21 @@ impl PoseEstimator {
             }),
             _ => None,
         }
+    }
+
+    /// Where the heading comes from.
+    pub fn heading_source(&self) -> HeadingSource {
+        self.heading_check.source()
+    }
+
+    /// The compass bearing offset in use, degrees (configured plus learned).
+    pub fn compass_offset_deg(&self) -> f64 {
+        -self.heading_check.offset_deg()
+    }
+
+    /// The turn limit while the compass is distrusted (slow-turn policy).
+    pub fn turn_limit(&self) -> Option<f64> {
+        self.heading_check.turn_limit()
     }
 
     /// Why there is no pose, for telemetry and logs.

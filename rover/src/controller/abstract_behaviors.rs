@@ -6,7 +6,8 @@
 //! - 1: long game out: drive to the CanSat's estimate (holding still while
 //!   the beacon is not yet GOOD).
 //! - 2: short game: blob-track the parachute and pick it up.
-//! - 3: long game home: drive to the flag.
+//! - 3: long game home: drive to the flag (with the CanSat, or without it
+//!   once it was given up).
 
 use super::preconditions::Preconditions;
 use super::self_config::{Acquisition, Tasks};
@@ -35,7 +36,8 @@ pub enum Selection {
 
 /// Whether the task is complete.
 pub fn finished(p: &Preconditions, tasks: &Tasks) -> bool {
-    tasks.nothing_to_do || (p.cansat_acquired && (p.at_flag || !tasks.long_game_home))
+    tasks.nothing_to_do
+        || ((p.cansat_acquired || p.abandoned) && (p.at_flag || !tasks.long_game_home))
 }
 
 /// Behaviour 2 runs near the CanSat, or whenever there is no long game to
@@ -55,10 +57,17 @@ pub fn preconditions_hold(b: AbstractBehavior, p: &Preconditions, tasks: &Tasks)
     }
     match b {
         AbstractBehavior::LongGameOut => {
-            !p.cansat_acquired && tasks.long_game_out && !short_game_applies(p, tasks)
+            !p.cansat_acquired
+                && !p.abandoned
+                && tasks.long_game_out
+                && !short_game_applies(p, tasks)
         }
-        AbstractBehavior::ShortGame => !p.cansat_acquired && short_game_applies(p, tasks),
-        AbstractBehavior::LongGameHome => p.cansat_acquired && !p.at_flag && tasks.long_game_home,
+        AbstractBehavior::ShortGame => {
+            !p.cansat_acquired && !p.abandoned && short_game_applies(p, tasks)
+        }
+        AbstractBehavior::LongGameHome => {
+            (p.cansat_acquired || p.abandoned) && !p.at_flag && tasks.long_game_home
+        }
     }
 }
 
@@ -112,7 +121,7 @@ mod tests {
                 map_loaded: true,
                 flag_known: true,
             });
-            for facts in 0u32..32 {
+            for facts in 0u32..64 {
                 let bit = |i: u32| facts & (1 << i) != 0;
                 let mut p = Preconditions {
                     cansat_acquired: bit(0) || acquisition_assumed_at_start(&tasks),
@@ -120,6 +129,7 @@ mod tests {
                     near_cansat: bit(2),
                     at_cansat: bit(3) && bit(2),
                     at_flag: bit(4),
+                    abandoned: bit(5),
                     finished: false,
                 };
                 p.finished = finished(&p, &tasks);
@@ -134,7 +144,7 @@ mod tests {
                 let count = holding.len() + usize::from(p.finished);
                 assert_eq!(
                     count, 1,
-                    "mask {mask:07b} facts {facts:05b} tasks {tasks:?}: {holding:?} finished {}",
+                    "mask {mask:07b} facts {facts:06b} tasks {tasks:?}: {holding:?} finished {}",
                     p.finished
                 );
             }

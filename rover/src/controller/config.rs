@@ -54,6 +54,9 @@ pub struct RoverConfig {
     pub camera_attract: CameraAttractConfig,
     #[serde(default)]
     pub arm_pickup: ArmPickupConfig,
+    /// The fence guard that keeps the rover out of no-go cells.
+    #[serde(default)]
+    pub fence: super::fence::FenceConfig,
     /// The blobfinder's colour-blob detection (a camera-based one).
     #[serde(default)]
     pub vision: VisionConfig,
@@ -260,6 +263,25 @@ pub struct ControllerParams {
     pub short_game_timeout_s: f64,
     /// The basket must read empty this long before the CanSat counts as lost.
     pub lost_after_s: f64,
+    /// Arm cycles tried (each from another side) before giving up the
+    /// CanSat and going home (`pickup_failed`).
+    pub max_pickup_attempts: u32,
+    /// A camera or arm failed or silent this long while it is needed is
+    /// lost: self-configuration runs again without it.
+    pub device_lost_after_s: f64,
+    /// With no path (or the search budget spent), hold still and re-plan
+    /// this long before the goal counts as unreachable.
+    pub no_path_hold_s: f64,
+    /// The time budget: the drive home is reckoned at this speed...
+    pub home_speed_mps: f64,
+    /// ...plus this margin; with no more time left the rover goes home.
+    pub home_margin_s: f64,
+    /// A beacon estimate this low above the ground is a landed CanSat.
+    pub landed_agl_m: f64,
+    /// Carried, the CanSat's beacon stays this close to the rover; farther
+    /// for `lost_after_s` x 10 means it fell out (the check without a
+    /// basket sensor, and the re-check before declaring success).
+    pub aboard_radius_m: f64,
 }
 
 impl Default for ControllerParams {
@@ -275,6 +297,13 @@ impl Default for ControllerParams {
             backoff_s: 3.0,
             short_game_timeout_s: 60.0,
             lost_after_s: 1.0,
+            max_pickup_attempts: 6,
+            device_lost_after_s: 5.0,
+            no_path_hold_s: 30.0,
+            home_speed_mps: 2.5,
+            home_margin_s: 30.0,
+            landed_agl_m: 10.0,
+            aboard_radius_m: 15.0,
         }
     }
 }
@@ -370,6 +399,12 @@ impl RoverConfig {
             }
         }
         let c = &self.controller;
+        if !(1..=100).contains(&c.max_pickup_attempts) {
+            return Err(format!(
+                "controller.max_pickup_attempts: {} is outside 1..=100",
+                c.max_pickup_attempts
+            ));
+        }
         let positive = [
             ("controller.tick_hz", c.tick_hz, 0.5, 200.0),
             ("controller.at_flag_m", c.at_flag_m, 0.1, 100.0),
@@ -389,6 +424,23 @@ impl RoverConfig {
             ),
             ("controller.verify_s", c.verify_s, 0.0, 60.0),
             ("controller.backoff_s", c.backoff_s, 0.0, 60.0),
+            (
+                "controller.device_lost_after_s",
+                c.device_lost_after_s,
+                0.1,
+                600.0,
+            ),
+            ("controller.no_path_hold_s", c.no_path_hold_s, 0.0, 600.0),
+            ("controller.home_speed_mps", c.home_speed_mps, 0.1, 20.0),
+            ("controller.home_margin_s", c.home_margin_s, 0.0, 3600.0),
+            ("controller.landed_agl_m", c.landed_agl_m, 0.0, 1000.0),
+            ("controller.aboard_radius_m", c.aboard_radius_m, 1.0, 1000.0),
+            (
+                "pose_estimator.compass_offset_deg",
+                self.pose_estimator.compass_offset_deg,
+                -180.0,
+                180.0,
+            ),
             (
                 "controller.short_game_timeout_s",
                 c.short_game_timeout_s,

@@ -7,7 +7,10 @@
 pub mod abstract_behaviors;
 pub mod actuator;
 pub mod config;
+pub mod fence;
 pub mod fusion;
+mod giving_up;
+pub mod outcome;
 pub mod preconditions;
 pub mod self_config;
 pub mod short_game;
@@ -25,7 +28,9 @@ use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
 use crate::planner::Map;
 use abstract_behaviors::{AbstractBehavior, Selection};
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
-use config::{ControllerParams, RoverConfig, Weights};
+use config::{ControllerParams, RoverConfig, TaskRequest, Weights};
+use fence::FenceGuard;
+use outcome::{Outcome, Reason, Verdict};
 use preconditions::Preconditions;
 use self_config::{Acquisition, Tasks, Verification};
 use serde::Serialize;
@@ -47,6 +52,9 @@ pub struct Mission {
     pub map_name: Option<String>,
     /// The run's seed: behaviours that choose at random draw from it.
     pub seed: u64,
+    /// Mission time at which the run is stopped, if there is a limit: the
+    /// rover heads home in time (`time_budget`).
+    pub time_limit_s: Option<f64>,
 }
 
 /// Why a mission ended.
@@ -59,12 +67,32 @@ pub enum EndReason {
     Estop,
     Aborted,
     DeviceFailure,
+    /// The flag cannot be reached without crossing a no-go zone.
+    FlagUnreachable,
 }
 
 impl EndReason {
     pub fn is_success(self) -> bool {
         self == EndReason::Completed
     }
+}
+
+/// The outcome of a mission that ended for `end`, by the controller's own
+/// belief: `given_up` is why it gave the CanSat up, if it did.
+pub fn verdict_of(end: EndReason, given_up: Option<Reason>) -> Verdict {
+    let (outcome, reason) = match end {
+        EndReason::Completed => match given_up {
+            Some(r) => (Outcome::ReturnedWithoutCansat, r),
+            None => (Outcome::Success, Reason::Completed),
+        },
+        EndReason::NoBehavior => (Outcome::Stranded, Reason::NoBehavior),
+        EndReason::Timeout => (Outcome::Stranded, Reason::TimeLimit),
+        EndReason::Estop => (Outcome::Estop, Reason::Estop),
+        EndReason::Aborted => (Outcome::Aborted, Reason::Operator),
+        EndReason::DeviceFailure => (Outcome::Stranded, Reason::DeviceFailure),
+        EndReason::FlagUnreachable => (Outcome::Stranded, Reason::FlagUnreachable),
+    };
+    Verdict { outcome, reason }
 }
 
 /// A phase of the mission: an abstract behaviour and when it became active.
@@ -152,6 +180,25 @@ pub struct Controller {
     aborted: bool,
     end: Option<EndReason>,
     now: f64,
+    /// What the team asked for (self-configuration runs again on it when
+    /// a device is lost mid-mission).
+    requested: TaskRequest,
+    fence: FenceGuard,
+    /// Why the CanSat was given up, once it was: the rover goes home.
+    given_up: Option<Reason>,
+    /// A device lost before the pickup: whatever the rover then believes
+    /// it acquired, it came back without a confirmed CanSat.
+    lost_cause: Option<Reason>,
+    /// Since when the planner has found no path to the current goal.
+    no_path_since: Option<f64>,
+    /// When the camera or arm (needed) was first seen failed or silent.
+    lost_since: BTreeMap<DeviceKind, f64>,
+    /// Since when the carried CanSat's beacon has been far from the rover.
+    aboard_far_since: Option<f64>,
+    /// Mission time the CanSat was believed acquired.
+    acquired_at: Option<f64>,
+    /// The flag turned out unreachable: the mission ends stranded.
+    home_unreachable: bool,
 }
 
 impl std::fmt::Debug for Controller {
@@ -220,6 +267,15 @@ impl Controller {
             aborted: false,
             end: None,
             now: 0.0,
+            requested: cfg.tasks.clone(),
+            fence: FenceGuard::new(cfg.fence.clone()),
+            given_up: None,
+            lost_cause: None,
+            no_path_since: None,
+            lost_since: BTreeMap::new(),
+            aboard_far_since: None,
+            acquired_at: None,
+            home_unreachable: false,
         }
     }
 
@@ -237,6 +293,21 @@ impl Controller {
 
     pub fn cansat_acquired(&self) -> bool {
         self.cansat_acquired
+    }
+
+    /// Why the CanSat was given up, if it was.
+    pub fn given_up(&self) -> Option<Reason> {
+        self.given_up.or(self.lost_cause)
+    }
+
+    /// The outcome by the controller's own belief, once the mission ended.
+    pub fn verdict(&self) -> Option<Verdict> {
+        self.end.map(|e| verdict_of(e, self.given_up()))
+    }
+
+    /// Ticks on which the fence guard overrode the command.
+    pub fn fence_interventions(&self) -> u64 {
+        self.fence.interventions
     }
 
     /// Arm cycles started so far.
@@ -327,6 +398,12 @@ impl Controller {
         self.pose_estimator.update(sensors, self.last_cmd);
         self.pose = self.pose_estimator.pose(now);
         self.waypoint_tracker.update(sensors);
+        if !self.holding() && self.end.is_none() {
+            self.check_lost_devices(health, now);
+            self.check_time_budget(now);
+            self.check_cansat_reachable();
+            self.check_aboard(now);
+        }
         self.update_preconditions(sensors, now);
 
         // Degradation (thesis 3.2.3): if what the mission needs stays gone.
@@ -384,11 +461,28 @@ impl Controller {
             )),
             AbstractBehavior::ShortGame => self.short_game(sensors, now),
         };
+        if self.home_unreachable {
+            return self.finish(EndReason::FlagUnreachable, now);
+        }
         self.reports = self.behavior_reports(behavior);
-        let (trajectory, wanted) = match output {
+        let (trajectory, mut wanted) = match output {
             BehaviorOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
             BehaviorOutput::Direct(cmd) => (Vector2::ZERO, cmd),
         };
+        // Slow turns while the heading comes from the GPS course: the
+        // course is only seen while the rover moves.
+        if let (Some(limit), true) = (
+            self.pose_estimator.turn_limit(),
+            behavior != AbstractBehavior::ShortGame,
+        ) {
+            if wanted != DriveCommand::STOP {
+                wanted.turn = wanted.turn.clamp(-limit, limit);
+                wanted.speed = wanted.speed.max(0.35);
+            }
+        }
+        // Whatever was asked, never into a no-go cell.
+        let map = self.mission.map.clone();
+        let wanted = self.fence.guard(map.as_deref(), self.pose, wanted);
         self.fused = trajectory;
         let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
         tracing::debug!(
@@ -446,6 +540,7 @@ impl Controller {
                 (true, Some(since)) if now - since >= self.params.acquire_dwell_s => {
                     tracing::info!(target: "controller", waited_s = now - since, "no camera or arm: assuming the CanSat is acquired");
                     self.cansat_acquired = true;
+                    self.acquired_at = Some(now);
                     self.dwell_since = None;
                 }
                 (false, Some(_)) => self.dwell_since = None,
@@ -468,6 +563,7 @@ impl Controller {
             }),
             at_cansat,
             at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
+            abandoned: self.given_up.is_some(),
             finished: false,
         };
         pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
@@ -559,6 +655,14 @@ impl Controller {
         };
         if self.tasks.planner {
             self.astar.update(self.pose, Some(goal), now);
+            if self.astar.failing() {
+                self.waypoint_attract.clear_route();
+                self.hold_for_a_path(behavior, now);
+                return Vector2::ZERO;
+            }
+            if self.no_path_since.take().is_some() {
+                tracing::info!(target: "controller", event = "path_found", "the planner found a path again");
+            }
         }
         match self.astar.route().filter(|_| self.tasks.planner) {
             Some(route) => {
@@ -762,6 +866,13 @@ impl Controller {
                     .map(|(p, f)| p.position.distance(f)),
             },
             estop: self.estop,
+            outcome: self.verdict(),
+            given_up: self.given_up(),
+            heading: HeadingTelemetry {
+                source: self.pose_estimator.heading_source().name(),
+                compass_offset_deg: self.pose_estimator.compass_offset_deg(),
+            },
+            fence: self.fence.state().name(),
             tick_overruns: 0,
             last_tick_ms: 0.0,
             published_unix_ms: 0.0,
@@ -843,8 +954,25 @@ mod tests {
             map,
             map_name: None,
             seed: 1,
+            time_limit_s: None,
         };
         Controller::new(&cfg, tasks, mission)
+    }
+
+    fn c_tasks(cfg: &RoverConfig) -> Tasks {
+        infer(&Resources {
+            devices: [
+                DeviceKind::Drive,
+                DeviceKind::Gps,
+                DeviceKind::Compass,
+                DeviceKind::Beacon,
+            ]
+            .into_iter()
+            .collect(),
+            requested: cfg.tasks.clone(),
+            map_loaded: false,
+            flag_known: true,
+        })
     }
 
     fn controller(flag: Point) -> Controller {
@@ -990,7 +1118,7 @@ mod tests {
     }
 
     #[test]
-    fn without_a_path_the_goal_goes_straight_to_waypoint_attract() {
+    fn without_a_path_the_rover_holds_while_replanning_then_gives_the_cansat_up() {
         use crate::planner::{Bounds, Cell};
         let bounds = Bounds {
             south: 39.78,
@@ -1008,16 +1136,85 @@ mod tests {
         let mut c = controller_with(start, Some(Arc::new(map)));
         assert!(c.tasks().planner);
         c.tick(&sensors(0.0, start, 90.0, Some((cansat, 10.0))), &[]);
-        c.tick(&sensors(0.1, start, 90.0, None), &[]);
-        let t = c.telemetry(Vec::new());
-        assert_eq!(t.planner.status, "no_path");
-        assert_eq!(
-            t.planner.path.len(),
-            1,
-            "straight to the goal: {:?}",
-            t.planner.path
+        let mut t = 0.0;
+        let mut plans_while_holding = 0;
+        while t < 29.0 {
+            t += 0.1;
+            let out = c.tick(&sensors(t, start, 90.0, None), &[]);
+            assert_eq!(out.drive, DriveCommand::STOP, "holds still at {t:.1} s");
+            plans_while_holding = c.planner().plans();
+        }
+        let tl = c.telemetry(Vec::new());
+        assert_eq!(tl.planner.status, "no_path");
+        assert!(tl.planner.path.is_empty(), "never a straight line: {:?}", tl.planner.path);
+        assert!(plans_while_holding >= 10, "re-plans while holding: {plans_while_holding}");
+        assert_eq!(c.given_up(), None);
+        for _ in 0..20 {
+            t += 0.1;
+            c.tick(&sensors(t, start, 90.0, None), &[]);
+        }
+        assert_eq!(c.given_up(), Some(Reason::CansatUnreachable));
+        // At the flag already: home at once, without the CanSat.
+        t += 0.1;
+        let out = c.tick(&sensors(t, start, 90.0, None), &[]);
+        assert_eq!(out.end, Some(EndReason::Completed));
+        let v = c.verdict().expect("ended");
+        assert_eq!((v.outcome, v.reason), (Outcome::ReturnedWithoutCansat, Reason::CansatUnreachable));
+    }
+
+    #[test]
+    fn a_cansat_landed_in_a_zone_is_given_up_at_once() {
+        use crate::planner::{Bounds, Cell};
+        let bounds = Bounds {
+            south: 39.78,
+            west: -119.99,
+            north: 39.80,
+            east: -119.95,
+        };
+        let mut map = Map::build("zone", vec![], bounds, 70.0).expect("map");
+        map.grid.set_blocked(Cell::new(10, 10), true);
+        let start = map.from_cell_coords((2.5, 2.5));
+        let cansat = map.from_cell_coords((10.5, 10.5));
+        let mut c = controller_with(start, Some(Arc::new(map)));
+        c.tick(&sensors(0.0, start, 90.0, Some((cansat, 100.0))), &[]);
+        assert_eq!(c.given_up(), None, "still coming down");
+        c.tick(&sensors(0.1, start, 90.0, Some((cansat, 0.0))), &[]);
+        c.tick(&sensors(0.2, start, 90.0, None), &[]);
+        assert_eq!(c.given_up(), Some(Reason::CansatUnreachable));
+    }
+
+    #[test]
+    fn the_time_budget_sends_the_rover_home_in_time() {
+        let o = origin();
+        let flag = Point::new(o.x - 500.0, o.y);
+        let cfg = config();
+        let tasks = c_tasks(&cfg);
+        let mut c = Controller::new(
+            &cfg,
+            tasks,
+            Mission {
+                zone: ZONE,
+                flag: Some(flag),
+                ground_alt_m: GROUND,
+                map: None,
+                map_name: None,
+                seed: 1,
+                time_limit_s: Some(1000.0),
+            },
         );
-        assert!(c.preconditions().beacon_good);
+        // 500 m from the flag at 2.5 m/s is 200 s, plus 30 s of margin.
+        let need = 500.0 / cfg.controller.home_speed_mps + cfg.controller.home_margin_s;
+        let mut t = 0.0;
+        while t < 1000.0 - need - 1.0 {
+            c.tick(&sensors(t, o, 90.0, None), &[]);
+            t += 1.0;
+        }
+        assert_eq!(c.given_up(), None);
+        c.tick(&sensors(1000.0 - need + 0.5, o, 90.0, None), &[]);
+        assert_eq!(c.given_up(), Some(Reason::TimeBudget));
+        assert!(c.preconditions().abandoned);
+        let out = c.tick(&sensors(1000.0 - need + 0.6, o, 90.0, None), &[]);
+        assert_eq!(c.telemetry(Vec::new()).active_behavior, Some(3), "heading home: {out:?}");
     }
 
     #[test]

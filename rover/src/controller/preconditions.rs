@@ -16,19 +16,23 @@ pub struct Preconditions {
     pub at_cansat: bool,
     /// The flag is within its arrival distance.
     pub at_flag: bool,
+    /// The CanSat was given up (unreachable, pickup failed, a device lost,
+    /// the time budget): the rover goes home without it.
+    pub abandoned: bool,
     /// The mission's task is complete.
     pub finished: bool,
 }
 
 impl Preconditions {
     /// Name -> value, in a fixed order, for telemetry.
-    pub fn named(&self) -> [(&'static str, bool); 6] {
+    pub fn named(&self) -> [(&'static str, bool); 7] {
         [
             ("cansat_acquired", self.cansat_acquired),
             ("beacon_good", self.beacon_good),
             ("near_cansat", self.near_cansat),
             ("at_cansat", self.at_cansat),
             ("at_flag", self.at_flag),
+            ("abandoned", self.abandoned),
             ("finished", self.finished),
         ]
     }

@@ -112,7 +112,7 @@ impl Controller {
                     }
                     PickupState::Fault => {
                         tracing::warn!(target: "controller", "arm fault during pickup: backing off to try again");
-                        self.short_phase = ShortGamePhase::BackingOff { since: now };
+                        self.pickup_failed(now);
                     }
                     _ => {}
                 }
@@ -148,7 +148,7 @@ impl Controller {
                     }
                     Some(false) => {
                         tracing::warn!(target: "controller", verification = ?self.tasks.verification, attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
-                        self.short_phase = ShortGamePhase::BackingOff { since: now };
+                        self.pickup_failed(now);
                     }
                     None => {}
                 }
@@ -159,9 +159,13 @@ impl Controller {
                     self.start_short_game(now);
                     return hold;
                 }
+                // Back off along an arc, alternating sides, so the next
+                // approach comes from another side of the parachute.
+                let side = if self.pickup_attempts % 2 == 0 { 1.0 } else { -1.0 };
+                let turning = now - since >= c.backoff_s * 0.5;
                 BehaviorOutput::Direct(DriveCommand {
-                    speed: -0.15,
-                    turn: 0.0,
+                    speed: if turning { 0.0 } else { -0.15 },
+                    turn: if turning { 0.5 * side } else { 0.0 },
                 })
             }
             ShortGamePhase::Dwelling { since } => {
@@ -173,9 +177,22 @@ impl Controller {
         }
     }
 
+    /// A pickup that did not take: back off and try again from another
+    /// side, up to `max_pickup_attempts`; then give the CanSat up.
+    fn pickup_failed(&mut self, now: f64) {
+        if self.pickup_attempts >= self.params.max_pickup_attempts {
+            tracing::warn!(target: "controller", attempts = self.pickup_attempts, "pickup failed as many times as allowed");
+            self.give_up(super::outcome::Reason::PickupFailed, now);
+            self.start_short_game(now);
+            return;
+        }
+        self.short_phase = ShortGamePhase::BackingOff { since: now };
+    }
+
     fn believe_acquired(&mut self, now: f64, why: &str) {
         tracing::info!(target: "controller", reason = why, t = now, "cansat_acquired");
         self.cansat_acquired = true;
+        self.acquired_at = Some(now);
         self.basket_empty_since = None;
         self.start_short_game(now);
     }

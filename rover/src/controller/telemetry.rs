@@ -24,6 +24,14 @@ pub struct Telemetry {
     pub devices: Vec<DeviceHealth>,
     pub distances: Distances,
     pub estop: bool,
+    /// How the mission ended (null while it runs), by the controller's belief.
+    pub outcome: Option<super::outcome::Verdict>,
+    /// Why the CanSat was given up (the rover then heads home), if it was.
+    pub given_up: Option<super::outcome::Reason>,
+    /// Where the heading comes from.
+    pub heading: HeadingTelemetry,
+    /// The fence guard: `clear`, `turning_away` or `leaving`.
+    pub fence: &'static str,
     pub map: Option<MapTelemetry>,
     /// [lat, lon] of the flag the rover returns to.
     pub flag: Option<[f64; 2]>,
@@ -37,6 +45,15 @@ pub struct Telemetry {
     pub sim: Option<SimTelemetry>,
     /// The camera blobfinder's last frame (absent without one).
     pub vision: Option<VisionTelemetry>,
+}
+
+/// The heading source: `compass` (plus the offset) or `gps_course`
+/// (the compass is distrusted).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct HeadingTelemetry {
+    pub source: &'static str,
+    /// Added to the compass bearing: configured plus learned, degrees.
+    pub compass_offset_deg: f64,
 }
 
 /// What the blobfinder made of its last frame: the sample patch, its drift

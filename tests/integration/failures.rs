@@ -1,0 +1,133 @@
+//! The 2007 field failures (thesis chapter 4, issue 12's table), one
+//! scenario each in `scenarios/failure_*.toml`, run with the complete rover
+//! (`configs/all.toml`) over a few seeds: each ends the way the scenario
+//! says, and no run ever enters a no-go cell.
+
+use super::support::*;
+use rover::controller::config::RoverConfig;
+use rover::controller::outcome::{Outcome, Reason};
+use rover::devices::DeviceKind;
+use rover::mission::Summary;
+use std::sync::Mutex;
+
+const SEEDS: [u64; 3] = [1, 2, 3];
+
+/// Runs `name` with `config` over `SEEDS` in parallel; `check` says what
+/// is wrong with a run (None: as expected). Every run must stay out of the
+/// no-go zones, and a run that came home must stop within 5 m of the flag.
+fn expect(name: &str, config: &RoverConfig, check: impl Fn(&Summary) -> Option<String> + Sync) {
+    let scenario = scenario(name);
+    let runs = TempRuns::new(name);
+    let failures = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for &seed in &SEEDS {
+            let (scenario, runs, failures, check) = (&scenario, &runs, &failures, &check);
+            scope.spawn(move || {
+                let s = run(scenario, config, seed, runs);
+                let mut wrong = Vec::new();
+                if s.entered_no_go {
+                    wrong.push("entered a no-go cell".to_string());
+                }
+                if s.outcome.reached_home() && !s.stop_distance_to_flag_m.is_some_and(|d| d <= 5.0) {
+                    wrong.push(format!("stopped {:?} m from the flag", s.stop_distance_to_flag_m));
+                }
+                wrong.extend(check(&s));
+                if !wrong.is_empty() {
+                    failures.lock().expect("lock").push(format!(
+                        "{name} seed {seed}: {} ({:?} {:?} after {:.0} s, stop {:?} m, attempts {}, phases {:?})",
+                        wrong.join("; "),
+                        s.outcome,
+                        s.reason,
+                        s.mission_time_s,
+                        s.stop_distance_to_flag_m,
+                        s.pickup_attempts,
+                        s.phases
+                    ));
+                }
+            });
+        }
+    });
+    let failures = failures.into_inner().expect("lock");
+    assert!(failures.is_empty(), "failed runs:\n{}", failures.join("\n"));
+}
+
+fn outcome_is(outcome: Outcome, reason: Reason) -> impl Fn(&Summary) -> Option<String> + Sync {
+    move |s| {
+        (s.outcome != outcome || s.reason != reason)
+            .then(|| format!("expected {outcome:?} ({reason:?})"))
+    }
+}
+
+fn success(s: &Summary) -> Option<String> {
+    (s.outcome != Outcome::Success || !s.cansat_in_basket)
+        .then(|| "expected success with the CanSat in the basket".to_string())
+}
+
+#[test]
+fn compass_90_degrees_off_from_the_start_is_found_and_learned() {
+    expect("failure_compass_bias_start", &config("all"), success);
+}
+
+#[test]
+fn compass_reset_mid_run_is_caught_and_never_drives_into_the_zone() {
+    expect("failure_compass_reset_midrun", &config("all"), success);
+}
+
+#[test]
+fn compass_45_degrees_off_succeeds_without_crossing_the_zone() {
+    expect("failure_compass_bias_45", &config("all"), success);
+}
+
+#[test]
+fn a_cansat_landing_off_the_map_is_fetched_around_the_zone() {
+    expect("failure_strong_wind", &config("all"), success);
+}
+
+#[test]
+fn a_cansat_inside_a_zone_is_reported_unreachable_and_the_rover_comes_home() {
+    expect(
+        "failure_cansat_in_zone",
+        &config("all"),
+        outcome_is(Outcome::ReturnedWithoutCansat, Reason::CansatUnreachable),
+    );
+}
+
+#[test]
+fn a_parachute_beside_the_cansat_ends_in_a_pickup_or_a_bounded_give_up() {
+    let cfg = config("all");
+    let limit = cfg.controller.max_pickup_attempts;
+    expect("failure_chute_offset", &cfg, move |s| {
+        let ok = match (s.outcome, s.reason) {
+            (Outcome::Success, _) => s.cansat_in_basket,
+            (Outcome::ReturnedWithoutCansat, Reason::PickupFailed) => s.pickup_attempts == limit,
+            _ => false,
+        };
+        (!ok).then(|| format!("expected success or pickup_failed after {limit} attempts"))
+    });
+}
+
+#[test]
+fn a_camera_dead_mid_mission_finishes_as_the_gps_cmps_beacon_row_and_comes_home() {
+    expect(
+        "failure_camera_dead",
+        &config("all"),
+        outcome_is(Outcome::ReturnedWithoutCansat, Reason::CameraLost),
+    );
+}
+
+#[test]
+fn a_dead_arm_sends_the_rover_home() {
+    expect(
+        "failure_arm_dead",
+        &config("all"),
+        outcome_is(Outcome::ReturnedWithoutCansat, Reason::ArmLost),
+    );
+}
+
+#[test]
+fn a_cansat_dropped_without_a_basket_sensor_is_noticed_and_fetched_again() {
+    // The complete rover without its basket sensor, as all_hardware.
+    let mut cfg = config("all");
+    cfg.devices.remove(&DeviceKind::Basket);
+    expect("failure_drop_no_basket", &cfg, success);
+}
