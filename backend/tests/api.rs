@@ -467,7 +467,10 @@ async fn estop_latches_in_telemetry_until_cleared() {
     live.command(MissionCommand::Abort);
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
-    assert_eq!(summary.outcome, rover::controller::outcome::Outcome::Aborted);
+    assert_eq!(
+        summary.outcome,
+        rover::controller::outcome::Outcome::Aborted
+    );
 }
 
 #[allow(dead_code)]

@@ -6,9 +6,9 @@
 //! to a multiple of real time for watching.
 
 use crate::controller::config::{DeviceEntry, RoverConfig};
+use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
-use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};

@@ -52,7 +52,11 @@ fn gps_cmps_alone_drives_home_to_the_flag() {
     let cfg = config("gps_cmps");
     let runs = TempRuns::new("gps-cmps");
     let s = run(&scenario, &cfg, 3, &runs);
-    assert_eq!(s.outcome, rover::controller::outcome::Outcome::Success, "{s:?}");
+    assert_eq!(
+        s.outcome,
+        rover::controller::outcome::Outcome::Success,
+        "{s:?}"
+    );
     assert!(s.phases.iter().all(|p| p.behavior == 3), "{s:?}");
 }
 

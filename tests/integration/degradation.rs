@@ -38,7 +38,10 @@ fn a_compass_that_never_returns_ends_the_mission_with_device_failure() {
     let s = run(&scenario, &config("gps_cmps_beacon"), 1, &runs);
     assert_eq!(s.reason, Reason::DeviceFailure, "{s:?}");
     assert_eq!(s.outcome, Outcome::Stranded);
-    assert!(s.stranded_at.is_some(), "a stranded rover says where: {s:?}");
+    assert!(
+        s.stranded_at.is_some(),
+        "a stranded rover says where: {s:?}"
+    );
     // It held still rather than driving blind: the timeout is 120 s.
     assert!(
         s.mission_time_s > 650.0 + 120.0 && s.mission_time_s < 650.0 + 125.0,

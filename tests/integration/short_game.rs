@@ -131,7 +131,8 @@ fn task_requests_narrow_a_run() {
     assert_eq!(behaviours(&s), vec![1, 3], "{s:?}");
     assert_eq!(s.pickup_attempts, 0);
     assert_eq!(
-        s.outcome, Outcome::Success,
+        s.outcome,
+        Outcome::Success,
         "a long game without pickup needs no basket: {s:?}"
     );
 }

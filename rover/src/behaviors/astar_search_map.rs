@@ -153,7 +153,10 @@ impl AStarSearchMap {
         let goal_changed = self
             .planned_goal
             .is_none_or(|g| g.distance(goal) > self.cfg.goal_change_m);
-        let failing = matches!(self.status, PlanStatus::NoPath | PlanStatus::BudgetExhausted);
+        let failing = matches!(
+            self.status,
+            PlanStatus::NoPath | PlanStatus::BudgetExhausted
+        );
         let interval = if failing {
             self.cfg.retry_interval_s
         } else {
@@ -175,12 +178,25 @@ impl AStarSearchMap {
             return true;
         };
         let budget = if failing {
-            self.cfg.budget_nodes.saturating_mul(self.cfg.retry_budget_factor.max(1))
+            self.cfg
+                .budget_nodes
+                .saturating_mul(self.cfg.retry_budget_factor.max(1))
         } else {
             self.cfg.budget_nodes
         };
         let start_in = nearest_on_map(&map, pose.position);
         let goal_in = nearest_on_map(&map, goal);
+        if (start_in != pose.position || goal_in != goal)
+            && !map.segment_crosses_blocked(pose.position, goal)
+        {
+            // Off the map at one end, and the straight line crosses no
+            // known zone: straight there.
+            tracing::info!(target: "astar_search_map", start_off_map = start_in != pose.position, goal_off_map = goal_in != goal, "off the map, the straight line to the goal crosses no zone: going straight");
+            self.status = PlanStatus::Ok;
+            self.cost_m = Some(pose.position.distance(goal));
+            self.route = vec![goal];
+            return true;
+        }
         if start_in != pose.position {
             tracing::info!(target: "astar_search_map", x = start_in.x, y = start_in.y, "start is off the map: driving straight to the map's nearest point, planning from there");
         }
@@ -236,7 +252,10 @@ impl AStarSearchMap {
 
     /// Whether the last plan failed for want of a path or of budget.
     pub fn failing(&self) -> bool {
-        matches!(self.status, PlanStatus::NoPath | PlanStatus::BudgetExhausted)
+        matches!(
+            self.status,
+            PlanStatus::NoPath | PlanStatus::BudgetExhausted
+        )
     }
 
     fn set_status(&mut self, status: PlanStatus, why: &str) {
@@ -325,20 +344,48 @@ mod tests {
         let route = a.route().expect("route").to_vec();
         assert_eq!(*route.last().expect("goal"), off);
         let edge = route[route.len() - 2];
-        assert!(map.cell_of(edge).is_some(), "the last planned point is on the map");
+        assert!(
+            map.cell_of(edge).is_some(),
+            "the last planned point is on the map"
+        );
         let mut prev = map.from_cell_coords((start, 3.5));
         for &w in &route {
-            assert!(!map.segment_crosses_blocked(prev, w), "no leg crosses the wall");
+            assert!(
+                !map.segment_crosses_blocked(prev, w),
+                "no leg crosses the wall"
+            );
             prev = w;
         }
-        // Start off the map: straight to the map's nearest point first.
-        let goal = map.from_cell_coords((2.5, 2.5));
+        // Start off the map, the wall between: straight to the map's
+        // nearest point first, planned from there.
+        let goal = map.from_cell_coords((start, 3.5));
         let mut b = AStarSearchMap::new(cfg(), Some(map.clone()));
-        b.update(Some(Pose { position: off, heading: 0.0, speed_mps: 0.0 }), Some(goal), 0.0);
+        b.update(
+            Some(Pose {
+                position: off,
+                heading: 0.0,
+                speed_mps: 0.0,
+            }),
+            Some(goal),
+            0.0,
+        );
         assert_eq!(b.status(), PlanStatus::Ok);
         let first = b.route().expect("route")[0];
         assert!(map.cell_of(first).is_some());
         assert!(first.x - map.origin.x < map.cell_m, "{first:?}");
+        // No zone on the straight line: straight there.
+        let near = map.from_cell_coords((2.5, 3.5));
+        let mut c = AStarSearchMap::new(cfg(), Some(map.clone()));
+        c.update(
+            Some(Pose {
+                position: off,
+                heading: 0.0,
+                speed_mps: 0.0,
+            }),
+            Some(near),
+            0.0,
+        );
+        assert_eq!(c.route().expect("route"), &[near]);
     }
 
     #[test]

@@ -223,7 +223,9 @@ impl HeadingCheck {
         if let (Some(h), Some((t0, h0))) = (compass, self.last_raw) {
             let max_turn = self.cfg.turn_rate_dps.to_radians() * (now - t0).max(0.0) * 1.5;
             let jump = wrap(h - h0).abs();
-            if now - t0 <= self.cfg.jump_window_s && jump > self.cfg.jump_deg.to_radians() + max_turn {
+            if now - t0 <= self.cfg.jump_window_s
+                && jump > self.cfg.jump_deg.to_radians() + max_turn
+            {
                 let before = Some(corrected(h0, self.offset));
                 self.distrust(now, "compass jumped", before.or(self.course));
             }
@@ -259,7 +261,8 @@ impl HeadingCheck {
                 self.trail.pop_front();
             }
         }
-        let collecting = speed_cmd >= self.cfg.min_speed_cmd && turn_cmd.abs() <= self.cfg.max_turn_cmd;
+        let collecting =
+            speed_cmd >= self.cfg.min_speed_cmd && turn_cmd.abs() <= self.cfg.max_turn_cmd;
         if !collecting {
             self.window = Window::default();
             self.trail.clear();
@@ -281,7 +284,9 @@ impl HeadingCheck {
             }
             // While distrusted, the course of the recent trail steers.
             if self.source == HeadingSource::GpsCourse && fix.is_some() {
-                if let Some(c) = course_of(self.trail.make_contiguous(), self.cfg.min_travel_m * 0.5) {
+                if let Some(c) =
+                    course_of(self.trail.make_contiguous(), self.cfg.min_travel_m * 0.5)
+                {
                     let carried = self.course.unwrap_or(c);
                     self.course = Some(wrap(carried + 0.5 * wrap(c - carried)));
                 }
@@ -380,13 +385,23 @@ mod tests {
 
     /// Drives straight along `true_heading` at 3 m/s with a compass off by
     /// `bias`: 10 Hz compass, 2 Hz GPS, no noise.
-    fn drive(check: &mut HeadingCheck, from: f64, secs: f64, true_heading: f64, bias: f64, start: Point) -> (Point, Option<f64>) {
+    fn drive(
+        check: &mut HeadingCheck,
+        from: f64,
+        secs: f64,
+        true_heading: f64,
+        bias: f64,
+        start: Point,
+    ) -> (Point, Option<f64>) {
         let mut p = start;
         let mut out = None;
         let steps = (secs * 10.0) as i64;
         for k in 0..steps {
             let t = from + k as f64 * 0.1;
-            p = Point::new(p.x + 0.3 * true_heading.cos(), p.y + 0.3 * true_heading.sin());
+            p = Point::new(
+                p.x + 0.3 * true_heading.cos(),
+                p.y + 0.3 * true_heading.sin(),
+            );
             let fix = (k % 5 == 0).then_some((t, p));
             out = check.update(t, Some(wrap(true_heading - bias)), fix, 0.7, 0.0);
         }
@@ -406,7 +421,14 @@ mod tests {
     fn a_small_offset_is_learned_while_trusted() {
         // 13 degrees: White Lake's declination.
         let mut c = HeadingCheck::new(HeadingCheckConfig::default(), 0.0);
-        let (_, h) = drive(&mut c, 0.0, 200.0, 0.5, 13f64.to_radians(), Point::new(0.0, 0.0));
+        let (_, h) = drive(
+            &mut c,
+            0.0,
+            200.0,
+            0.5,
+            13f64.to_radians(),
+            Point::new(0.0, 0.0),
+        );
         assert_eq!(c.source(), HeadingSource::Compass);
         assert!((c.offset_deg() - 13.0).abs() < 1.0, "{}", c.offset_deg());
         assert!((h.unwrap() - 0.5).abs() < 1f64.to_radians());
@@ -430,9 +452,23 @@ mod tests {
     #[test]
     fn a_bias_from_the_start_is_found_while_driving() {
         let mut c = HeadingCheck::new(HeadingCheckConfig::default(), 0.0);
-        let (_, _) = drive(&mut c, 0.0, 12.0, 2.0, 90f64.to_radians(), Point::new(0.0, 0.0));
+        let (_, _) = drive(
+            &mut c,
+            0.0,
+            12.0,
+            2.0,
+            90f64.to_radians(),
+            Point::new(0.0, 0.0),
+        );
         assert_eq!(c.source(), HeadingSource::GpsCourse);
-        let (_, h) = drive(&mut c, 12.0, 30.0, 2.0, 90f64.to_radians(), Point::new(0.0, 0.0));
+        let (_, h) = drive(
+            &mut c,
+            12.0,
+            30.0,
+            2.0,
+            90f64.to_radians(),
+            Point::new(0.0, 0.0),
+        );
         assert_eq!(c.source(), HeadingSource::Compass);
         assert!((h.unwrap() - 2.0).abs() < 2f64.to_radians());
     }

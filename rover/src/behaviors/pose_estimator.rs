@@ -78,8 +78,7 @@ impl PoseEstimator {
     pub fn new(cfg: PoseEstimatorConfig, zone: UtmZone) -> Self {
         // heading_check works in math angles: a bearing offset turns the
         // other way.
-        let heading_check =
-            HeadingCheck::new(cfg.heading.clone(), -cfg.compass_offset_deg);
+        let heading_check = HeadingCheck::new(cfg.heading.clone(), -cfg.compass_offset_deg);
         Self {
             heading_check,
             cfg,

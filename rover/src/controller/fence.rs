@@ -116,7 +116,12 @@ impl FenceGuard {
     }
 
     /// The guarded command: `wanted` itself when nothing is blocked ahead.
-    pub fn guard(&mut self, map: Option<&Map>, pose: Option<Pose>, wanted: DriveCommand) -> DriveCommand {
+    pub fn guard(
+        &mut self,
+        map: Option<&Map>,
+        pose: Option<Pose>,
+        wanted: DriveCommand,
+    ) -> DriveCommand {
         let (Some(map), Some(pose)) = (map, pose) else {
             self.set_state(FenceState::Clear, None);
             return wanted;
@@ -253,7 +258,11 @@ mod tests {
         let map = walled();
         let mut g = FenceGuard::new(FenceConfig::default());
         // Heading west, away from the wall.
-        let out = g.guard(Some(&map), Some(pose(&map, (18.0, 10.0), 180.0, 3.0)), AHEAD);
+        let out = g.guard(
+            Some(&map),
+            Some(pose(&map, (18.0, 10.0), 180.0, 3.0)),
+            AHEAD,
+        );
         assert_eq!(out, AHEAD);
         assert_eq!(g.state(), FenceState::Clear);
         // Heading east but far from the wall.
@@ -288,7 +297,11 @@ mod tests {
         assert_eq!(out.speed, 0.0);
         assert_eq!(g.state(), FenceState::Leaving);
         // Facing west (the way out): drive out.
-        let out = g.guard(Some(&map), Some(pose(&map, (20.5, 10.5), 180.0, 0.0)), AHEAD);
+        let out = g.guard(
+            Some(&map),
+            Some(pose(&map, (20.5, 10.5), 180.0, 0.0)),
+            AHEAD,
+        );
         assert!(out.speed > 0.0, "{out:?}");
     }
 

@@ -111,7 +111,8 @@ impl Controller {
         if self.cansat_acquired || self.given_up.is_some() || !self.tasks.long_game_home {
             return;
         }
-        let need = pose.position.distance(flag) / self.params.home_speed_mps + self.params.home_margin_s;
+        let need =
+            pose.position.distance(flag) / self.params.home_speed_mps + self.params.home_margin_s;
         if limit - now <= need {
             tracing::warn!(target: "controller", time_left_s = limit - now, needed_s = need, "time budget: the time left is what the drive home needs");
             self.give_up(Reason::TimeBudget, now);
@@ -123,13 +124,17 @@ impl Controller {
         if self.cansat_acquired || self.given_up.is_some() {
             return;
         }
-        let (Some(map), Some(estimate)) = (self.mission.map.clone(), self.waypoint_tracker.goal()) else {
+        let (Some(map), Some(estimate)) = (self.mission.map.clone(), self.waypoint_tracker.goal())
+        else {
             return;
         };
         if estimate.alt_agl_m > self.params.landed_agl_m {
             return;
         }
-        if map.cell_of(estimate.position).is_some_and(|c| map.grid.is_blocked(c)) {
+        if map
+            .cell_of(estimate.position)
+            .is_some_and(|c| map.grid.is_blocked(c))
+        {
             tracing::warn!(target: "controller", x = estimate.position.x, y = estimate.position.y, "the CanSat landed inside a no-go zone");
             self.give_up(Reason::CansatUnreachable, self.now);
         }
@@ -141,6 +146,7 @@ impl Controller {
         if !self.cansat_acquired
             || self.tasks.verification == Verification::Basket
             || !self.tasks.pickup_with_arm
+            || self.tasks.acquisition == Acquisition::DwellAtEstimate
         {
             self.aboard_far_since = None;
             return;

@@ -576,7 +576,11 @@ impl Controller {
     /// The belief follows the basket sensor where there is one: empty for
     /// longer than `lost_after_s` means the CanSat is lost (dropped).
     fn check_basket(&mut self, sensors: &Sensors, now: f64) {
-        if !self.cansat_acquired || self.tasks.verification != Verification::Basket {
+        if !self.cansat_acquired
+            || self.tasks.verification != Verification::Basket
+            || !self.tasks.pickup_with_arm
+            || self.tasks.acquisition == Acquisition::DwellAtEstimate
+        {
             self.basket_empty_since = None;
             return;
         }
@@ -1146,8 +1150,15 @@ mod tests {
         }
         let tl = c.telemetry(Vec::new());
         assert_eq!(tl.planner.status, "no_path");
-        assert!(tl.planner.path.is_empty(), "never a straight line: {:?}", tl.planner.path);
-        assert!(plans_while_holding >= 10, "re-plans while holding: {plans_while_holding}");
+        assert!(
+            tl.planner.path.is_empty(),
+            "never a straight line: {:?}",
+            tl.planner.path
+        );
+        assert!(
+            plans_while_holding >= 10,
+            "re-plans while holding: {plans_while_holding}"
+        );
         assert_eq!(c.given_up(), None);
         for _ in 0..20 {
             t += 0.1;
@@ -1159,7 +1170,10 @@ mod tests {
         let out = c.tick(&sensors(t, start, 90.0, None), &[]);
         assert_eq!(out.end, Some(EndReason::Completed));
         let v = c.verdict().expect("ended");
-        assert_eq!((v.outcome, v.reason), (Outcome::ReturnedWithoutCansat, Reason::CansatUnreachable));
+        assert_eq!(
+            (v.outcome, v.reason),
+            (Outcome::ReturnedWithoutCansat, Reason::CansatUnreachable)
+        );
     }
 
     #[test]
@@ -1214,7 +1228,11 @@ mod tests {
         assert_eq!(c.given_up(), Some(Reason::TimeBudget));
         assert!(c.preconditions().abandoned);
         let out = c.tick(&sensors(1000.0 - need + 0.6, o, 90.0, None), &[]);
-        assert_eq!(c.telemetry(Vec::new()).active_behavior, Some(3), "heading home: {out:?}");
+        assert_eq!(
+            c.telemetry(Vec::new()).active_behavior,
+            Some(3),
+            "heading home: {out:?}"
+        );
     }
 
     #[test]

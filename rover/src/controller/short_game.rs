@@ -161,7 +161,11 @@ impl Controller {
                 }
                 // Back off along an arc, alternating sides, so the next
                 // approach comes from another side of the parachute.
-                let side = if self.pickup_attempts % 2 == 0 { 1.0 } else { -1.0 };
+                let side = if self.pickup_attempts % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                };
                 let turning = now - since >= c.backoff_s * 0.5;
                 BehaviorOutput::Direct(DriveCommand {
                     speed: if turning { 0.0 } else { -0.15 },
