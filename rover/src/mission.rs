@@ -689,9 +689,9 @@ fn run_loop(
     }
     tracing::info!(target: "mission", event = "mission_outcome", outcome = verdict.outcome.name(), reason = verdict.reason.name(), "outcome");
     let stranded_at = (verdict.outcome == Outcome::Stranded)
-        .then(|| s.controller.pose())
+        .then(|| s.controller.last_position())
         .flatten()
-        .and_then(|p| s.zone.to_lat_lon(p.position).ok())
+        .and_then(|p| s.zone.to_lat_lon(p).ok())
         .map(|l| [l.lat, l.lon]);
     let summary = Summary {
         run_id,

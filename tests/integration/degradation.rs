@@ -65,5 +65,10 @@ fn a_short_time_limit_sends_the_rover_home_on_its_time_budget() {
     assert_eq!(s.outcome, Outcome::ReturnedWithoutCansat, "{s:?}");
     assert_eq!(s.reason, Reason::TimeBudget, "{s:?}");
     assert!(s.mission_time_s < 300.0, "before the limit: {s:?}");
-    assert_eq!(s.phases.len(), 1, "still waiting for the beacon: {s:?}");
+    let behaviours: Vec<u8> = s.phases.iter().map(|p| p.behavior).collect();
+    assert_eq!(
+        behaviours,
+        [1, 3],
+        "from waiting for the beacon to home: {s:?}"
+    );
 }

@@ -10,7 +10,15 @@ use rover::devices::DeviceKind;
 use rover::mission::Summary;
 use std::sync::Mutex;
 
-const SEEDS: [u64; 3] = [1, 2, 3];
+/// Seeds 1-3, or 1-N with `COMEBACK_FAILURE_SEEDS=N` (to measure the
+/// table over more seeds).
+fn seeds() -> Vec<u64> {
+    let n = std::env::var("COMEBACK_FAILURE_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3u64);
+    (1..=n.max(1)).collect()
+}
 
 /// Runs `name` with `config` over `SEEDS` in parallel; `check` says what
 /// is wrong with a run (None: as expected). Every run must stay out of the
@@ -19,10 +27,12 @@ fn expect(name: &str, config: &RoverConfig, check: impl Fn(&Summary) -> Option<S
     let scenario = scenario(name);
     let runs = TempRuns::new(name);
     let failures = Mutex::new(Vec::new());
+    let seeds = seeds();
     std::thread::scope(|scope| {
-        for &seed in &SEEDS {
+        for chunk in seeds.chunks(seeds.len().div_ceil(3)) {
             let (scenario, runs, failures, check) = (&scenario, &runs, &failures, &check);
             scope.spawn(move || {
+              for &seed in chunk {
                 let s = run(scenario, config, seed, runs);
                 let mut wrong = Vec::new();
                 if s.entered_no_go {
@@ -34,21 +44,28 @@ fn expect(name: &str, config: &RoverConfig, check: impl Fn(&Summary) -> Option<S
                 wrong.extend(check(&s));
                 if !wrong.is_empty() {
                     failures.lock().expect("lock").push(format!(
-                        "{name} seed {seed}: {} ({:?} {:?} after {:.0} s, stop {:?} m, attempts {}, phases {:?})",
+                        "{name} seed {seed}: {} ({:?} {:?} after {:.0} s, stop {:?} m, attempts {}, {} phases)",
                         wrong.join("; "),
                         s.outcome,
                         s.reason,
                         s.mission_time_s,
                         s.stop_distance_to_flag_m,
                         s.pickup_attempts,
-                        s.phases
+                        s.phases.len()
                     ));
                 }
+              }
             });
         }
     });
     let failures = failures.into_inner().expect("lock");
-    assert!(failures.is_empty(), "failed runs:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{name}: {} of {} runs not as expected:\n{}",
+        failures.len(),
+        seeds.len(),
+        failures.join("\n")
+    );
 }
 
 fn outcome_is(outcome: Outcome, reason: Reason) -> impl Fn(&Summary) -> Option<String> + Sync {

@@ -199,6 +199,8 @@ pub struct Controller {
     acquired_at: Option<f64>,
     /// The flag turned out unreachable: the mission ends stranded.
     home_unreachable: bool,
+    /// The last position estimated (kept when the pose goes stale).
+    last_position: Option<Point>,
 }
 
 impl std::fmt::Debug for Controller {
@@ -276,6 +278,7 @@ impl Controller {
             aboard_far_since: None,
             acquired_at: None,
             home_unreachable: false,
+            last_position: None,
         }
     }
 
@@ -317,6 +320,11 @@ impl Controller {
 
     pub fn pose(&self) -> Option<Pose> {
         self.pose
+    }
+
+    /// The last position the rover estimated, even once its pose is stale.
+    pub fn last_position(&self) -> Option<Point> {
+        self.last_position
     }
 
     /// The flag the rover returns to, in the mission's UTM frame.
@@ -397,6 +405,9 @@ impl Controller {
         // Primitive behaviours that filter data.
         self.pose_estimator.update(sensors, self.last_cmd);
         self.pose = self.pose_estimator.pose(now);
+        if let Some(p) = self.pose {
+            self.last_position = Some(p.position);
+        }
         self.waypoint_tracker.update(sensors);
         if !self.holding() && self.end.is_none() {
             self.check_lost_devices(health, now);
