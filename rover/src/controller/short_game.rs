@@ -161,7 +161,7 @@ impl Controller {
                 }
                 // Back off along an arc, alternating sides, so the next
                 // approach comes from another side of the parachute.
-                let side = if self.pickup_attempts % 2 == 0 {
+                let side = if self.pickup_attempts.is_multiple_of(2) {
                     1.0
                 } else {
                     -1.0
