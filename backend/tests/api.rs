@@ -556,7 +556,10 @@ async fn estop_latches_in_telemetry_until_cleared() {
     stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
-    assert_eq!(format!("{:?}", summary.reason), "Aborted");
+    assert_eq!(
+        summary.outcome,
+        rover::controller::outcome::Outcome::Aborted
+    );
 }
 
 #[allow(dead_code)]

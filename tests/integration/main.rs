@@ -5,6 +5,7 @@
 mod configs;
 mod degradation;
 mod doctor;
+mod failures;
 mod hil;
 mod long_game;
 mod served;
