@@ -5,6 +5,7 @@
 
 pub mod api;
 pub mod camera;
+pub mod campaign;
 pub mod live;
 pub mod profiles;
 pub mod server;

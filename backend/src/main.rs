@@ -5,6 +5,7 @@
 //!
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
+mod campaign_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
@@ -38,6 +39,8 @@ enum Command {
     Map(map_cmd::MapArgs),
     /// Decode a recorded NMEA capture into one JSON line per fix.
     GpsDecode(gps_decode_cmd::GpsDecodeArgs),
+    /// Run many seeded simulated missions in parallel and report on them.
+    Campaign(campaign_cmd::CampaignArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -63,6 +66,7 @@ fn main() -> ExitCode {
         Some(Command::Plan(args)) => plan_cmd::run(args),
         Some(Command::Map(args)) => map_cmd::run(args),
         Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
+        Some(Command::Campaign(args)) => campaign_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

@@ -13,7 +13,7 @@ use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
-use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::sim::{render_scene, Scenario, SimWorld};
 use crate::vision::{
     sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
     VisionView,
@@ -143,16 +143,8 @@ fn sim_blobfinder(
 ) -> Result<Box<dyn Blobfinder>, VisionError> {
     let mut vision = config.vision.clone();
     if vision.reference.is_none() {
-        let setup = world.camera_setup();
-        let start = world.truth();
-        let scene = SceneSetup {
-            camera: setup.camera,
-            lighting: setup.lighting,
-            rover: start.rover,
-            heading: start.heading,
-            ..SceneSetup::default()
-        };
-        let (frame, _) = render_scene(&scene, 0, setup.seed);
+        let scene = world.calibration_scene();
+        let (frame, _) = render_scene(&scene, 0, world.camera_setup().seed);
         let reference = sample_patch(&frame, &vision);
         tracing::info!(target: "vision", mean_r = reference.mean_r, mean_g = reference.mean_g, "calibrated the sample patch before the run");
         vision.reference = Some(reference);
@@ -399,6 +391,8 @@ pub trait MissionHooks {
         None
     }
     fn finished(&mut self, _summary: &Summary) {}
+    /// In simulation, the rover's true path (mission frame) at the end.
+    fn sim_track(&mut self, _path: &[Point]) {}
     /// The devices found and the self-configuration decisions.
     fn configured(&mut self, _config: &ConfigReport) {}
     /// Whether someone watches the camera (the calibration page). The loop
@@ -666,7 +660,11 @@ fn run_loop(
     s.robot
         .drive(crate::devices::DriveCommand::STOP, mission_time_s);
     let end = match s.world.clone() {
-        Some(world) => sim_end(&mut s, world, mission_time_s),
+        Some(world) => {
+            let end = sim_end(&mut s, world.clone(), mission_time_s);
+            hooks.sim_track(&world.rover_path());
+            end
+        }
         None => estimated_end(&s),
     };
     // A rover that can drive up and pick up must really hold the CanSat;

@@ -81,6 +81,11 @@ impl ArmModel {
                 <= self.params.front_half_angle_deg.to_radians()
     }
 
+    /// Half-angle of the cone the CanSat must be in, degrees.
+    pub fn half_angle_deg(&self) -> f64 {
+        self.params.front_half_angle_deg
+    }
+
     /// Where a CanSat put down lands: just in front of the rover.
     pub fn drop_point(&self, rover: Point, heading: f64) -> Point {
         rover.offset(heading, self.params.reach_m / 2.0)

@@ -1,5 +1,6 @@
 //! The simulated basket sensor (a contact switch or RFID reader under the
-//! basket): reports whether the CanSat is aboard, straight from the world.
+//! basket): reports whether the CanSat is aboard, straight from the world,
+//! unless the field profile makes it bounce, stick or die.
 
 use super::SimWorld;
 use crate::devices::{Basket, DeviceError, MissionTime, Reading};
@@ -19,7 +20,13 @@ impl Basket for SimBasket {
     fn read(&mut self, now: MissionTime) -> Result<Option<Reading<bool>>, DeviceError> {
         let mut state = self.world.lock();
         state.advance_to(now);
-        Ok(Some(Reading::valid(state.cansat.carried, now)))
+        let aboard = state.cansat.carried;
+        if !state.field_on() {
+            return Ok(Some(Reading::valid(aboard, now)));
+        }
+        // The field profile's switch can bounce, stick or go dead.
+        let value = state.field.basket_read(now, aboard)?;
+        Ok(Some(Reading::valid(value, now)))
     }
 }
 

@@ -50,9 +50,16 @@ impl SimCamera {
         let s = self.world.lock();
         let (we, wn) = s.wind.velocity();
         let on_ground = s.cansat.landed && !s.cansat.carried && !s.arm.gripping;
+        let (mut camera, mut lighting) = (self.setup.camera, self.setup.lighting);
+        if s.field_on() {
+            // The sun moves and clouds pass; a fixed-gain camera sees it.
+            let (light, brightness) = s.field.light_at(lighting, s.time());
+            lighting = light;
+            camera.exposure *= brightness;
+        }
         SceneSetup {
-            camera: self.setup.camera,
-            lighting: self.setup.lighting,
+            camera,
+            lighting,
             options: self.setup.options,
             rover: s.rover.position,
             heading: s.rover.heading,

@@ -38,6 +38,11 @@ impl GpsModel {
         }
     }
 
+    /// The white noise per axis, m.
+    pub fn noise_sigma_m(&self) -> f64 {
+        self.params.noise_sigma_m
+    }
+
     /// Takes a fix at `t` of the antenna at `truth`. When `stuck`, the noise
     /// is still drawn (keeping the stream aligned) but the last fix repeats.
     pub fn sample(&mut self, t: f64, truth: Point, ground_alt_m: f64, zone: UtmZone, stuck: bool) {

@@ -15,6 +15,7 @@ mod cansat;
 mod compass;
 mod drive;
 mod faults;
+pub mod field;
 mod gps;
 pub mod render;
 mod rng;
@@ -30,6 +31,7 @@ pub use beacon::SimBeacon;
 pub use camera::{CameraSetup, SimCamera};
 pub use compass::SimCompass;
 pub use drive::SimDrive;
+pub use field::FieldParams;
 pub use gps::SimGps;
 pub use render::{render_scene, PixelRect, RenderTruth, Renderer, SceneSetup};
 pub use scenario::{
@@ -94,6 +96,9 @@ impl SimWorld {
     /// `zone`, the mission map's UTM zone.
     pub fn new(scenario: &Scenario, seed: u64, zone: UtmZone) -> SimWorld {
         tracing::info!(target: "sim", scenario = %scenario.name, seed, "world created");
+        // The field profile's per-seed draws (wind, sun, tilt, ...); the
+        // nominal scenarios come back as written.
+        let scenario = &field::drawn_for_seed(scenario, seed, zone);
         SimWorld {
             state: Arc::new(Mutex::new(WorldState::new(scenario, seed, zone))),
             camera: CameraSetup {
@@ -163,6 +168,28 @@ impl SimWorld {
     /// The scenario's camera, lighting and camera options with the run's seed.
     pub fn camera_setup(&self) -> CameraSetup {
         self.camera
+    }
+
+    /// What the team's pre-run calibration of the sample patch sees: a
+    /// frame in the scenario's light without its mishaps (no shadow, no
+    /// arm, no distractor), where the rover stands at the start. In the
+    /// field profile the calibration may have been taken hours earlier,
+    /// under another sun.
+    pub fn calibration_scene(&self) -> SceneSetup {
+        let setup = self.camera;
+        let s = self.lock();
+        let lighting = if s.field_on() {
+            s.field.calibration_light(setup.lighting)
+        } else {
+            setup.lighting
+        };
+        SceneSetup {
+            camera: setup.camera,
+            lighting,
+            rover: s.rover.position,
+            heading: s.rover.heading,
+            ..SceneSetup::default()
+        }
     }
 
     /// A robot with every simulated device (the sim has no blobfinder).

@@ -26,6 +26,35 @@ pub fn stream(seed: u64, which: Stream) -> ChaCha8Rng {
     rng
 }
 
+/// The field profile's streams (`field.rs`), numbered apart from the
+/// nominal components' so that no nominal stream ever changes. Same rule:
+/// never renumber, only add.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldStream {
+    Weather = 101,
+    Light = 102,
+    Camera = 103,
+    Canopy = 104,
+    FaultTimes = 105,
+    Compass = 106,
+    GpsEvents = 107,
+    Terrain = 108,
+    Clouds = 109,
+    Basket = 110,
+    FirstFix = 111,
+    GpsNoise = 112,
+    CompassNoise = 113,
+    Grasp = 114,
+    Flag = 115,
+}
+
+/// The field realism's generator for this seed.
+pub fn field_stream(seed: u64, which: FieldStream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(which as u64);
+    rng
+}
+
 /// A zero-mean normal sample with standard deviation `sigma`; a zero sigma
 /// still consumes a draw so that streams stay aligned whatever the settings.
 pub fn normal(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {

@@ -6,6 +6,7 @@
 //! has every field inside a defaulted section. Unknown fields are refused so
 //! that a typo does not silently fall back to a default.
 
+use super::field::FieldParams;
 use crate::geo::LatLon;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -56,6 +57,9 @@ pub struct Scenario {
     /// The CanSat falling out of the basket (thesis 4.2: a loose grip).
     #[serde(default)]
     pub drop: DropParams,
+    /// The field profile's realism (`field.rs`); all off by default.
+    #[serde(default)]
+    pub field: FieldParams,
 }
 
 /// When the world takes the CanSat back: it falls out of the basket this
@@ -387,6 +391,9 @@ pub struct CameraOptions {
     pub hill_blob: bool,
     /// Compass bearing of the hill blob from anywhere on the lake bed.
     pub hill_blob_bearing_deg: f64,
+    /// Degrees the blob sits above (negative: below) its nominal place,
+    /// whose lowest point is a pixel above the horizon.
+    pub hill_blob_raise_deg: f64,
     pub arm_in_view: ArmInView,
     pub arm_wind_threshold_mps: f64,
     pub arm_edge: ImageEdge,
@@ -403,6 +410,7 @@ impl Default for CameraOptions {
             patch_shadow: false,
             hill_blob: false,
             hill_blob_bearing_deg: 0.0,
+            hill_blob_raise_deg: 0.0,
             arm_in_view: ArmInView::Never,
             arm_wind_threshold_mps: 6.0,
             arm_edge: ImageEdge::Top,
@@ -692,6 +700,15 @@ impl Scenario {
             40.0,
         );
         v.range("camera_options.chute_offset_m", o.chute_offset_m, 0.0, 5.0);
+        v.range(
+            "camera_options.hill_blob_raise_deg",
+            o.hill_blob_raise_deg,
+            -10.0,
+            10.0,
+        );
+        if let Err((field, message)) = self.field.check() {
+            v.fail(&field, message);
+        }
         v.range(
             "camera_options.chute_offset_bearing_deg",
             o.chute_offset_bearing_deg,

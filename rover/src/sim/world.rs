@@ -8,6 +8,7 @@ use super::beacon::{BeaconModel, Link};
 use super::cansat::Cansat;
 use super::compass::CompassModel;
 use super::faults::FaultSchedule;
+use super::field::{aim_fraction, FieldModel};
 use super::gps::GpsModel;
 use super::rng::{stream, Stream};
 use super::rover_dynamics::{Circle, RoverDynamics};
@@ -83,6 +84,11 @@ pub struct WorldState {
     pub beacon: BeaconModel,
     pub sonar: SonarModel,
     pub faults: FaultSchedule,
+    /// The field profile's realism (inert in nominal scenarios).
+    pub field: FieldModel,
+    /// Whether any of it is on: the nominal path skips it entirely.
+    field_on: bool,
+    release_at_s: f64,
     pub obstacles: Vec<Circle>,
     pub flag: Point,
     pub path: Vec<Point>,
@@ -127,6 +133,9 @@ impl WorldState {
             beacon: BeaconModel::new(s.beacon, stream(seed, Stream::Beacon)),
             sonar: SonarModel::new(s.sonar, stream(seed, Stream::Sonar)),
             faults: FaultSchedule::new(&s.faults),
+            field: FieldModel::new(s, seed, zone),
+            field_on: s.field.any(),
+            release_at_s: s.cansat.release_at_s,
             obstacles,
             flag: project(zone, s.flag_lat_lon()),
             path: vec![start],
@@ -135,9 +144,15 @@ impl WorldState {
             carried_for_s: 0.0,
             drops: 0,
         };
+        state.flag = state.field.true_flag(state.flag);
         // Sensors have something to say from the first tick on.
         state.sample_sensors(0.0);
         state
+    }
+
+    /// Whether the scenario turns on any field realism.
+    pub fn field_on(&self) -> bool {
+        self.field_on
     }
 
     /// Current mission time.
@@ -162,7 +177,15 @@ impl WorldState {
         self.steps += 1;
         let t = self.time();
         self.wind.step(DT);
+        let before = (
+            self.rover.position,
+            self.rover.heading,
+            self.rover.distance_m,
+        );
         self.rover.step(DT, t, &self.obstacles);
+        if self.field_on && self.field.has_terrain() {
+            self.slip(before);
+        }
         self.step_arm();
         let held = self.cansat.carried || self.arm.gripping;
         if held {
@@ -171,8 +194,29 @@ impl WorldState {
         self.step_drop();
         self.cansat
             .step(DT, t, self.wind.velocity(), self.rover.position);
+        if self.field_on && self.cansat.landed && !held {
+            if let Some((dx, dy)) = self.field.drag(self.wind.velocity(), DT) {
+                self.cansat.position.x += dx;
+                self.cansat.position.y += dy;
+            }
+        }
         self.sample_sensors(t);
         self.record_path(t);
+    }
+
+    /// Slip and slopes: the rover moves over the ground by only part of
+    /// what its tracks did this step (turns included: skid steering slips
+    /// most there).
+    fn slip(&mut self, before: (Point, f64, f64)) {
+        let (p0, h0, d0) = before;
+        let k = self.field.traction(p0, h0);
+        let r = &mut self.rover;
+        r.position = Point::new(
+            p0.x + (r.position.x - p0.x) * k,
+            p0.y + (r.position.y - p0.y) * k,
+        );
+        r.heading = crate::geo::wrap_angle(h0 + crate::geo::wrap_angle(r.heading - h0) * k);
+        r.distance_m = d0 + (r.distance_m - d0) * k;
     }
 
     /// The scenario's drop: out of the basket, onto the ground behind the rover.
@@ -209,6 +253,7 @@ impl WorldState {
                     tracing::info!(target: "sim", x = at.x, y = at.y, "arm put the cansat down");
                 } else if self.cansat.landed
                     && self.arm.can_reach(pos, heading, self.cansat.position)
+                    && self.grasp_holds(pos, heading)
                 {
                     self.arm.gripping = true;
                     tracing::info!(target: "sim", "arm closed on the cansat");
@@ -224,20 +269,59 @@ impl WorldState {
         }
     }
 
+    /// The field profile's grasp model: a grab within reach may still slip
+    /// off the can (aimed off-centre, arm pushed by the wind).
+    fn grasp_holds(&mut self, pos: Point, heading: f64) -> bool {
+        if !self.field_on {
+            return true;
+        }
+        let aim = aim_fraction(
+            pos,
+            heading,
+            self.cansat.position,
+            self.arm.half_angle_deg(),
+        );
+        let (we, wn) = self.wind.velocity();
+        let holds = self.field.grasp_holds(aim, we.hypot(wn));
+        if !holds {
+            tracing::info!(target: "sim", aim, "the gripper slipped off the cansat");
+        }
+        holds
+    }
+
     fn sample_sensors(&mut self, t: f64) {
         let rover = self.rover.position;
         let heading = self.rover.heading;
         if self.gps.schedule.take(t) {
             let stuck = self.faults.stuck(FaultDevice::Gps, t);
-            self.gps
-                .sample(t, rover, self.ground_alt_m, self.zone, stuck);
+            if self.field_on {
+                self.sample_field_gps(t, stuck);
+            } else {
+                self.gps
+                    .sample(t, rover, self.ground_alt_m, self.zone, stuck);
+            }
         }
         if self.compass.schedule.take(t) {
-            let bias = self.faults.bias_deg(FaultDevice::Compass, t);
-            let stuck = self.faults.stuck(FaultDevice::Compass, t);
+            let mut bias = self.faults.bias_deg(FaultDevice::Compass, t);
+            let mut stuck = self.faults.stuck(FaultDevice::Compass, t);
+            if self.field_on {
+                let r = &self.rover;
+                bias += self
+                    .field
+                    .compass_offset_deg(t, r.position, heading, r.speed, r.turn_rate);
+                stuck = stuck || self.field.compass_frozen(t);
+            }
             self.compass.sample(t, heading, bias, stuck);
+            if self.field_on && !stuck {
+                if let (Some(garbage), Some(latest)) =
+                    (self.field.compass_garbage(t), self.compass.latest.as_mut())
+                {
+                    latest.value.bearing_deg = garbage;
+                }
+            }
         }
-        if self.cansat.released(t) && self.beacon.schedule.take(t) {
+        let first_fix = !self.field_on || self.field.beacon_ready(t - self.release_at_s);
+        if self.cansat.released(t) && first_fix && self.beacon.schedule.take(t) {
             let link = Link {
                 cansat: self.cansat.position,
                 alt_agl_m: self.cansat.alt_agl_m,
@@ -247,6 +331,27 @@ impl WorldState {
         }
         if self.sonar.schedule.take(t) {
             self.sonar.sample(t, rover, heading, &self.obstacles);
+        }
+    }
+
+    /// A GPS fix in the field: multipath and thin-sky noise on top of the
+    /// receiver's own error, the satellite count and HDOP it had, and no
+    /// fix at all during an outage.
+    fn sample_field_gps(&mut self, t: f64, stuck: bool) {
+        let before = self.gps.latest.clone();
+        let (dx, dy) = self.field.gps_offset(t, self.gps.noise_sigma_m());
+        let antenna = Point::new(self.rover.position.x + dx, self.rover.position.y + dy);
+        self.gps
+            .sample(t, antenna, self.ground_alt_m, self.zone, stuck);
+        if self.field.gps_outage(t) {
+            self.gps.latest = before;
+            return;
+        }
+        if let (Some((sats, hdop)), Some(latest)) =
+            (self.field.gps_quality(t), self.gps.latest.as_mut())
+        {
+            latest.value.sats = sats;
+            latest.value.hdop = hdop;
         }
     }
 

@@ -3,7 +3,8 @@
 //! the rover), bluish-brown through the haze. Optionally an orange-ish blob
 //! on them (thesis 4.2: the rover "spotted a suitable blob on the distant
 //! range of hills"): always entirely above the horizon row, never part of
-//! the parachute's truth.
+//! the parachute's truth. The field profile raises or lowers it
+//! (`hill_blob_raise_deg`), down to below the horizon row.
 
 use super::geometry::{CameraGeometry, PixelRect};
 use super::lighting::{lerp, Light, Rgb};
@@ -54,12 +55,14 @@ pub struct Hills {
 }
 
 impl Hills {
-    /// `heading_bearing` and `blob_bearing` are compass bearings in radians.
+    /// `heading_bearing` and `blob_bearing` are compass bearings in radians;
+    /// `raise` (radians) moves the blob up from its nominal place.
     pub fn new(
         g: &CameraGeometry,
         light: &Light,
         heading_bearing: f64,
         blob_bearing: Option<f64>,
+        raise: f64,
     ) -> Self {
         let horizon = g.horizon_row();
         let lit = light.shade(HILL_ALBEDO, [0.0, 0.0, 1.0], 0.6, true);
@@ -72,8 +75,9 @@ impl Hills {
             let cx = g.column_of_relative_bearing(rel);
             let half_w = g.f * BLOB_HALF_W;
             let half_h = (g.f * BLOB_HALF_H).max(1.0);
-            // Its lowest point a pixel above the horizon: all of it is sky-side.
-            let cy = horizon - 1.0 - half_h;
+            // Its lowest point a pixel above the horizon (all of it
+            // sky-side), unless raised or lowered.
+            let cy = horizon - 1.0 - half_h - g.f * raise.tan();
             let rect = PixelRect::covering(
                 cx - half_w,
                 cy - half_h,

@@ -119,7 +119,8 @@ pub struct RenderTruth {
     pub patch_rect: PixelRect,
     pub patch_shadowed: bool,
     pub cansat_area_px: u32,
-    /// Box around the hill blob, when it is in view (always above the horizon).
+    /// Box around the hill blob, when it is in view (above the horizon
+    /// unless `hill_blob_raise_deg` is negative).
     pub hill_blob_rect: Option<PixelRect>,
     /// Box around the arm, when it is in view.
     pub arm_rect: Option<PixelRect>,
@@ -194,7 +195,13 @@ impl Renderer {
             .options
             .hill_blob
             .then_some(scene.options.hill_blob_bearing_deg.to_radians());
-        let hills = Hills::new(g, &light, heading_bearing, blob_bearing);
+        let hills = Hills::new(
+            g,
+            &light,
+            heading_bearing,
+            blob_bearing,
+            scene.options.hill_blob_raise_deg.to_radians(),
+        );
         let rel = |p: Point| [p.x - origin.x, p.y - origin.y];
         let heap = scene
             .cansat
@@ -267,16 +274,18 @@ impl Renderer {
                             sky[y]
                         };
                     }
-                    if let Some(b) = hills
-                        .blob
-                        .as_ref()
-                        .filter(|b| yu >= b.rect.y0 && yu < b.rect.y1)
-                    {
-                        for x in b.rect.x0..b.rect.x1 {
-                            if b.contains(x, yu) {
-                                lin[x as usize] = b.colour;
-                            }
-                        }
+                }
+            }
+            // The hill blob: on the sky side, or where a tilted camera (a
+            // negative raise) puts it below the horizon row.
+            if let Some(b) = hills.blob.as_ref().filter(|b| {
+                yu >= b.rect.y0
+                    && yu < b.rect.y1
+                    && (ground.is_none() || scene.options.hill_blob_raise_deg < 0.0)
+            }) {
+                for x in b.rect.x0..b.rect.x1 {
+                    if b.contains(x, yu) {
+                        lin[x as usize] = b.colour;
                     }
                 }
             }
