@@ -31,6 +31,10 @@ fn campaign(out: &Path, jobs: &str) -> (Vec<Value>, Value) {
         "thesis",
         "--seed-base",
         "11",
+        // A complete mission in under three minutes of mission time: the
+        // campaign's checks without a campaign's cost.
+        "--scenario",
+        "scenarios/short_hil.toml",
         "--out",
         out_s,
     ]);
@@ -85,7 +89,8 @@ fn campaign_lines_depend_on_the_seeds_only() {
         }
         let reproduce = x["reproduce"].as_str().expect("command");
         assert!(
-            reproduce.contains(&format!("--seed-base {}", x["seed"])),
+            reproduce.contains(&format!("--seed-base {}", x["seed"]))
+                && reproduce.contains("--scenario scenarios/short_hil.toml"),
             "{reproduce}"
         );
     }
