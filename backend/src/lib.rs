@@ -7,6 +7,7 @@ pub mod api;
 pub mod camera;
 pub mod data_dir;
 pub mod doctor;
+pub mod campaign;
 pub mod live;
 pub mod profiles;
 pub mod server;

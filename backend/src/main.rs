@@ -7,6 +7,7 @@
 //! found something missing), 2 bad input.
 
 mod doctor_cmd;
+mod campaign_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
@@ -62,6 +63,8 @@ enum Command {
     /// Check the rover computer and every device a configuration names
     /// before a run.
     Doctor(doctor_cmd::DoctorArgs),
+    /// Run many seeded simulated missions in parallel and report on them.
+    Campaign(campaign_cmd::CampaignArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -88,6 +91,7 @@ fn main() -> ExitCode {
         Some(Command::Map(args)) => map_cmd::run(args),
         Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
         Some(Command::Doctor(args)) => doctor_cmd::run(args),
+        Some(Command::Campaign(args)) => campaign_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {
