@@ -15,7 +15,7 @@ use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
-use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::sim::{render_scene, Scenario, SimWorld};
 use crate::stepper::Stepper;
 use crate::tick_budget::{self, Stage};
 use crate::vision::{

@@ -125,6 +125,7 @@ impl Campaign {
             log_level: self.log_level,
             pace: None,
             wait_for_start: false,
+            stepper: None,
         };
         let mut hooks = Track::default();
         let summary = mission::run_sim_with(&scenario, &self.config, &opts, &mut hooks)
