@@ -5,6 +5,8 @@
 
 pub mod api;
 pub mod camera;
+pub mod command_gate;
+pub mod listen;
 pub mod live;
 pub mod profiles;
 pub mod server;

@@ -8,6 +8,7 @@
 //! send is non-blocking.
 
 use crate::camera::{FrameDemand, PublishedView};
+use crate::command_gate::CommandGate;
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
 use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, SimOptions, Summary};
@@ -17,7 +18,7 @@ use rover::vision::{CalibrationState, VisionView};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use tokio::sync::{broadcast, watch};
 
 /// How many log records a slow WebSocket client may fall behind before it
@@ -51,12 +52,42 @@ pub struct Live {
     /// Whether anyone watches the camera; the loop reads it every tick.
     pub frame_demand: Arc<FrameDemand>,
     commands: mpsc::Sender<MissionCommand>,
+    /// What the commands sent so far leave the loop in (see `command_gate`).
+    gate: Arc<Mutex<CommandGate>>,
+}
+
+/// Why a command was not queued.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Refused {
+    /// The mission has ended (or never started).
+    Ended,
+    /// The command does not apply now; the reason says why.
+    NotNow(&'static str),
 }
 
 impl Live {
     /// Sends a command to the loop. False when the loop has ended.
     pub fn command(&self, cmd: MissionCommand) -> bool {
-        self.run.borrow().summary.is_none() && self.commands.send(cmd).is_ok()
+        self.command_checked(cmd).is_ok()
+    }
+
+    /// Sends a command that applies now; refuses one that would do nothing
+    /// (start while running, resume while the E-STOP is latched).
+    pub fn command_checked(&self, cmd: MissionCommand) -> Result<(), Refused> {
+        let mut gate = self.gate.lock().unwrap_or_else(|e| e.into_inner());
+        if self.run.borrow().summary.is_some() {
+            return Err(Refused::Ended);
+        }
+        let next = gate.apply(&cmd).map_err(Refused::NotNow)?;
+        // Sent under the lock: the loop sees commands in the gate's order.
+        self.commands.send(cmd).map_err(|_| Refused::Ended)?;
+        *gate = next;
+        Ok(())
+    }
+
+    /// The mission waits for Start (`--wait-for-start`) or runs at once.
+    pub fn set_wait_for_start(&self, wait: bool) {
+        *self.gate.lock().unwrap_or_else(|e| e.into_inner()) = CommandGate::new(wait);
     }
 
     /// A handle with no mission behind it (router tests, `--no-mission`).
@@ -78,6 +109,7 @@ impl Live {
             calibration,
             frame_demand: frame_demand.clone(),
             commands,
+            gate: Arc::new(Mutex::new(CommandGate::new(true))),
         };
         let ends = LiveEnds {
             telemetry: telemetry_tx,
@@ -251,7 +283,7 @@ pub fn spawn_hardware(
     config: RoverConfig,
     opts: SimOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
-    spawn_loop(true, move |ends| {
+    spawn_loop(true, opts.wait_for_start, move |ends| {
         mission::run_hardware_with(&mission, &config, &opts, ends).map(|_| ())
     })
 }
@@ -261,9 +293,11 @@ pub fn spawn_hardware(
 /// `/api/config` and printed.
 fn spawn_loop(
     paced: bool,
+    wait_for_start: bool,
     body: impl FnOnce(&mut LiveEnds) -> Result<(), mission::MissionError> + Send + 'static,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     let (live, mut ends) = Live::idle();
+    live.set_wait_for_start(wait_for_start);
     let handle = std::thread::Builder::new()
         .name("control-loop".into())
         .spawn(move || {
@@ -285,7 +319,7 @@ pub fn spawn_sim(
     config: RoverConfig,
     opts: SimOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
-    spawn_loop(opts.pace.is_some(), move |ends| {
+    spawn_loop(opts.pace.is_some(), opts.wait_for_start, move |ends| {
         mission::run_sim_with(&scenario, &config, &opts, ends).map(|_| ())
     })
 }

@@ -6,7 +6,6 @@
 
 use crate::sim_cmd::{print_summary, SimArgs};
 use crate::Exit;
-use axum::serve::ListenerExt;
 use backend::live;
 use backend::{app, AppState};
 use rover::controller::config::RoverConfig;
@@ -32,6 +31,18 @@ pub struct ServerArgs {
     /// The console's access token (default: COMEBACK_TOKEN, else a random one).
     #[arg(long, env = "COMEBACK_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
+    /// The viewer's token: telemetry, logs, frames, runs and the E-STOP,
+    /// nothing else (default: COMEBACK_VIEWER_TOKEN, else no viewer token).
+    #[arg(long, env = "COMEBACK_VIEWER_TOKEN", hide_env_values = true)]
+    pub viewer_token: Option<String>,
+    /// Read the tokens from this file instead (lines `operator: TOKEN` and
+    /// `viewer: TOKEN`; `#` starts a comment), so they stay out of `ps`.
+    #[arg(long)]
+    pub token_file: Option<PathBuf>,
+    /// A DNS name the console may be opened by, besides IP addresses and
+    /// localhost (repeatable).
+    #[arg(long = "allow-host")]
+    pub allow_host: Vec<String>,
     /// Serve the console from this folder instead of the copy built in.
     #[arg(long)]
     pub web_dir: Option<PathBuf>,
@@ -89,7 +100,61 @@ pub fn serve_blocking(served: Served, config: RoverConfig, args: ServeOptions) -
     runtime.block_on(serve(served, config, args))
 }
 
+/// A token the cookie and a header can carry.
+fn check_token(flag: &str, token: &str) -> Result<(), String> {
+    if !token
+        .bytes()
+        .all(|b| b.is_ascii_graphic() && b != b';' && b != b',')
+        || token.len() < 8
+    {
+        return Err(format!(
+            "{flag}: use at least 8 printable characters, without ';' or ','"
+        ));
+    }
+    Ok(())
+}
+
+/// The operator's token and the viewer's (if any): from `--token-file`,
+/// else the flags and their variables; the operator's is random unless
+/// given.
+pub fn tokens(args: &ServerArgs) -> Result<(String, Option<String>), String> {
+    let (mut operator, mut viewer) = (args.token.clone(), args.viewer_token.clone());
+    if let Some(path) = &args.token_file {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("--token-file {}: {e}", path.display()))?;
+        for (i, line) in text.lines().enumerate() {
+            let line = line.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let at = format!("--token-file {} line {}", path.display(), i + 1);
+            match line.split_once(':').map(|(k, v)| (k.trim(), v.trim())) {
+                Some(("operator", v)) => operator = Some(v.to_string()),
+                Some(("viewer", v)) => viewer = Some(v.to_string()),
+                _ => {
+                    return Err(format!(
+                        "{at}: expected `operator: TOKEN` or `viewer: TOKEN`"
+                    ))
+                }
+            }
+        }
+    }
+    let operator = operator.unwrap_or_else(backend::api::auth::new_token);
+    check_token("--token", &operator)?;
+    if let Some(v) = &viewer {
+        check_token("--viewer-token", v)?;
+        if v == &operator {
+            return Err("--viewer-token: must differ from the operator's token".into());
+        }
+    }
+    Ok((operator, viewer))
+}
+
 async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
+    match backend::listen::raise_nofile_limit() {
+        Ok(n) => tracing::debug!(target: "server", limit = n, "open-file limit"),
+        Err(e) => eprintln!("comeback: could not raise the open-file limit: {e}"),
+    }
     let listener = match tokio::net::TcpListener::bind(&args.server.bind).await {
         Ok(l) => l,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
@@ -98,20 +163,10 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(a) => a,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
     };
-    let token = args
-        .server
-        .token
-        .clone()
-        .unwrap_or_else(backend::api::auth::new_token);
-    if !token
-        .bytes()
-        .all(|b| b.is_ascii_graphic() && b != b';' && b != b',')
-        || token.len() < 8
-    {
-        return Exit::BadInput(
-            "--token: use at least 8 printable characters, without ';' or ','".into(),
-        );
-    }
+    let (token, viewer_token) = match tokens(&args.server) {
+        Ok(v) => v,
+        Err(e) => return Exit::BadInput(e),
+    };
     let speed = args.speed;
     let opts = SimOptions {
         seed: args.seed,
@@ -138,13 +193,15 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         args.server.maps_dir.clone(),
         args.server.web_dir.clone(),
     )
-    .with_calibration_dir(args.server.calibration_dir.clone());
+    .with_calibration_dir(args.server.calibration_dir.clone())
+    .with_viewer_token(viewer_token.as_deref())
+    .with_allowed_hosts(args.server.allow_host.clone());
     println!("console: http://{addr}/?token={token}");
+    if let Some(v) = &viewer_token {
+        println!("viewer console: http://{addr}/?token={v}");
+    }
     let _ = std::io::stdout().flush();
     eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");
-    let listener = listener.tap_io(|tcp| {
-        let _ = tcp.set_nodelay(true);
-    });
     let mut run = live.run.clone();
     let json = args.json;
     let runs_dir = args.runs_dir.clone();
@@ -159,12 +216,15 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
             }
         }
     });
-    let server = axum::serve(listener, app(state)).with_graceful_shutdown(async {
-        let _ = tokio::signal::ctrl_c().await;
-    });
-    if let Err(e) = server.await {
-        eprintln!("comeback: server error: {e}");
-    }
+    backend::listen::serve(
+        listener,
+        app(state),
+        backend::listen::Limits::default(),
+        async {
+            let _ = tokio::signal::ctrl_c().await;
+        },
+    )
+    .await;
     // Stop the mission and let it flush its log.
     let _ = live.command(MissionCommand::Abort);
     for _ in 0..50 {

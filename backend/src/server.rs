@@ -23,7 +23,14 @@ pub const MAX_BODY: usize = 1 << 20;
 
 #[derive(Debug, Clone)]
 pub struct AppState {
+    /// The operator's token: everything.
     pub token: Arc<str>,
+    /// The viewer's token: watching and the E-STOP (none: no viewers).
+    pub viewer_token: Option<Arc<str>>,
+    /// Names besides IP addresses and `localhost` that `Host` may carry.
+    pub allowed_hosts: Arc<Vec<String>>,
+    /// Served over TLS: the cookie gets `Secure`.
+    pub tls: bool,
     pub live: Live,
     /// The latest telemetry as JSON, serialised once for all viewers.
     pub telemetry_json: tokio::sync::watch::Receiver<Arc<str>>,
@@ -35,6 +42,8 @@ pub struct AppState {
     pub calibration_dir: PathBuf,
     /// Camera frames, encoded once for every client.
     pub camera: CameraFeed,
+    /// Map work (rasterise, preview, save, import, plan), off the async workers.
+    pub heavy: api::heavy::HeavyPool,
 }
 
 impl AppState {
@@ -52,6 +61,9 @@ impl AppState {
         let camera = CameraFeed::spawn(live.frames.clone(), live.frame_demand.clone());
         Self {
             token: token.into(),
+            viewer_token: None,
+            allowed_hosts: Arc::new(Vec::new()),
+            tls: false,
             live,
             telemetry_json,
             runs_dir,
@@ -59,11 +71,27 @@ impl AppState {
             web_dir,
             calibration_dir: PathBuf::from("calibration"),
             camera,
+            heavy: api::heavy::HeavyPool::default(),
         }
     }
 
     pub fn with_calibration_dir(mut self, dir: PathBuf) -> Self {
         self.calibration_dir = dir;
+        self
+    }
+
+    pub fn with_viewer_token(mut self, token: Option<&str>) -> Self {
+        self.viewer_token = token.map(Arc::from);
+        self
+    }
+
+    pub fn with_allowed_hosts(mut self, hosts: Vec<String>) -> Self {
+        self.allowed_hosts = Arc::new(hosts);
+        self
+    }
+
+    pub fn with_tls(mut self, tls: bool) -> Self {
+        self.tls = tls;
         self
     }
 }
@@ -113,19 +141,105 @@ pub fn app(state: AppState) -> Router {
             auth::require_token,
         ));
     // Added after the auth layer, so the layer does not wrap it.
-    let api = protected.route("/health", get(api::telemetry::health));
+    let api = protected
+        .route("/health", get(api::telemetry::health))
+        .route("/session", get(session));
     Router::new()
         .nest("/api", api)
         .route("/", get(index))
         .fallback(static_file)
         .layer(DefaultBodyLimit::max(MAX_BODY))
+        .layer(axum::middleware::from_fn(json_errors))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            api::cross_site::guard,
+        ))
+        .layer(axum::middleware::map_response(security_headers))
         .with_state(state)
+}
+
+/// The page policy: scripts, styles, frames and connections from this
+/// server only, no inline script (the pages have none), never framed.
+/// Inline *styles* stay allowed: the vendored map library positions its
+/// panes with them, and a style cannot run code.
+pub const CSP: &str = "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; \
+     img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; base-uri 'none'; \
+     form-action 'self'; frame-ancestors 'none'";
+
+/// Errors that axum or tower-http answer themselves (405, a path that is
+/// not UTF-8, a bad Range) come as plain text: under `/api` they are
+/// rewritten into the one JSON error body.
+async fn json_errors(req: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    let api = req.uri().path().starts_with("/api/");
+    let r = next.run(req).await;
+    let status = r.status();
+    let is_json = r
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if !api || is_json || !(status.is_client_error() || status.is_server_error()) {
+        return r;
+    }
+    let allow = r.headers().get(header::ALLOW).cloned();
+    let text = axum::body::to_bytes(r.into_body(), 4096)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_string())
+        .unwrap_or_default();
+    let code = match status {
+        StatusCode::METHOD_NOT_ALLOWED => "method_not_allowed",
+        StatusCode::RANGE_NOT_SATISFIABLE => "range_not_satisfiable",
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => "unsupported_media_type",
+        s if s.is_server_error() => "internal",
+        _ => "bad_request",
+    };
+    let message = if text.is_empty() {
+        status.canonical_reason().unwrap_or("error").to_string()
+    } else {
+        text
+    };
+    let mut out = ApiError::new(status, code, message).into_response();
+    if let Some(allow) = allow {
+        out.headers_mut().insert(header::ALLOW, allow);
+    }
+    out
+}
+
+/// Security headers on every response, API, pages and errors alike.
+async fn security_headers(mut r: Response) -> Response {
+    let h = r.headers_mut();
+    h.insert(
+        header::CONTENT_SECURITY_POLICY,
+        header::HeaderValue::from_static(CSP),
+    );
+    h.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        header::HeaderValue::from_static("nosniff"),
+    );
+    h.insert(
+        header::REFERRER_POLICY,
+        header::HeaderValue::from_static("no-referrer"),
+    );
+    h.insert(
+        header::X_FRAME_OPTIONS,
+        header::HeaderValue::from_static("DENY"),
+    );
+    r
+}
+
+/// `GET /api/session`: the caller's role (the console hides what a viewer
+/// cannot do); 401 without a token.
+async fn session(State(state): State<AppState>, headers: HeaderMap) -> Response {
+    match auth::role(&headers, &state) {
+        Some(role) => axum::Json(serde_json::json!({ "role": role.name() })).into_response(),
+        None => ApiError::unauthorized().into_response(),
+    }
 }
 
 /// Unknown `/api` paths: 401 without the token (axum does not run route
 /// layers for a nested fallback), 404 with it.
 async fn api_not_found(State(state): State<AppState>, headers: HeaderMap, uri: Uri) -> ApiError {
-    if !auth::authorized(&headers, &state.token) {
+    if auth::role(&headers, &state).is_none() {
         return ApiError::unauthorized();
     }
     ApiError::not_found(format!("no API route {}", uri.path()))
@@ -138,9 +252,9 @@ async fn index(
     Query(q): Query<HashMap<String, String>>,
 ) -> Response {
     if let Some(token) = q.get("token") {
-        if auth::same(token, &state.token) {
+        if auth::role_of_token(token, &state).is_some() {
             let mut r = Redirect::to("/").into_response();
-            if let Ok(v) = auth::cookie(&state.token).parse() {
+            if let Ok(v) = auth::cookie(token, state.tls).parse() {
                 r.headers_mut().insert(header::SET_COOKIE, v);
             }
             return r;

@@ -170,7 +170,7 @@ async fn bad_calibrations_are_refused_by_field_and_change_nothing() {
     unknown["vision"]["wobble"] = json!(1);
     let (s, e) = put_calibration(&b.router, &unknown).await;
     assert_eq!(s, StatusCode::BAD_REQUEST, "{e}");
-    assert_eq!(e["error"]["field"], "wobble");
+    assert_eq!(e["error"]["field"], "vision.wobble");
 
     type Change = Box<dyn Fn(&mut Value)>;
     let cases: Vec<(&str, Change)> = vec![

@@ -12,3 +12,4 @@ pub mod planner;
 pub mod runlog;
 pub mod sim;
 pub mod vision;
+pub mod watchdog;

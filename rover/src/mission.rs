@@ -554,6 +554,9 @@ fn run_loop(
         LoopState::Running
     };
     let mut aborted = false;
+    let watchdog = start_watchdog(&mut s);
+    // The E-STOP as commanded: latched, it keeps Resume from applying.
+    let mut estop = false;
     let reason = loop {
         let now = ticks as f64 * dt;
         clock.set(now);
@@ -571,10 +574,23 @@ fn run_loop(
                     state = LoopState::Running
                 }
                 MissionCommand::Pause if state == LoopState::Running => state = LoopState::Paused,
-                MissionCommand::Resume if state == LoopState::Paused => state = LoopState::Running,
+                MissionCommand::Resume if state == LoopState::Paused && !estop => {
+                    state = LoopState::Running
+                }
                 MissionCommand::Abort => aborted = true,
-                MissionCommand::Estop => s.controller.set_estop(true),
-                MissionCommand::EstopClear => s.controller.set_estop(false),
+                MissionCommand::Estop => {
+                    estop = true;
+                    s.controller.set_estop(true)
+                }
+                MissionCommand::EstopClear => {
+                    estop = false;
+                    s.controller.set_estop(false);
+                    // Clearing never restarts motion: Resume does.
+                    if state == LoopState::Running {
+                        state = LoopState::Paused;
+                        tracing::warn!(target: "mission", "E-STOP cleared — Resume to drive");
+                    }
+                }
                 MissionCommand::Note(note) => {
                     tracing::info!(target: "mission", note = %note, "operator note")
                 }
@@ -619,6 +635,9 @@ fn run_loop(
             s.robot.arm(cmd, now);
         }
         s.robot.want_blobfinder(out.wants_camera);
+        if let Some(dog) = &watchdog {
+            dog.tick_done(now);
+        }
         ticks += 1;
         if hooks.wants_telemetry() {
             let mut t = s.controller.telemetry(health);
@@ -696,6 +715,23 @@ fn run_loop(
     };
     tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
     summary
+}
+
+/// A real rover's drive goes behind the control-loop watchdog (see
+/// [`crate::watchdog`]); a simulated one does not (its world steps in
+/// mission time, and a stop from another thread would make runs differ).
+fn start_watchdog(s: &mut MissionSetup) -> Option<Arc<crate::watchdog::TickWatchdog>> {
+    use crate::watchdog::{SystemClock, TickWatchdog};
+    if s.world.is_some() {
+        return None;
+    }
+    let drive = s.robot.drive.take()?;
+    let (dog, watched) = TickWatchdog::new(drive, Arc::new(SystemClock::default()));
+    s.robot.drive = Some(Box::new(watched));
+    if let Err(e) = TickWatchdog::spawn(&dog) {
+        tracing::error!(target: "mission", error = %e, "cannot start the control-loop watchdog");
+    }
+    Some(dog)
 }
 
 /// Applies a calibration to the camera blobfinder and reports the outcome.

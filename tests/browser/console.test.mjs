@@ -88,7 +88,7 @@ describe("mission console, default long-game mission", () => {
     }, { timeoutMs: mission(900), what: "the rover marker to move 5 m" });
   });
 
-  test("E-STOP stops the rover and clearing it lets it drive on", async () => {
+  test("E-STOP stops the rover; clearing it leaves it paused until Resume", async () => {
     // Wait until it really drives out (behaviour 1, commanded forward).
     await until(async () => {
       const t = await telemetry(page);
@@ -109,12 +109,30 @@ describe("mission console, default long-game mission", () => {
     assert.equal(still.estop, true);
     assert.ok(Math.abs(still.rover.speed_mps) < 0.05, `still stopped: ${still.rover.speed_mps}`);
 
+    // Resume does not apply while latched: the button is off.
+    assert.equal(await page.isEnabled("#btn-resume"), false);
+
     await page.click("#btn-estop-clear");
+    const cleared = await until(async () => {
+      const t = await telemetry(page);
+      return !t.estop ? t : null;
+    }, { timeoutMs: 10000, everyMs: 250, what: "estop cleared" });
+    assert.equal(cleared.mission_state, "paused", "clearing leaves the mission paused");
+    await until(() => page.$eval("#estop-state", (e) => e.dataset.latched === "false" && e.textContent === "E-STOP cleared — Resume to drive"),
+      { what: "panel says E-STOP cleared — Resume to drive" });
+    // Cleared but not resumed: still stopped a moment later.
+    await new Promise((r) => setTimeout(r, 1000));
+    const waiting = await telemetry(page);
+    assert.equal(waiting.mission_state, "paused");
+    assert.ok(Math.abs(waiting.rover.speed_mps) < 0.05, `still stopped after clear: ${waiting.rover.speed_mps}`);
+
+    await until(() => page.isEnabled("#btn-resume"), { what: "Resume enabled once cleared" });
+    await page.click("#btn-resume");
     await until(async () => {
       const t = await telemetry(page);
-      return !t.estop && t.rover?.speed_mps > 0.3;
-    }, { timeoutMs: 10000, everyMs: 250, what: "estop cleared and the rover moving again" });
-    await until(() => page.$eval("#estop-state", (e) => e.dataset.latched === "false"), { what: "panel shows E-STOP clear" });
+      return !t.estop && t.mission_state !== "paused" && t.rover?.speed_mps > 0.3;
+    }, { timeoutMs: 10000, everyMs: 250, what: "the rover moving again after Resume" });
+    await until(() => page.$eval("#estop-state", (e) => e.textContent === "E-STOP clear"), { what: "panel shows E-STOP clear" });
   });
 
   test("the log view shows subscribed records and pauses", async () => {

@@ -13,6 +13,7 @@ import { SettingsForm } from "./form.js";
 import { PatchBox } from "./patch.js";
 import { renderCameraOk, renderDetection, renderNoFrame } from "./status.js";
 import { Profiles } from "./profiles.js";
+import { applyRole } from "../console/role.js";
 
 const $ = (id) => document.getElementById(id);
 const POLL_MS = 500;
@@ -42,6 +43,8 @@ async function start() {
     return;
   }
 
+  // Calibration is the operator's: a viewer only watches the patch.
+  await applyRole(["btn-sample", "btn-clear-reference", "btn-apply", "btn-activate", "btn-save", "btn-overwrite"]);
   const page = { running, detection: null, revision: running.revision };
   const form = new SettingsForm($("panel"), () => edited());
   const patch = new PatchBox($("patch-box"), $("patch-handle"), $("live"), (rect) => {

@@ -37,7 +37,13 @@ export async function call(method, path, { body, text, makeError } = {}) {
     res = await fetch(apiUrl(path), {
       method,
       credentials: "same-origin",
-      headers: payload === undefined ? {} : { "Content-Type": "application/json" },
+      // X-Comeback marks a change as the console's own (the server refuses
+      // cookie-carried changes without it or a JSON body: cross-site forms
+      // can send neither).
+      headers: {
+        ...(method === "GET" ? {} : { "X-Comeback": "console" }),
+        ...(payload === undefined ? {} : { "Content-Type": "application/json" }),
+      },
       body: payload,
     });
   } catch (e) {

@@ -1,7 +1,8 @@
 // controls.js: mission commands (start, pause, resume, abort) and the
 // E-STOP. The E-STOP button is fixed on screen, needs no confirmation and
 // also answers the Escape key; it is latched in the controller until
-// "Clear E-STOP". Abort asks for a second click. Commands are only queued
+// "Clear E-STOP", and clearing it leaves the mission paused until Resume.
+// Abort asks for a second click. Commands are only queued
 // by the server: the buttons show what telemetry says actually happened.
 
 import { post } from "./api.js";
@@ -18,12 +19,19 @@ function status(text, bad = false) {
   status.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
 }
 
-async function send(path, label) {
+// Set once an E-STOP clear is accepted, until the mission drives again:
+// clearing never restarts motion, the operator must Resume.
+let clearedAwaitingResume = false;
+const CLEARED = "E-STOP cleared — Resume to drive";
+
+async function send(path, label, done = `${label}: sent`) {
   try {
     await post(path);
-    status(`${label}: sent`);
+    status(done);
+    return true;
   } catch (e) {
     status(`${label} failed: ${e.message}`, true);
+    return false;
   }
 }
 
@@ -55,7 +63,9 @@ export function setupControls() {
   document.addEventListener("keydown", (ev) => {
     if (ev.key === "Escape") estop();
   });
-  $("btn-estop-clear").addEventListener("click", () => send("estop/clear", "clear E-STOP"));
+  $("btn-estop-clear").addEventListener("click", async () => {
+    if (await send("estop/clear", "clear E-STOP", CLEARED)) clearedAwaitingResume = true;
+  });
 }
 
 export function renderControls(t) {
@@ -63,12 +73,14 @@ export function renderControls(t) {
   const ended = ENDED(s);
   $("btn-start").disabled = s !== "ready";
   $("btn-pause").disabled = s !== "running";
-  $("btn-resume").disabled = s !== "paused";
+  $("btn-resume").disabled = s !== "paused" || !!t.estop;
   $("btn-abort").disabled = ended;
   $("btn-estop-clear").disabled = !t.estop || ended;
   const latched = $("estop-state");
   latched.dataset.latched = String(!!t.estop);
-  latched.textContent = t.estop ? "E-STOP LATCHED" : "E-STOP clear";
+  if (s === "running" || ended) clearedAwaitingResume = false;
+  latched.dataset.awaitingResume = String(clearedAwaitingResume);
+  latched.textContent = t.estop ? "E-STOP LATCHED" : clearedAwaitingResume ? CLEARED : "E-STOP clear";
   document.body.classList.toggle("estopped", !!t.estop);
   $("estop").dataset.latched = String(!!t.estop);
 }

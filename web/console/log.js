@@ -3,6 +3,8 @@
 // subscription after a reconnect. Pause holds new lines back (counted)
 // instead of scrolling them past; the view keeps the newest MAX_LINES.
 
+import { checkLabel } from "./text.js";
+
 const MAX_LINES = 1500;
 const LEVELS = ["trace", "debug", "info", "warn", "error"];
 const KNOWN = ["mission", "controller", "self_config", "robot", "sim", "planner",
@@ -36,9 +38,8 @@ export class LogView {
   addComponent(name) {
     if (this.components.has(name)) return;
     this.components.add(name);
-    const lab = document.createElement("label");
-    lab.className = "chip";
-    lab.innerHTML = `<input type="checkbox" value="${name}" data-testid="logc-${name}"> ${name}`;
+    // A component name comes from the run log: text, never HTML.
+    const lab = checkLabel(name, { value: name, "data-testid": `logc-${name}` }, "chip");
     lab.querySelector("input").addEventListener("change", () => {
       lab.classList.toggle("on", lab.querySelector("input").checked);
       this.subscribe();

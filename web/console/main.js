@@ -12,6 +12,10 @@ import { setupControls, renderControls } from "./controls.js";
 import { LogView } from "./log.js";
 import { Plots } from "./plots.js";
 import { setupRuns, refreshRuns } from "./runs.js";
+import { applyRole } from "./role.js";
+
+/** What a viewer's token cannot do (the E-STOP stays for everyone). */
+const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "completed" || s.startsWith("ended");
@@ -78,6 +82,7 @@ async function start() {
     setTimeout(start, 2000);
     return;
   }
+  await applyRole(OPERATOR_ONLY);
 
   const map = new MissionMap($("map"));
   const plots = new Plots($("plots"));

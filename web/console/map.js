@@ -7,6 +7,7 @@
 
 import { addGraticule } from "./graticule.js";
 import { mapFileLayers } from "./mapfile.js";
+import { checkLabel, textSpan } from "./text.js";
 
 const TRAIL_MIN_STEP_M = 2;
 const TRAIL_MAX = 20000;
@@ -98,13 +99,13 @@ export class MissionMap {
         box.id = "map-toggles";
         L.DomEvent.disableClickPropagation(box);
         for (const [key, o] of Object.entries(self.overlays)) {
-          const lab = L.DomUtil.create("label", o.simOnly ? "sim-only" : "", box);
-          lab.innerHTML = `<input type="checkbox" id="toggle-${key}" ${o.on ? "checked" : ""}> ${o.label}`;
+          const lab = checkLabel(o.label, { id: `toggle-${key}`, checked: o.on }, o.simOnly ? "sim-only" : "");
+          box.append(lab);
           lab.querySelector("input").addEventListener("change", (ev) => self.setOverlay(key, ev.target.checked));
           if (o.simOnly) lab.hidden = true;
         }
-        const f = L.DomUtil.create("label", "", box);
-        f.innerHTML = '<input type="checkbox" id="toggle-follow"> follow rover';
+        const f = checkLabel("follow rover", { id: "toggle-follow" });
+        box.append(f);
         f.querySelector("input").addEventListener("change", (ev) => { self.follow = ev.target.checked; });
         const fit = L.DomUtil.create("button", "", box);
         fit.id = "map-fit";
@@ -193,7 +194,7 @@ export class MissionMap {
     if (b && b.lat != null && b.lon != null) {
       const pos = L.latLng(b.lat, b.lon);
       this.beacon.setLatLng(pos).addTo(this.overlays.beacon.layer);
-      this.beacon.setTooltipContent(`beacon estimate ${b.state}, alt ${b.alt_m?.toFixed(0) ?? "?"} m, age ${b.age_s?.toFixed(1) ?? "?"} s`);
+      this.beacon.setTooltipContent(textSpan(`beacon estimate ${b.state}, alt ${b.alt_m?.toFixed(0) ?? "?"} m, age ${b.age_s?.toFixed(1) ?? "?"} s`));
       if (!this.lastBeacon || this.lastBeacon.distanceTo(pos) >= BEACON_MIN_STEP_M) {
         this.beaconHistory.addLayer(L.circleMarker(pos, { renderer: this.canvas, radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
         const layers = this.beaconHistory.getLayers();
@@ -209,7 +210,7 @@ export class MissionMap {
       const truth = this.overlays.truth.layer;
       if (sim.cansat) this.cansatTruth.setLatLng(sim.cansat).addTo(truth);
       if (sim.rover) this.roverTruth.setLatLng(sim.rover).addTo(truth);
-      this.cansatTruth.setTooltipContent(`CanSat, true position: ${sim.cansat_landed ? "landed" : `${sim.cansat_alt_agl_m.toFixed(0)} m up`}${sim.cansat_in_basket ? ", in the basket" : ""}`);
+      this.cansatTruth.setTooltipContent(textSpan(`CanSat, true position: ${sim.cansat_landed ? "landed" : `${sim.cansat_alt_agl_m.toFixed(0)} m up`}${sim.cansat_in_basket ? ", in the basket" : ""}`));
     }
   }
 }

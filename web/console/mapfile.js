@@ -4,6 +4,7 @@
 // utm.js; that is what makes them line up with the zones (drawn in lat/lon).
 
 import { toLatLon } from "./utm.js";
+import { textSpan } from "./text.js";
 
 /** The blocked bitset: bit i of byte i/8, LSB first, i = y*width + x. */
 export function decodeBlocked(base64, width, height) {
@@ -77,7 +78,7 @@ function zonesLayer(m) {
     onEachFeature: (f, layer) => {
       const p = f.properties ?? {};
       const extra = p.kind === "line" ? `, width ${p.width_m} m` : p.kind === "circle" ? `, radius ${p.radius_m} m` : "";
-      layer.bindTooltip(`no-go: ${p.name ?? "?"} (${p.kind}${extra}, margin ${p.margin_m ?? 0} m)`);
+      layer.bindTooltip(textSpan(`no-go: ${p.name ?? "?"} (${p.kind}${extra}, margin ${p.margin_m ?? 0} m)`));
     },
   });
 }

@@ -33,9 +33,13 @@ export async function refreshRuns() {
   try {
     const { runs } = await get("runs");
     tbody.replaceChildren(...runs.map(row));
-    if (!runs.length) tbody.innerHTML = '<tr><td colspan="4">no runs yet</td></tr>';
+    if (!runs.length) {
+      const td = tbody.insertRow().insertCell();
+      td.colSpan = 4;
+      td.textContent = "no runs yet";
+    }
   } catch (e) {
-    tbody.innerHTML = "";
+    tbody.replaceChildren();
     const tr = tbody.insertRow();
     const td = tr.insertCell();
     td.colSpan = 4;

@@ -7,6 +7,7 @@
 // window.maptool exposes the pieces for tests and for the curious.
 
 import { get, onUnauthorizedError } from "./api.js";
+import { applyRole } from "../console/role.js";
 import { createMap } from "./canvas.js";
 import { ZoneSet, kindOfShape } from "./zones.js";
 import { BoundsBox } from "./bounds.js";
@@ -40,6 +41,8 @@ async function start() {
     if (e.status === 401) return;
     // No mission telemetry is not fatal: the tool still edits and saves.
   }
+  // A viewer may look at maps, not change them or the mission's.
+  await applyRole(["btn-delete", "btn-save", "btn-overwrite", "btn-activate"]);
 
   const state = { savedName: null, dirty: false };
   const map = createMap($("map"));

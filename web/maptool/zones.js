@@ -4,6 +4,8 @@
 // `layers` is the order of the features sent to the server, so a 422's
 // zone index points back at the layer.
 
+import { textSpan } from "../console/text.js";
+
 export const KINDS = ["polygon", "line", "circle"];
 export const DEFAULT_MARGIN_M = 10;
 export const DEFAULT_LINE_WIDTH_M = 10;
@@ -123,8 +125,9 @@ export class ZoneSet {
     const z = layer.zone;
     const extra = z.kind === "line" ? `, width ${z.width_m} m` : z.kind === "circle" ? `, radius ${layer.getRadius().toFixed(0)} m` : "";
     const text = `${z.name} (${z.kind}${extra}, margin ${z.margin_m} m)${layer.zoneError ? ` — ${layer.zoneError}` : ""}`;
-    if (layer.getTooltip()) layer.setTooltipContent(text);
-    else layer.bindTooltip(text, { sticky: true });
+    // A zone's name is user text: a text node, never HTML.
+    if (layer.getTooltip()) layer.setTooltipContent(textSpan(text));
+    else layer.bindTooltip(textSpan(text), { sticky: true });
   }
 
   /** Marks the layers the server refused ([{index, message}]) and clears the rest. */

@@ -126,6 +126,10 @@ pub async fn fresh_view(state: &AppState) -> Result<Arc<PublishedView>, ApiError
     if let Some(p) = rx.borrow_and_update().clone().filter(|p| p.fresh(FRESH)) {
         return Ok(p);
     }
+    // An ended mission makes no more frames: say so at once, not after WAIT.
+    if state.live.run.borrow().summary.is_some() {
+        return Err(no_frame(state));
+    }
     next(&mut rx, WAIT).await.ok_or_else(|| no_frame(state))
 }
 

@@ -96,16 +96,36 @@ pub fn body_bytes(
 }
 
 /// Parses a JSON body: 400 naming the field for unknown fields, wrong
-/// types and bad syntax.
+/// types and bad syntax. `field` is the JSON path to the offending place
+/// (`vision.margin_r.sigmas`, `zones[2]`), never a value from the body.
 pub fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    serde_json::from_slice(bytes).map_err(|e| {
-        let message = e.to_string();
+    let de = &mut serde_json::Deserializer::from_slice(bytes);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let message = inner.to_string();
         let err = ApiError::bad_request(format!("body: {message}"));
-        match field_in(&message) {
+        match field_path(&path, &message) {
             Some(f) => err.with_field(f),
             None => err,
         }
     })
+}
+
+/// The field to name: the path, with the unknown key appended when serde
+/// refused one (the path then stops at the object that holds it).
+fn field_path(path: &str, message: &str) -> Option<String> {
+    let at = (path != ".").then(|| path.to_string());
+    let unknown = message
+        .starts_with("unknown field")
+        .then(|| field_in(message))
+        .flatten();
+    match (at, unknown) {
+        (Some(p), Some(k)) if p == k || p.ends_with(&format!(".{k}")) => Some(p),
+        (Some(p), Some(k)) => Some(format!("{p}.{k}")),
+        (None, Some(k)) => Some(k),
+        (p, None) => p,
+    }
 }
 
 #[cfg(test)]
@@ -119,5 +139,40 @@ mod tests {
             Some("wobble".into())
         );
         assert_eq!(field_in("no backticks"), None);
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Outer {
+        inner: Inner,
+        list: Vec<u8>,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Inner {
+        sigmas: f64,
+    }
+
+    fn field_of(body: &str) -> Option<String> {
+        parse_json::<Outer>(body.as_bytes()).expect_err(body).field
+    }
+
+    #[test]
+    fn the_field_is_the_json_path_never_a_value() {
+        assert_eq!(
+            field_of(r#"{"inner": {"sigmas": "secret"}, "list": []}"#).as_deref(),
+            Some("inner.sigmas")
+        );
+        assert_eq!(
+            field_of(r#"{"inner": {"sigmas": 1, "wobble": 2}, "list": []}"#).as_deref(),
+            Some("inner.wobble")
+        );
+        assert_eq!(
+            field_of(r#"{"inner": {"sigmas": 1}, "list": [1, "`x`"]}"#).as_deref(),
+            Some("list[1]")
+        );
     }
 }

@@ -16,7 +16,7 @@ use axum::Json;
 use base64::Engine as _;
 use rover::geo::LatLon;
 use rover::mission::MissionCommand;
-use rover::planner::{self, check_zones, interchange, Bounds, Map, RouteError, Zone};
+use rover::planner::{self, check_zones, interchange, limits, Bounds, Map, RouteError, Zone};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::HashMap;
@@ -31,12 +31,6 @@ pub struct MapBody {
     pub zones: Value,
     pub bounds: Bounds,
     pub cell_m: f64,
-}
-
-fn parse<T: serde::de::DeserializeOwned>(
-    body: Result<Bytes, BytesRejection>,
-) -> Result<T, ApiError> {
-    parse_json(&body_bytes(body)?)
 }
 
 /// A 422 with one entry per offending zone.
@@ -61,6 +55,17 @@ fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
         .ok_or_else(|| {
             ApiError::invalid("zones", "must be a GeoJSON FeatureCollection").into_response()
         })?;
+    if features.len() > limits::MAX_ZONES {
+        return Err(ApiError::invalid(
+            "zones",
+            format!(
+                "{} zones is more than the {} allowed per map",
+                features.len(),
+                limits::MAX_ZONES
+            ),
+        )
+        .into_response());
+    }
     let mut zones: Vec<Zone> = Vec::new();
     let mut problems = Vec::new();
     for (index, f) in features.iter().enumerate() {
@@ -79,6 +84,9 @@ fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
     if !problems.is_empty() {
         return Err(zone_errors(problems));
     }
+    // Before the pairwise checks: they are quadratic in the vertices.
+    limits::check_zone_limits(&zones)
+        .map_err(|e| ApiError::invalid(&e.field, e.message).into_response())?;
     let (problems, warnings) = check_zones(&zones, &body.bounds);
     if !problems.is_empty() {
         return Err(zone_errors(problems));
@@ -107,14 +115,22 @@ fn summary(map: &Map, warnings: &[String]) -> Value {
     })
 }
 
-pub async fn preview(body: Result<Bytes, BytesRejection>) -> Response {
-    let body: MapBody = match parse(body) {
+pub async fn preview(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    let bytes = match body_bytes(body) {
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
-    match build("preview", &body) {
-        Ok((map, warnings)) => Json(summary(&map, &warnings)).into_response(),
-        Err(r) => r,
+    let work = state.heavy.run(move || {
+        let body: MapBody = parse_json(&bytes).map_err(IntoResponse::into_response)?;
+        build("preview", &body).map(|(map, warnings)| summary(&map, &warnings))
+    });
+    match work.await {
+        Ok(Ok(v)) => Json(v).into_response(),
+        Ok(Err(r)) => r,
+        Err(e) => e.into_response(),
     }
 }
 
@@ -127,16 +143,33 @@ pub async fn put(
     if let Err(e) = check_name("map", &name) {
         return e.into_response();
     }
-    let body: MapBody = match parse(body) {
+    let bytes = match body_bytes(body) {
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
-    let (mut map, warnings) = match build(&name, &body) {
+    let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
+    let dir = state.maps_dir.clone();
+    match state
+        .heavy
+        .run(move || save(&dir, &name, &bytes, overwrite))
+        .await
+    {
+        Ok(r) => r,
+        Err(e) => e.into_response(),
+    }
+}
+
+/// Parses, checks, rasterises and writes one map (on the map-work pool).
+fn save(dir: &std::path::Path, name: &str, bytes: &[u8], overwrite: bool) -> Response {
+    let body: MapBody = match parse_json(bytes) {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    let (mut map, warnings) = match build(name, &body) {
         Ok(v) => v,
         Err(r) => return r,
     };
-    let path = state.maps_dir.join(format!("{name}.json"));
-    let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
+    let path = dir.join(format!("{name}.json"));
     let existing = Map::load(&path).ok();
     let existed = path.exists();
     if existed && !overwrite {
@@ -147,7 +180,7 @@ pub async fn put(
     }
     // Versions only go up, so the controller and the console can tell a re-save.
     map.version = existing.map_or(1, |m| m.version + 1);
-    if let Err(e) = write_atomically(&state.maps_dir, &name, &map.to_json()) {
+    if let Err(e) = write_atomically(dir, name, &map.to_json()) {
         return ApiError::internal(format!("writing map {name}: {e}")).into_response();
     }
     let status = if existed {
@@ -184,13 +217,20 @@ pub async fn delete(
     }
 }
 
-fn load(state: &AppState, name: &str) -> Result<Map, ApiError> {
+fn load(dir: &std::path::Path, name: &str) -> Result<Map, ApiError> {
     check_name("map", name)?;
-    let path = state.maps_dir.join(format!("{name}.json"));
+    let path = dir.join(format!("{name}.json"));
     if !path.is_file() {
         return Err(ApiError::not_found(format!("no map {name:?}")));
     }
     Map::load(&path).map_err(|e| ApiError::invalid("map", e.to_string()))
+}
+
+/// Loads a map on the map-work pool (reading and checking a big grid is
+/// not free).
+async fn load_off_loop(state: &AppState, name: &str) -> Result<Map, ApiError> {
+    let (dir, name) = (state.maps_dir.clone(), name.to_string());
+    state.heavy.run(move || load(&dir, &name)).await?
 }
 
 #[derive(Debug, Deserialize)]
@@ -208,8 +248,19 @@ pub async fn plan(
     State(state): State<AppState>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<Value>, ApiError> {
-    let body: PlanBody = parse(body)?;
-    let map = load(&state, &body.map)?;
+    let bytes = body_bytes(body)?;
+    let dir = state.maps_dir.clone();
+    state
+        .heavy
+        .run(move || plan_on(&dir, &bytes))
+        .await?
+        .map(Json)
+}
+
+/// Loads the map and plans on it (on the map-work pool).
+fn plan_on(dir: &std::path::Path, bytes: &[u8]) -> Result<Value, ApiError> {
+    let body: PlanBody = parse_json(bytes)?;
+    let map = load(dir, &body.map)?;
     let point = |field: &str, p: [f64; 2]| {
         let ll = LatLon::new(p[0], p[1]);
         ll.validate()
@@ -219,14 +270,14 @@ pub async fn plan(
     let (from, to) = (point("from", body.from)?, point("to", body.to)?);
     let ll = |p: rover::geo::Point| map.zone.to_lat_lon(p).ok().map(|l| [l.lat, l.lon]);
     match planner::plan(&map, from, to, TOOL_BUDGET_NODES) {
-        Ok(route) => Ok(Json(json!({
+        Ok(route) => Ok(json!({
             "waypoints": route.waypoints.iter().filter_map(|p| ll(*p)).collect::<Vec<_>>(),
             "length_m": route.cost_m,
             "grid_length_m": route.grid_cost_m,
             "start_moved": route.start_moved.and_then(|c| ll(map.cell_center(c))),
             "goal_moved": route.goal_moved.and_then(|c| ll(map.cell_center(c))),
             "expanded": route.expanded,
-        }))),
+        })),
         Err(e) => {
             let (code, field) = match e {
                 RouteError::StartOffMap(_) => ("start_off_map", "from"),
@@ -246,8 +297,16 @@ pub async fn activate(
     State(state): State<AppState>,
     Path(name): Path<String>,
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
-    let map = load(&state, &name)?;
+    let map = load_off_loop(&state, &name).await?;
     let version = map.version;
+    let outside = off_map(&map, &state.live.telemetry.borrow());
+    if !outside.is_empty() {
+        return Err(ApiError::conflict(format!(
+            "map {name:?} does not contain {}: the rover would plan off it and drive straight",
+            outside.join(" or ")
+        ))
+        .with_field(outside.join(",")));
+    }
     if !state
         .live
         .command(MissionCommand::SetMap(Arc::new(map), name.clone()))
@@ -260,7 +319,32 @@ pub async fn activate(
     ))
 }
 
+/// What the mission needs on a map that the map lacks: the rover's
+/// position and the flag, as telemetry last reported them (an unknown one
+/// cannot be checked and does not refuse the map).
+fn off_map(map: &Map, t: &rover::controller::telemetry::Telemetry) -> Vec<&'static str> {
+    let on_map = |lat: f64, lon: f64| {
+        map.to_point(LatLon::new(lat, lon))
+            .ok()
+            .and_then(|p| map.cell_of(p))
+            .is_some()
+    };
+    let mut out = Vec::new();
+    if let Some(r) = &t.rover {
+        if !on_map(r.lat, r.lon) {
+            out.push("rover");
+        }
+    }
+    if let Some([lat, lon]) = t.flag {
+        if !on_map(lat, lon) {
+            out.push("flag");
+        }
+    }
+    out
+}
+
 pub async fn import(
+    State(state): State<AppState>,
     Query(q): Query<HashMap<String, String>>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<Value>, ApiError> {
@@ -275,9 +359,18 @@ pub async fn import(
             ApiError::bad_request(e.body_text())
         }
     })?;
-    let text = std::str::from_utf8(&bytes)
+    state
+        .heavy
+        .run(move || import_file(q.get("format").map(String::as_str), &bytes))
+        .await?
+        .map(Json)
+}
+
+/// Reads an imported file into the Map Tool's zones (on the map-work pool).
+fn import_file(format: Option<&str>, bytes: &[u8]) -> Result<Value, ApiError> {
+    let text = std::str::from_utf8(bytes)
         .map_err(|_| ApiError::bad_request("the file is not UTF-8 text"))?;
-    let format = q.get("format").map(String::as_str).unwrap_or_else(|| {
+    let format = format.unwrap_or_else(|| {
         if text.contains("\"fileType\"") {
             "plan"
         } else {
@@ -297,11 +390,11 @@ pub async fn import(
     .map_err(|m| {
         ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid", m).with_field("file")
     })?;
-    Ok(Json(json!({
+    Ok(json!({
         "zones": planner::map_file::zones_to_geojson(&imported.zones),
         "bounds": imported.bounds,
         "warnings": imported.warnings,
-    })))
+    }))
 }
 
 pub async fn export(
@@ -309,7 +402,7 @@ pub async fn export(
     Path(name): Path<String>,
     Query(q): Query<HashMap<String, String>>,
 ) -> Result<Response, ApiError> {
-    let map = load(&state, &name)?;
+    let map = load_off_loop(&state, &name).await?;
     let (body, ext) = match q.get("format").map(String::as_str).unwrap_or("geojson") {
         "geojson" => (interchange::export_geojson(&map), "geojson"),
         "plan" => (interchange::export_plan(&map).0, "plan"),

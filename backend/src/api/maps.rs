@@ -11,12 +11,16 @@ use rover::planner::Map;
 use serde_json::{json, Value};
 
 pub async fn list(State(state): State<AppState>) -> Result<Json<Value>, ApiError> {
+    // Loading every map checks every grid: map work, off the async workers.
+    let dir = state.maps_dir.clone();
+    state.heavy.run(move || list_in(&dir)).await?.map(Json)
+}
+
+fn list_in(dir: &std::path::Path) -> Result<Value, ApiError> {
     let mut maps = Vec::new();
-    let entries = match std::fs::read_dir(&state.maps_dir) {
+    let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Ok(Json(json!({ "maps": [] })))
-        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(json!({ "maps": [] })),
         Err(e) => return Err(ApiError::internal(format!("maps folder: {e}"))),
     };
     for entry in entries.flatten() {
@@ -44,7 +48,7 @@ pub async fn list(State(state): State<AppState>) -> Result<Json<Value>, ApiError
         });
     }
     maps.sort_by(|a, b| a["name"].as_str().cmp(&b["name"].as_str()));
-    Ok(Json(json!({ "maps": maps })))
+    Ok(json!({ "maps": maps }))
 }
 
 pub async fn get(

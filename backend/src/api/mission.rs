@@ -3,9 +3,13 @@
 //! the control loop's channel; the reply says it was queued, and telemetry
 //! shows when the loop acted on it (within one tick). Every command takes
 //! an optional body `{"note": "..."}`: the operator's reason, written into
-//! the run log just before the command.
+//! the run log just before the command. A command that does not apply now
+//! (start while running, resume while the E-STOP is latched, clear when not
+//! latched) is 409 with the reason; clearing the E-STOP leaves a running
+//! mission paused until Resume.
 
 use super::error::{body_bytes, parse_json, ApiError};
+use crate::live::Refused;
 use crate::server::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
@@ -55,12 +59,12 @@ fn send(
             .live
             .command(MissionCommand::Note(format!("{name}: {note}")));
     }
-    if state.live.command(cmd) {
-        Ok((StatusCode::ACCEPTED, Json(json!({ "queued": name }))))
-    } else {
-        Err(ApiError::conflict(
+    match state.live.command_checked(cmd) {
+        Ok(()) => Ok((StatusCode::ACCEPTED, Json(json!({ "queued": name })))),
+        Err(Refused::Ended) => Err(ApiError::conflict(
             "the mission has ended; nothing to command",
-        ))
+        )),
+        Err(Refused::NotNow(reason)) => Err(ApiError::conflict(format!("{name}: {reason}"))),
     }
 }
 

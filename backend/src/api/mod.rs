@@ -4,7 +4,9 @@
 pub mod auth;
 pub mod calibration;
 pub mod camera;
+pub mod cross_site;
 pub mod error;
+pub mod heavy;
 pub mod map_edit;
 pub mod maps;
 pub mod mission;

@@ -65,6 +65,19 @@ pub async fn log(
     if !path.is_file() {
         return Err(ApiError::not_found(format!("no run {id:?}")));
     }
+    // RFC 9110 14.2: a server may ignore Range. One satisfiable range is
+    // served as 206; anything else (several ranges, none satisfiable,
+    // nonsense) gets the whole file with 200 rather than a 416.
+    let mut req = req;
+    let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let keep = req
+        .headers()
+        .get(header::RANGE)
+        .and_then(|v| v.to_str().ok())
+        .map(|v| single_satisfiable_range(v, len));
+    if keep == Some(false) || (keep.is_none() && req.headers().contains_key(header::RANGE)) {
+        req.headers_mut().remove(header::RANGE);
+    }
     let mut response = ServeFile::new_with_mime(
         &path,
         &"application/x-ndjson"
@@ -83,4 +96,48 @@ pub async fn log(
             .insert(header::CONTENT_DISPOSITION, v);
     }
     Ok(response)
+}
+
+/// Whether `value` is one byte range (`bytes=a-b`, `bytes=a-`, `bytes=-n`)
+/// that a file of `len` bytes can satisfy.
+pub fn single_satisfiable_range(value: &str, len: u64) -> bool {
+    let Some(spec) = value.trim().strip_prefix("bytes=") else {
+        return false;
+    };
+    if spec.contains(',') {
+        return false;
+    }
+    let Some((a, b)) = spec.trim().split_once('-') else {
+        return false;
+    };
+    let (a, b) = (a.trim(), b.trim());
+    let num = |s: &str| s.parse::<u64>().ok();
+    match (a.is_empty(), b.is_empty()) {
+        // The last n bytes: satisfiable when n > 0 and the file is not empty.
+        (true, false) => num(b).is_some_and(|n| n > 0 && len > 0),
+        (false, true) => num(a).is_some_and(|first| first < len),
+        (false, false) => match (num(a), num(b)) {
+            (Some(first), Some(last)) => first <= last && first < len,
+            _ => false,
+        },
+        (true, true) => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::single_satisfiable_range as ok;
+
+    #[test]
+    fn only_one_satisfiable_range_is_kept() {
+        assert!(ok("bytes=0-99", 100) && ok("bytes=50-", 100) && ok("bytes=-10", 100));
+        assert!(
+            ok("bytes=90-500", 100),
+            "a last byte past the end is clamped"
+        );
+        assert!(!ok("bytes=100-", 100), "starts past the end");
+        assert!(!ok("bytes=0-1,5-6", 100), "several ranges");
+        assert!(!ok("bytes=5-1", 100) && !ok("items=0-1", 100) && !ok("bytes=-0", 100));
+        assert!(!ok("bytes=x-y", 100) && !ok("bytes=-", 100) && !ok("bytes=-5", 0));
+    }
 }

@@ -4,6 +4,7 @@
 //! (their `geoFence`: inclusion fences become the map's boundary, exclusion
 //! fences become zones). Written from the published formats.
 
+use super::limits::check_zone_limits;
 use super::map_file::{zones_to_geojson, Bounds, Map, Zone, ZoneShape};
 use crate::geo::LatLon;
 use serde_json::{json, Value};
@@ -14,6 +15,13 @@ pub struct Imported {
     pub zones: Vec<Zone>,
     pub bounds: Option<Bounds>,
     pub warnings: Vec<String>,
+}
+
+/// An import must fit in a map: zone count, vertices and names are checked
+/// before the Map Tool ever sees the zones.
+fn within_limits(out: Imported) -> Result<Imported, String> {
+    check_zone_limits(&out.zones).map_err(|e| format!("{}: {}", e.field, e.message))?;
+    Ok(out)
 }
 
 /// A line drawn elsewhere has no width; this one is assumed (and said).
@@ -163,7 +171,7 @@ pub fn import_geojson(text: &str) -> Result<Imported, String> {
             other => return Err(format!("{at}: geometry {other:?} cannot be a no-go zone")),
         }
     }
-    Ok(out)
+    within_limits(out)
 }
 
 /// Reads a QGroundControl `.plan` file's geofence.
@@ -252,7 +260,7 @@ pub fn import_plan(text: &str) -> Result<Imported, String> {
             });
         }
     }
-    Ok(out)
+    within_limits(out)
 }
 
 fn bbox(pts: &[LatLon]) -> Bounds {

@@ -8,12 +8,14 @@
 //! - [`smooth`]: line-of-sight smoothing and the segment/cell test
 //! - [`map_file`]: the map file format v1 and the validated [`Map`]
 //! - [`rasterize`]: zones -> blocked cells, [`Map::build`]
+//! - [`limits`]: what a map built from client input may cost
 //! - [`route`]: planning on a map in UTM metres
 //! - [`movingai`]: the Moving AI benchmark reader (conformance tests)
 
 pub mod astar;
 pub mod grid;
 pub mod interchange;
+pub mod limits;
 pub mod map_file;
 pub mod movingai;
 pub mod rasterize;

@@ -8,6 +8,7 @@
 //! the same zones always give the same bits.
 
 use super::grid::{Cell, Grid};
+use super::limits::{check_zone_limits, MAX_RASTER_WORK};
 use super::map_file::{
     grid_extent, Bounds, Map, MapError, Zone, ZoneShape, CELL_M_RANGE, MAX_CELLS,
 };
@@ -88,7 +89,9 @@ fn dist_segment_square(a: P, b: P, x: f64, y: f64) -> f64 {
     d
 }
 
-/// Even-odd point-in-polygon over all rings (holes subtract).
+/// Even-odd point-in-polygon over all rings (holes subtract); the oracle
+/// [`mark_interior`] must agree with.
+#[cfg(test)]
 fn inside_rings(p: P, rings: &[Vec<P>]) -> bool {
     let mut inside = false;
     for ring in rings {
@@ -106,15 +109,137 @@ fn inside_rings(p: P, rings: &[Vec<P>]) -> bool {
     inside
 }
 
-/// Marks the cells a zone blocks. `to_cells` converts lat/lon into the
-/// map's continuous cell coordinates; `cell_m` converts metres to cells.
-/// Returns how many cells the zone touched (blocked or already blocked).
-pub fn rasterize_zone(
-    grid: &mut Grid,
+/// The candidate cells of one zone: the zone's bounding box grown by its
+/// reach, clamped to the grid. Cells outside it are never blocked.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    cx0: u32,
+    cx1: u32,
+    cy0: u32,
+    cy1: u32,
+}
+
+impl Window {
+    fn width(&self) -> usize {
+        (self.cx1 - self.cx0) as usize
+    }
+    fn len(&self) -> usize {
+        self.width() * (self.cy1 - self.cy0) as usize
+    }
+    fn index(&self, cx: u32, cy: u32) -> usize {
+        (cy - self.cy0) as usize * self.width() + (cx - self.cx0) as usize
+    }
+    /// Cells `floor(lo)..=floor(hi)` of an axis, clamped to `a..b`.
+    fn span(lo: f64, hi: f64, a: u32, b: u32) -> std::ops::Range<u32> {
+        if !(lo.is_finite() && hi.is_finite()) || b <= a {
+            return a..a;
+        }
+        let lo = lo.floor().clamp(f64::from(a), f64::from(b)) as u32;
+        let hi = (hi.floor() + 1.0).clamp(f64::from(a), f64::from(b)) as u32;
+        lo..hi.max(lo)
+    }
+}
+
+/// Marks (in `hit`) every window cell within `limit` of segment `a`–`b`.
+/// Row by row, only the cells near the part of the segment that can reach
+/// that row are tested, so the cost grows with the segment's length and
+/// reach, not with the window. The exact test is the same as
+/// [`dist_segment_square`] everywhere: the pruning only skips cells that
+/// are provably farther than `limit`.
+fn mark_segment(win: &Window, hit: &mut [bool], a: P, b: P, limit: f64) {
+    // One extra cell of slack on every side absorbs rounding in the bounds.
+    let rows = Window::span(
+        a.1.min(b.1) - limit - 1.0,
+        a.1.max(b.1) + limit + 1.0,
+        win.cy0,
+        win.cy1,
+    );
+    let d = sub(b, a);
+    for cy in rows {
+        let y = f64::from(cy);
+        // The part of the segment with y in [cy - limit, cy + 1 + limit]
+        // (plus slack): any point of the segment within `limit` of this
+        // row's cells lies on it.
+        let (ylo, yhi) = (y - limit - 1.0, y + 2.0 + limit);
+        let (t0, t1) = if d.1 == 0.0 {
+            if a.1 < ylo || a.1 > yhi {
+                continue;
+            }
+            (0.0, 1.0)
+        } else {
+            let (ta, tb) = ((ylo - a.1) / d.1, (yhi - a.1) / d.1);
+            (ta.min(tb).max(0.0), ta.max(tb).min(1.0))
+        };
+        if t0 > t1 {
+            continue;
+        }
+        let (xa, xb) = (a.0 + t0 * d.0, a.0 + t1 * d.0);
+        let cols = Window::span(
+            xa.min(xb) - limit - 2.0,
+            xa.max(xb) + limit + 1.0,
+            win.cx0,
+            win.cx1,
+        );
+        for cx in cols {
+            let i = win.index(cx, cy);
+            if !hit[i] && dist_segment_square(a, b, f64::from(cx), y) <= limit {
+                hit[i] = true;
+            }
+        }
+    }
+}
+
+/// Marks every window cell whose centre is inside the rings (even-odd, the
+/// same crossing rule as [`inside_rings`]): each edge adds its crossing to
+/// the rows whose centre line it crosses, then each row is swept once.
+fn mark_interior(win: &Window, hit: &mut [bool], rings: &[Vec<P>]) {
+    let rows = (win.cy1 - win.cy0) as usize;
+    let mut crossings: Vec<Vec<f64>> = vec![Vec::new(); rows];
+    for ring in rings {
+        let n = ring.len();
+        for i in 0..n {
+            let (a, b) = (ring[i], ring[(i + 1) % n]);
+            let span = Window::span(a.1.min(b.1) - 1.5, a.1.max(b.1) + 0.5, win.cy0, win.cy1);
+            for cy in span {
+                let py = f64::from(cy) + 0.5;
+                if (a.1 > py) != (b.1 > py) {
+                    let x = a.0 + (py - a.1) / (b.1 - a.1) * (b.0 - a.0);
+                    crossings[(cy - win.cy0) as usize].push(x);
+                }
+            }
+        }
+    }
+    for (r, xs) in crossings.iter_mut().enumerate() {
+        if xs.is_empty() {
+            continue;
+        }
+        xs.sort_by(f64::total_cmp);
+        let cy = win.cy0 + r as u32;
+        // `passed` counts crossings at or left of the centre; the centre is
+        // inside when an odd number lie strictly right of it.
+        let mut passed = 0;
+        for cx in win.cx0..win.cx1 {
+            let px = f64::from(cx) + 0.5;
+            while passed < xs.len() && xs[passed] <= px {
+                passed += 1;
+            }
+            if (xs.len() - passed) % 2 == 1 {
+                hit[win.index(cx, cy)] = true;
+            }
+        }
+    }
+}
+
+/// A zone's geometry in cell units, how far it reaches past it, and the
+/// window of cells it can touch (`None`: nothing to draw).
+type Prepared = (Vec<Vec<P>>, f64, Option<Window>);
+
+fn prepare(
+    grid: &Grid,
     zone: &Zone,
     cell_m: f64,
     to_cells: impl Fn(LatLon) -> Result<P, String>,
-) -> Result<usize, String> {
+) -> Result<Prepared, String> {
     let margin = zone.margin_m / cell_m;
     // Geometry in cell units; `grow` is how far the zone reaches past it.
     let (pts, grow): (Vec<Vec<P>>, f64) = match &zone.shape {
@@ -154,23 +279,143 @@ pub fn rasterize_zone(
         y1 = y1.max(y);
     }
     if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
-        return Ok(0);
+        return Ok((pts, grow, None));
     }
     // Candidate cells: the bounding box grown by the reach, clamped to the grid.
     let clamp_x = |v: f64| v.clamp(0.0, f64::from(grid.width())) as u32;
     let clamp_y = |v: f64| v.clamp(0.0, f64::from(grid.height())) as u32;
-    let (cx0, cx1) = (
-        clamp_x((x0 - grow).floor() - 1.0),
-        clamp_x((x1 + grow).floor() + 1.0),
-    );
-    let (cy0, cy1) = (
-        clamp_y((y0 - grow).floor() - 1.0),
-        clamp_y((y1 + grow).floor() + 1.0),
-    );
+    let win = Window {
+        cx0: clamp_x((x0 - grow).floor() - 1.0),
+        cx1: clamp_x((x1 + grow).floor() + 1.0).min(grid.width()),
+        cy0: clamp_y((y0 - grow).floor() - 1.0),
+        cy1: clamp_y((y1 + grow).floor() + 1.0).min(grid.height()),
+    };
+    if win.cx1 <= win.cx0 || win.cy1 <= win.cy0 {
+        return Ok((pts, grow, None));
+    }
+    Ok((pts, grow, Some(win)))
+}
+
+/// Marks the cells a zone blocks. `to_cells` converts lat/lon into the
+/// map's continuous cell coordinates; `cell_m` converts metres to cells.
+/// Returns how many cells the zone touched (blocked or already blocked).
+///
+/// The cost grows with the zone's window plus its edges' length and reach
+/// (a row sweep for polygon interiors, a per-row band around each edge),
+/// not with cells × edges; the cells are exactly those of testing every
+/// window cell against every edge.
+pub fn rasterize_zone(
+    grid: &mut Grid,
+    zone: &Zone,
+    cell_m: f64,
+    to_cells: impl Fn(LatLon) -> Result<P, String>,
+) -> Result<usize, String> {
+    let (pts, grow, win) = prepare(grid, zone, cell_m, to_cells)?;
+    let Some(win) = win else {
+        return Ok(0);
+    };
+    let limit = grow + EPS;
+    let mut hit = vec![false; win.len()];
+    let near_point = |p: P, hit: &mut [bool]| {
+        let rows = Window::span(p.1 - limit - 1.0, p.1 + limit, win.cy0, win.cy1);
+        for cy in rows {
+            let cols = Window::span(p.0 - limit - 1.0, p.0 + limit, win.cx0, win.cx1);
+            for cx in cols {
+                if dist_point_square(p, f64::from(cx), f64::from(cy)) <= limit {
+                    hit[win.index(cx, cy)] = true;
+                }
+            }
+        }
+    };
+    match &zone.shape {
+        ZoneShape::Circle { .. } => near_point(pts[0][0], &mut hit),
+        ZoneShape::Line { .. } => {
+            let line = &pts[0];
+            if line.len() == 1 {
+                near_point(line[0], &mut hit);
+            } else {
+                for s in line.windows(2) {
+                    mark_segment(&win, &mut hit, s[0], s[1], limit);
+                }
+            }
+        }
+        ZoneShape::Polygon { .. } => {
+            mark_interior(&win, &mut hit, &pts);
+            for ring in &pts {
+                let n = ring.len();
+                for i in 0..n {
+                    mark_segment(&win, &mut hit, ring[i], ring[(i + 1) % n], limit);
+                }
+            }
+        }
+    }
+    let mut touched = 0;
+    for cy in win.cy0..win.cy1 {
+        for cx in win.cx0..win.cx1 {
+            if hit[win.index(cx, cy)] {
+                grid.set_blocked(Cell::new(cx, cy), true);
+                touched += 1;
+            }
+        }
+    }
+    Ok(touched)
+}
+
+/// About how many cell tests [`rasterize_zone`] does for `zone`: the
+/// window swept for a polygon's interior, plus each edge's band of rows
+/// (its length and reach, times the band's width).
+fn raster_work(
+    grid: &Grid,
+    zone: &Zone,
+    cell_m: f64,
+    to_cells: impl Fn(LatLon) -> Result<P, String>,
+) -> Result<u64, String> {
+    let (pts, grow, win) = prepare(grid, zone, cell_m, to_cells)?;
+    let Some(win) = win else {
+        return Ok(0);
+    };
+    let window = win.len() as f64;
+    let band = 2.0 * grow + 4.0;
+    let edge = |a: P, b: P| ((a.0 - b.0).abs() + (a.1 - b.1).abs() + band) * band;
+    let work = match &zone.shape {
+        ZoneShape::Circle { .. } => band * band,
+        ZoneShape::Line { .. } => {
+            let line = &pts[0];
+            band * band + line.windows(2).map(|s| edge(s[0], s[1])).sum::<f64>()
+        }
+        ZoneShape::Polygon { .. } => {
+            window
+                + pts
+                    .iter()
+                    .map(|r| {
+                        (0..r.len())
+                            .map(|i| edge(r[i], r[(i + 1) % r.len()]))
+                            .sum::<f64>()
+                    })
+                    .sum::<f64>()
+        }
+    };
+    // No zone costs more than testing its whole window against each edge.
+    Ok(work.min(window * (super::limits::vertices(zone) as f64 + 1.0)) as u64)
+}
+
+/// The rasteriser this module had before the row sweep: every window cell
+/// against every edge. Kept as the oracle the fast one must equal.
+#[cfg(test)]
+fn rasterize_zone_oracle(
+    grid: &mut Grid,
+    zone: &Zone,
+    cell_m: f64,
+    to_cells: impl Fn(LatLon) -> Result<P, String>,
+) -> Result<usize, String> {
+    let (pts, grow, win) = prepare(grid, zone, cell_m, to_cells)?;
+    let Some(win) = win else {
+        return Ok(0);
+    };
     let limit = grow + EPS;
     let mut touched = 0;
-    for cy in cy0..cy1.min(grid.height()) {
-        for cx in cx0..cx1.min(grid.width()) {
+    for cy in win.cy0..win.cy1 {
+        for cx in win.cx0..win.cx1 {
             let (x, y) = (f64::from(cx), f64::from(cy));
             let hit = match &zone.shape {
                 ZoneShape::Circle { .. } => dist_point_square(pts[0][0], x, y) <= limit,
@@ -285,6 +530,7 @@ impl Map {
                 format!("{w}×{h} cells is more than the {MAX_CELLS} allowed: use larger cells"),
             ));
         }
+        check_zone_limits(&zones).map_err(|e| bad(&e.field, e.message))?;
         for (i, z) in zones.iter().enumerate() {
             check_zone(z, i).map_err(|(f, m)| bad(&f, m))?;
         }
@@ -311,6 +557,20 @@ impl Map {
             let u: Point = zone.to_point(p).map_err(|e| e.to_string())?;
             Ok(((u.x - origin.x) / cell_m, (u.y - origin.y) / cell_m))
         };
+        let mut work = 0u64;
+        for (i, z) in self.zones.iter().enumerate() {
+            work +=
+                raster_work(&grid, z, cell_m, to_cells).map_err(|m| (format!("zones[{i}]"), m))?;
+        }
+        if work > MAX_RASTER_WORK {
+            return Err((
+                "zones".into(),
+                format!(
+                    "rasterising these zones takes about {work} cell tests, more than the \
+                     {MAX_RASTER_WORK} allowed: use fewer or smaller zones, or larger cells"
+                ),
+            ));
+        }
         for (i, z) in self.zones.iter().enumerate() {
             let n = rasterize_zone(&mut grid, z, cell_m, to_cells)
                 .map_err(|m| (format!("zones[{i}]"), m))?;
@@ -429,6 +689,65 @@ mod tests {
             assert!(!g.is_blocked(Cell::new(c.0, c.1)), "{c:?}");
         }
         assert!(g.is_blocked(Cell::new(2, 5)) && g.is_blocked(Cell::new(0, 0)));
+    }
+
+    /// The row-sweep rasteriser blocks exactly the cells of the old
+    /// every-cell-against-every-edge one, on random polygons (holes and
+    /// self-crossings included), lines and circles, partly off the grid.
+    #[test]
+    fn fast_rasteriser_equals_the_oracle_on_random_zones() {
+        use rand::{Rng, SeedableRng};
+        let seed = 0x5eed_2026_u64;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        for case in 0..400 {
+            let (w, h) = (rng.random_range(1..40u32), rng.random_range(1..40u32));
+            let pt = |rng: &mut rand_chacha::ChaCha8Rng| {
+                // Sometimes on exact cell corners and edges (contact cases).
+                if rng.random_bool(0.3) {
+                    ll(
+                        f64::from(rng.random_range(-3..45i32)) / 2.0,
+                        f64::from(rng.random_range(-3..45i32)) / 2.0,
+                    )
+                } else {
+                    ll(rng.random_range(-5.0..45.0), rng.random_range(-5.0..45.0))
+                }
+            };
+            let margin_m = if rng.random_bool(0.3) {
+                0.0
+            } else {
+                rng.random_range(0.0..4.0)
+            };
+            let shape = match rng.random_range(0..3) {
+                0 => ZoneShape::Polygon {
+                    rings: (0..rng.random_range(1..3))
+                        .map(|_| (0..rng.random_range(3..12)).map(|_| pt(&mut rng)).collect())
+                        .collect(),
+                },
+                1 => ZoneShape::Line {
+                    points: (0..rng.random_range(1..8)).map(|_| pt(&mut rng)).collect(),
+                    width_m: rng.random_range(0.01..3.0),
+                },
+                _ => ZoneShape::Circle {
+                    center: pt(&mut rng),
+                    radius_m: rng.random_range(0.01..6.0),
+                },
+            };
+            let zone = Zone {
+                name: "random".into(),
+                margin_m,
+                shape,
+            };
+            let cell_m = [1.0, 0.5, 1.7][case % 3];
+            let to_cells = |p: LatLon| Ok((p.lon / cell_m, p.lat / cell_m));
+            let (mut fast, mut slow) = (Grid::new(w, h), Grid::new(w, h));
+            let n_fast = rasterize_zone(&mut fast, &zone, cell_m, to_cells).expect("fast");
+            let n_slow = rasterize_zone_oracle(&mut slow, &zone, cell_m, to_cells).expect("slow");
+            assert_eq!(
+                (blocked(&fast), n_fast),
+                (blocked(&slow), n_slow),
+                "seed {seed:#x}, case {case}: {zone:?} on {w}x{h}, cell_m {cell_m}"
+            );
+        }
     }
 
     #[test]

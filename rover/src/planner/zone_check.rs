@@ -27,8 +27,8 @@ pub fn check_zones(zones: &[Zone], bounds: &Bounds) -> (Vec<ZoneProblem>, Vec<St
             name: zone.name.clone(),
             message,
         };
-        if zone.name.trim().is_empty() {
-            problems.push(problem("a zone needs a name".into()));
+        if let Err(message) = super::limits::check_zone_name(&zone.name) {
+            problems.push(problem(message));
         }
         let points = points_of(zone);
         if let Some(bad) = points.iter().find(|p| p.validate().is_err()) {
