@@ -47,7 +47,10 @@ function band() {
 /** Page fetch of an API path (the page has the cookie). */
 function api(page, method, p, body) {
   return page.evaluate(async ([m, url, b]) => {
-    const r = await fetch(`api/${url}`, { method: m, headers: b ? { "Content-Type": "application/json" } : {}, body: b ? JSON.stringify(b) : undefined });
+    // Every change is JSON, as the console sends it (the server refuses
+    // cookie-carried changes that are not: cross-site forms).
+    const change = m !== "GET";
+    const r = await fetch(`api/${url}`, { method: m, headers: change ? { "Content-Type": "application/json" } : {}, body: b ? JSON.stringify(b) : change ? "{}" : undefined });
     const text = await r.text();
     return { status: r.status, json: text ? JSON.parse(text) : null };
   }, [method, p, body]);
