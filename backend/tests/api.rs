@@ -464,6 +464,16 @@ async fn estop_latches_in_telemetry_until_cleared() {
     assert!(live.telemetry.borrow().estop, "still latched");
     assert!(live.command(MissionCommand::EstopClear));
     assert!(wait_for(&|t| !t.estop), "cleared");
+    // Clearing never restarts motion: paused, still told to stop, until Resume.
+    assert_eq!(live.telemetry.borrow().mission_state, "paused");
+    std::thread::sleep(Duration::from_millis(300));
+    let t = live.telemetry.borrow().clone();
+    assert_eq!(
+        (t.mission_state.as_str(), t.actuator.speed),
+        ("paused", 0.0)
+    );
+    assert!(live.command(MissionCommand::Resume));
+    assert!(wait_for(&|t| t.mission_state != "paused"), "resumed");
     live.command(MissionCommand::Abort);
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
