@@ -78,7 +78,9 @@ export function renderControls(t) {
   $("btn-estop-clear").disabled = !t.estop || ended;
   const latched = $("estop-state");
   latched.dataset.latched = String(!!t.estop);
-  if (s === "running" || ended) clearedAwaitingResume = false;
+  // A frame from before the clear still says running (with the E-STOP on):
+  // only driving again, unlatched, ends the reminder.
+  if ((s === "running" && !t.estop) || ended) clearedAwaitingResume = false;
   latched.dataset.awaitingResume = String(clearedAwaitingResume);
   latched.textContent = t.estop ? "E-STOP LATCHED" : clearedAwaitingResume ? CLEARED : "E-STOP clear";
   document.body.classList.toggle("estopped", !!t.estop);
