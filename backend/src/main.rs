@@ -6,8 +6,8 @@
 //! Exit codes: 0 success, 1 mission failure (or no path, or `doctor`
 //! found something missing), 2 bad input.
 
-mod doctor_cmd;
 mod campaign_cmd;
+mod doctor_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;

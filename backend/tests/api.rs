@@ -551,7 +551,20 @@ async fn estop_latches_in_telemetry_until_cleared() {
     assert!(t.estop && t.actuator.speed == 0.0, "still latched: {t:?}");
     assert!(live.command(MissionCommand::EstopClear));
     step(&stepper, 1).await;
-    assert!(!live.telemetry.borrow().estop, "cleared on the next tick");
+    let t = live.telemetry.borrow().clone();
+    assert!(!t.estop, "cleared on the next tick");
+    // Clearing never restarts motion: paused, still told to stop, until Resume.
+    assert_eq!(t.mission_state, "paused");
+    step(&stepper, 30).await;
+    let t = live.telemetry.borrow().clone();
+    assert_eq!(
+        (t.mission_state.as_str(), t.actuator.speed),
+        ("paused", 0.0),
+        "three seconds after the clear, still paused and stopped"
+    );
+    assert!(live.command(MissionCommand::Resume));
+    step(&stepper, 1).await;
+    assert_ne!(live.telemetry.borrow().mission_state, "paused", "resumed");
     live.command(MissionCommand::Abort);
     stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;

@@ -15,3 +15,4 @@ pub mod sim;
 pub mod stepper;
 pub mod tick_budget;
 pub mod vision;
+pub mod watchdog;
