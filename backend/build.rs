@@ -34,18 +34,22 @@ fn main() {
     let commit = from_env.or_else(|| {
         // Rebuild when HEAD moves: HEAD itself (a checkout) and the
         // branch's ref (a commit), wherever this worktree keeps them.
+        // Only paths that exist: cargo reruns the script on every build
+        // for one that does not.
+        let watch = |p: PathBuf| {
+            if p.exists() {
+                println!("cargo:rerun-if-changed={}", p.display());
+            }
+        };
         if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"], &manifest) {
             let git_dir = PathBuf::from(git_dir);
-            println!("cargo:rerun-if-changed={}", git_dir.join("HEAD").display());
+            watch(git_dir.join("HEAD"));
             if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"], &manifest) {
                 let common = git(&["rev-parse", "--git-common-dir"], &manifest)
                     .map(|c| manifest.join(c))
                     .unwrap_or(git_dir.clone());
-                println!("cargo:rerun-if-changed={}", common.join(&r).display());
-                println!(
-                    "cargo:rerun-if-changed={}",
-                    common.join("packed-refs").display()
-                );
+                watch(common.join(&r));
+                watch(common.join("packed-refs"));
             }
         }
         git(&["rev-parse", "--short=12", "HEAD"], &manifest)
