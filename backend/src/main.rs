@@ -5,9 +5,11 @@
 //!
 //! Exit codes: 0 success, 1 mission failure (or no path), 2 bad input.
 
+mod export_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
+mod replay_cmd;
 mod run_cmd;
 mod serve_cmd;
 mod sim_cmd;
@@ -38,6 +40,10 @@ enum Command {
     Map(map_cmd::MapArgs),
     /// Decode a recorded NMEA capture into one JSON line per fix.
     GpsDecode(gps_decode_cmd::GpsDecodeArgs),
+    /// Feed a recorded run through a fresh controller and print the decisions that differ.
+    Replay(replay_cmd::ReplayArgs),
+    /// Make a GPX track, KML or telemetry CSV from a run's record.
+    Export(export_cmd::ExportArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -63,6 +69,8 @@ fn main() -> ExitCode {
         Some(Command::Plan(args)) => plan_cmd::run(args),
         Some(Command::Map(args)) => map_cmd::run(args),
         Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
+        Some(Command::Replay(args)) => replay_cmd::run(args),
+        Some(Command::Export(args)) => export_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

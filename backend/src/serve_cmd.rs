@@ -41,6 +41,25 @@ pub struct ServerArgs {
     /// The calibration page's profiles (`<name>.toml`).
     #[arg(long, default_value = "calibration")]
     pub calibration_dir: PathBuf,
+    /// Camera frames a mission second kept in run.mcap (0: none).
+    #[arg(long, default_value_t = 2.0)]
+    pub record_fps: f64,
+}
+
+impl ServerArgs {
+    /// How the run record is written (`--record-fps`).
+    pub fn record_options(&self) -> Result<rover::record::RecordOptions, String> {
+        if !(self.record_fps.is_finite() && (0.0..=30.0).contains(&self.record_fps)) {
+            return Err(format!(
+                "--record-fps {}: must be between 0 and 30",
+                self.record_fps
+            ));
+        }
+        Ok(rover::record::RecordOptions {
+            frame_rate_hz: self.record_fps,
+            ..Default::default()
+        })
+    }
 }
 
 /// The serving side of `sim` and `run`.
@@ -113,12 +132,17 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         );
     }
     let speed = args.speed;
+    let record = match args.server.record_options() {
+        Ok(r) => r,
+        Err(e) => return Exit::BadInput(e),
+    };
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
         log_level: args.log_level,
         pace: Some(speed),
         wait_for_start: args.wait_for_start,
+        record,
     };
     let spawned = match served {
         Served::Hardware(_) if speed != 1.0 => {

@@ -84,12 +84,17 @@ pub fn run(args: SimArgs) -> Exit {
     if !args.headless {
         return crate::serve_cmd::serve_sim(scenario, config, args);
     }
+    let record = match args.server.record_options() {
+        Ok(r) => r,
+        Err(e) => return Exit::BadInput(e),
+    };
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir,
         log_level: args.log_level,
         pace: None,
         wait_for_start: false,
+        record,
     };
     let summary = match mission::run_sim(&scenario, &config, &opts) {
         Ok(s) => s,

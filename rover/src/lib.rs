@@ -9,6 +9,7 @@ pub mod drivers;
 pub mod geo;
 pub mod mission;
 pub mod planner;
+pub mod record;
 pub mod runlog;
 pub mod sim;
 pub mod vision;

@@ -12,6 +12,9 @@ use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
+use crate::record::sink::McapSink;
+use crate::record::tick::TickRecorder;
+use crate::record::{MissionRecord, RecordOptions};
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
 use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
 use crate::vision::{
@@ -47,6 +50,8 @@ pub struct SimOptions {
     pub pace: Option<f64>,
     /// Hold the rover until the ground station sends `start`.
     pub wait_for_start: bool,
+    /// How the run record (`run.mcap`) is written.
+    pub record: RecordOptions,
 }
 
 impl Default for SimOptions {
@@ -57,6 +62,7 @@ impl Default for SimOptions {
             log_level: tracing::Level::DEBUG,
             pace: None,
             wait_for_start: false,
+            record: RecordOptions::default(),
         }
     }
 }
@@ -241,7 +247,7 @@ pub fn setup_hardware(
             flag: Some(flag),
             ground_alt_m: mission.ground_alt_m,
             map: map.clone(),
-            map_name,
+            map_name: map_name.clone(),
             seed: 0,
         },
     );
@@ -255,6 +261,8 @@ pub fn setup_hardware(
         zone,
         seed: 0,
         open_problems,
+        ground_alt_m: mission.ground_alt_m,
+        map_name,
     })
 }
 
@@ -272,6 +280,9 @@ pub struct MissionSetup {
     pub zone: UtmZone,
     pub seed: u64,
     pub open_problems: Vec<String>,
+    /// The field's elevation and the map's API name, for the run record.
+    pub ground_alt_m: f64,
+    pub map_name: Option<String>,
 }
 
 impl std::fmt::Debug for MissionSetup {
@@ -299,6 +310,12 @@ pub fn setup_sim(
         .to_point(LatLon::new(scenario.flag.lat, scenario.flag.lon))
         .map_err(|e| MissionError::Input(format!("scenario flag: {e}")))?;
     let world = SimWorld::new(scenario, seed, zone);
+    let map_name = scenario
+        .map
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .map(String::from);
     let (robot, open_problems) = open_sim_robot(&world, config);
     let tasks: Tasks = self_config::infer(&Resources {
         devices: robot.present().into_iter().collect(),
@@ -314,12 +331,7 @@ pub fn setup_sim(
             flag: Some(flag),
             ground_alt_m: scenario.ground_alt_m,
             map: map.clone(),
-            map_name: scenario
-                .map
-                .as_ref()
-                .and_then(|p| p.file_stem())
-                .and_then(|s| s.to_str())
-                .map(String::from),
+            map_name: map_name.clone(),
             seed,
         },
     );
@@ -333,6 +345,8 @@ pub fn setup_sim(
         zone,
         seed,
         open_problems,
+        ground_alt_m: scenario.ground_alt_m,
+        map_name,
     })
 }
 
@@ -489,13 +503,31 @@ fn run_mission_with(
         })?;
     let clock = MissionClock::default();
     let log_path = dir.join("log.jsonl");
-    let mut layer =
-        RunLogLayer::create(&log_path, clock.clone(), opts.log_level).map_err(|source| {
-            MissionError::RunDir {
-                path: log_path.display().to_string(),
-                source,
-            }
+    let start_unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mcap_path = dir.join("run.mcap");
+    let sink = match opts.record.enabled {
+        true => Some(
+            McapSink::create(&mcap_path, start_unix_ns, opts.record.clone()).map_err(|source| {
+                MissionError::RunDir {
+                    path: mcap_path.display().to_string(),
+                    source,
+                }
+            })?,
+        ),
+        false => None,
+    };
+    let recording = sink.is_some();
+    let mut layer = RunLogLayer::create_with_record(&log_path, sink, clock.clone(), opts.log_level)
+        .map_err(|source| MissionError::RunDir {
+            path: log_path.display().to_string(),
+            source,
         })?;
+    let mut recorder = TickRecorder::new(
+        recording.then(|| layer.recorder()),
+        opts.record.frame_rate_hz,
+    );
     if let Some(tap) = hooks.log_tap() {
         layer = layer.with_tap(tap);
     }
@@ -504,8 +536,45 @@ fn run_mission_with(
     let result = tracing::subscriber::with_default(subscriber, || {
         tracing::info!(target: "mission", run_id = %run_id, seed, label, config = %config.name, "run starts");
         let setup = setup()?;
-        Ok(run_loop(setup, config, opts, &clock, run_id.clone(), hooks))
+        recorder.start(
+            MissionRecord {
+                run_id: run_id.clone(),
+                label: label.to_string(),
+                seed,
+                config_name: config.name.clone(),
+                kind: if setup.world.is_some() {
+                    "sim"
+                } else {
+                    "hardware"
+                }
+                .into(),
+                zone: setup.zone,
+                flag: setup.controller.flag(),
+                ground_alt_m: setup.ground_alt_m,
+                map_name: setup.map_name.clone(),
+                devices: setup.robot.present(),
+                tick_hz: config.controller.tick_hz,
+                start_unix_ns,
+            },
+            config,
+            setup.map.as_deref(),
+        );
+        Ok(run_loop(
+            setup,
+            config,
+            opts,
+            &clock,
+            run_id.clone(),
+            hooks,
+            &mut recorder,
+        ))
     });
+    if let Ok(summary) = &result {
+        recorder.summary(serde_json::to_value(summary).unwrap_or_default());
+    }
+    if let Some(e) = layer.close_record() {
+        tracing::error!(target: "mission", error = %e, path = %mcap_path.display(), "the run record is incomplete");
+    }
     layer.flush();
     if let Ok(summary) = &result {
         if let Ok(text) = serde_json::to_string_pretty(summary) {
@@ -531,6 +600,7 @@ fn run_loop(
     clock: &MissionClock,
     run_id: String,
     hooks: &mut dyn MissionHooks,
+    recorder: &mut TickRecorder,
 ) -> Summary {
     hooks.configured(&ConfigReport {
         config_name: config.name.clone(),
@@ -554,6 +624,8 @@ fn run_loop(
         LoopState::Running
     };
     let mut aborted = false;
+    // log.jsonl gets the position once a mission second.
+    let position_every = (config.controller.tick_hz.round() as u64).max(1);
     let reason = loop {
         let now = ticks as f64 * dt;
         clock.set(now);
@@ -573,14 +645,23 @@ fn run_loop(
                 MissionCommand::Pause if state == LoopState::Running => state = LoopState::Paused,
                 MissionCommand::Resume if state == LoopState::Paused => state = LoopState::Running,
                 MissionCommand::Abort => aborted = true,
-                MissionCommand::Estop => s.controller.set_estop(true),
-                MissionCommand::EstopClear => s.controller.set_estop(false),
+                MissionCommand::Estop => {
+                    recorder.estop(true);
+                    s.controller.set_estop(true)
+                }
+                MissionCommand::EstopClear => {
+                    recorder.estop(false);
+                    s.controller.set_estop(false)
+                }
                 MissionCommand::Note(note) => {
                     tracing::info!(target: "mission", note = %note, "operator note")
                 }
                 // The summary's no-go check stays on the map the run began
                 // with: the path before the swap was planned on it.
-                MissionCommand::SetMap(map, name) => s.controller.set_map(map, name),
+                MissionCommand::SetMap(map, name) => {
+                    recorder.map(ticks, now, &map, &name);
+                    s.controller.set_map(map, name)
+                }
                 MissionCommand::SetCalibration {
                     id,
                     calibration,
@@ -608,20 +689,33 @@ fn run_loop(
         if view_due {
             last_view_capture = Some(Instant::now());
         }
+        let keep_frame = recorder.frame_due(now);
+        if let Some(camera) = s.robot.camera_vision() {
+            camera.keep_frame(keep_frame);
+        }
         let sensors = s.robot.sense(now);
+        // Only frames the controller read go into the record.
+        if let Some(frame) = s.robot.camera_vision().and_then(|c| c.take_kept_frame()) {
+            if sensors.blobs.is_some() {
+                recorder.frame(now, frame);
+            }
+        }
         if let Some(view) = s.robot.camera_vision().and_then(|c| c.take_view()) {
             hooks.publish_frame(view);
         }
         let health = s.robot.health(now);
+        let hold = state != LoopState::Running;
         let out = s.controller.tick(&sensors, &health);
         s.robot.drive(out.drive, now);
         if let Some(cmd) = out.arm {
             s.robot.arm(cmd, now);
         }
         s.robot.want_blobfinder(out.wants_camera);
+        let tick = ticks;
         ticks += 1;
-        if hooks.wants_telemetry() {
-            let mut t = s.controller.telemetry(health);
+        let log_position_now = tick.is_multiple_of(position_every);
+        if hooks.wants_telemetry() || recorder.active() || log_position_now {
+            let mut t = s.controller.telemetry(health.clone());
             t.mission_state = match (state, out.end) {
                 (_, Some(_)) => t.mission_state,
                 (LoopState::WaitingForStart, _) => "ready".into(),
@@ -635,7 +729,13 @@ fn run_loop(
             t.published_unix_ms = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
-            hooks.publish(t);
+            if log_position_now {
+                log_position(&t, &sensors);
+            }
+            if hooks.wants_telemetry() {
+                hooks.publish(t.clone());
+            }
+            recorder.tick(tick, &sensors, &health, hold, aborted, &out, t);
         }
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
         if let Some(pace) = opts.pace {
@@ -694,8 +794,48 @@ fn run_loop(
         ticks,
         tick_overruns: overruns,
     };
-    tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
+    tracing::info!(
+        target: "mission",
+        outcome = summary.outcome,
+        reason = %crate::record::tick::end_name(summary.reason),
+        mission_time_s = summary.mission_time_s,
+        distance_travelled_m = summary.distance_travelled_m,
+        stop_distance_to_flag_m = summary.stop_distance_to_flag_m,
+        cansat_in_basket = summary.cansat_in_basket,
+        pickup_attempts = summary.pickup_attempts,
+        ticks = summary.ticks,
+        tick_overruns = summary.tick_overruns,
+        "run ends"
+    );
     summary
+}
+
+/// The run log's position record: the estimate, the raw GPS fix and the
+/// bearing, so the track can be rebuilt from log.jsonl alone.
+fn log_position(t: &Telemetry, sensors: &crate::devices::Sensors) {
+    let rover = t.rover.as_ref();
+    let gps = t.devices.iter().find(|d| d.kind == DeviceKind::Gps);
+    let fix = sensors.gps.as_ref();
+    tracing::debug!(
+        target: "mission",
+        gps_lat = fix.map(|f| f.value.position.lat),
+        gps_lon = fix.map(|f| f.value.position.lon),
+        gps_alt_m = fix.map(|f| f.value.alt_m),
+        gps_valid = fix.map(|f| f.valid),
+        lat = rover.map(|r| r.lat),
+        lon = rover.map(|r| r.lon),
+        bearing_deg = rover.map(|r| r.bearing_deg),
+        speed_mps = rover.map(|r| r.speed_mps),
+        behavior = t.active_behavior,
+        gps_status = gps.map(|g| match g.status {
+            crate::devices::DeviceStatus::Ok => "ok",
+            crate::devices::DeviceStatus::Stale => "stale",
+            crate::devices::DeviceStatus::Failed => "failed",
+            crate::devices::DeviceStatus::Absent => "absent",
+        }),
+        beacon = %t.beacon.state,
+        "position"
+    );
 }
 
 /// Applies a calibration to the camera blobfinder and reports the outcome.

@@ -5,7 +5,11 @@
 //! file I/O, so a slow disk never stalls a control tick; it flushes at
 //! least twice a second and when the log closes, so a download while the
 //! run goes on sees recent records and a crash loses under a second.
+//! The same thread writes the run record (`run.mcap`, `crate::record`):
+//! the control loop hands it values through a `Recorder`.
 
+use crate::record::sink::McapSink;
+use crate::record::RecordMsg;
 use serde_json::{Map, Value};
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -33,8 +37,11 @@ impl MissionClock {
 }
 
 enum LogMsg {
-    Line(Vec<u8>),
+    Line(Value),
+    Record(RecordMsg),
     Flush(mpsc::Sender<()>),
+    /// Finish the record (its summary section) and acknowledge.
+    Close(mpsc::Sender<Option<String>>),
 }
 
 /// The writer thread's inbox; dropping the last handle ends the thread
@@ -44,48 +51,121 @@ struct Writer {
 }
 
 const FLUSH_EVERY: Duration = Duration::from_millis(500);
+/// A record chunk closes at least this often, so a power loss costs at
+/// most about this much of the record.
+const CHUNK_EVERY: Duration = Duration::from_secs(1);
 
-fn spawn_writer(file: File) -> std::io::Result<mpsc::Sender<LogMsg>> {
+/// The thread's two files: log.jsonl and, when recording, run.mcap.
+struct Files {
+    log: BufWriter<File>,
+    record: Option<McapSink>,
+    chunked: std::time::Instant,
+}
+
+impl Files {
+    fn line(&mut self, record: &Value) {
+        let mut line = Vec::with_capacity(256);
+        if serde_json::to_writer(&mut line, record).is_ok() {
+            line.push(b'\n');
+            let _ = self.log.write_all(&line);
+        }
+        if let Some(sink) = &mut self.record {
+            sink.log(record);
+        }
+    }
+
+    fn flush(&mut self, force_chunk: bool) {
+        let _ = self.log.flush();
+        if let Some(sink) = &mut self.record {
+            if force_chunk || self.chunked.elapsed() >= CHUNK_EVERY {
+                sink.flush();
+                self.chunked = std::time::Instant::now();
+            }
+        }
+    }
+
+    fn close_record(&mut self) -> Option<String> {
+        self.record.take().and_then(McapSink::finish)
+    }
+}
+
+fn spawn_writer(file: File, record: Option<McapSink>) -> std::io::Result<mpsc::Sender<LogMsg>> {
     let (tx, rx) = mpsc::channel::<LogMsg>();
     std::thread::Builder::new()
         .name("run-log".into())
         .spawn(move || {
-            let mut out = BufWriter::with_capacity(1 << 16, file);
+            let mut files = Files {
+                log: BufWriter::with_capacity(1 << 16, file),
+                record,
+                chunked: std::time::Instant::now(),
+            };
             let mut dirty = false;
             // A steady stream of records never lets `recv_timeout` time
             // out: flush by the clock as well.
             let mut flushed = std::time::Instant::now();
             loop {
                 match rx.recv_timeout(FLUSH_EVERY) {
-                    Ok(LogMsg::Line(line)) => {
-                        let _ = out.write_all(&line);
+                    Ok(msg @ (LogMsg::Line(_) | LogMsg::Record(_))) => {
+                        match msg {
+                            LogMsg::Line(v) => files.line(&v),
+                            LogMsg::Record(r) => {
+                                if let Some(sink) = &mut files.record {
+                                    sink.handle(r);
+                                }
+                            }
+                            _ => {}
+                        }
                         dirty = true;
                         if flushed.elapsed() >= FLUSH_EVERY {
-                            let _ = out.flush();
+                            files.flush(false);
                             dirty = false;
                             flushed = std::time::Instant::now();
                         }
                     }
                     Ok(LogMsg::Flush(ack)) => {
-                        let _ = out.flush();
+                        files.flush(true);
                         dirty = false;
                         let _ = ack.send(());
                     }
+                    Ok(LogMsg::Close(ack)) => {
+                        let _ = files.log.flush();
+                        let _ = ack.send(files.close_record());
+                    }
                     Err(mpsc::RecvTimeoutError::Timeout) => {
                         if dirty {
-                            let _ = out.flush();
+                            files.flush(false);
                             dirty = false;
                             flushed = std::time::Instant::now();
                         }
                     }
                     Err(mpsc::RecvTimeoutError::Disconnected) => {
-                        let _ = out.flush();
+                        let _ = files.log.flush();
+                        files.close_record();
                         return;
                     }
                 }
             }
         })?;
     Ok(tx)
+}
+
+/// The control loop's handle for the record: hands values to the run-log
+/// thread and never waits for the disk.
+#[derive(Clone)]
+pub struct Recorder {
+    writer: Arc<Writer>,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Recorder")
+    }
+}
+
+impl Recorder {
+    pub fn send(&self, msg: RecordMsg) {
+        let _ = self.writer.tx.lock().map(|tx| tx.send(LogMsg::Record(msg)));
+    }
 }
 
 /// Receives each run-log record as it is written (the ground station's
@@ -112,10 +192,21 @@ impl std::fmt::Debug for RunLogLayer {
 impl RunLogLayer {
     /// Creates (truncating) the log file at `path`.
     pub fn create(path: &Path, clock: MissionClock, max_level: Level) -> std::io::Result<Self> {
+        Self::create_with_record(path, None, clock, max_level)
+    }
+
+    /// Creates the log file at `path` and, with `record`, writes the run
+    /// record on the same thread.
+    pub fn create_with_record(
+        path: &Path,
+        record: Option<McapSink>,
+        clock: MissionClock,
+        max_level: Level,
+    ) -> std::io::Result<Self> {
         let file = File::create(path)?;
         Ok(Self {
             writer: Arc::new(Writer {
-                tx: Mutex::new(spawn_writer(file)?),
+                tx: Mutex::new(spawn_writer(file, record)?),
             }),
             clock,
             max_level,
@@ -134,6 +225,25 @@ impl RunLogLayer {
         let (ack_tx, ack_rx) = mpsc::channel();
         if self.send(LogMsg::Flush(ack_tx)) {
             let _ = ack_rx.recv_timeout(Duration::from_secs(5));
+        }
+    }
+
+    /// The handle the control loop records through.
+    pub fn recorder(&self) -> Recorder {
+        Recorder {
+            writer: Arc::clone(&self.writer),
+        }
+    }
+
+    /// Finishes the record (after everything sent so far); returns the
+    /// first error the record met, if any. Log records still go to
+    /// log.jsonl afterwards.
+    pub fn close_record(&self) -> Option<String> {
+        let (ack_tx, ack_rx) = mpsc::channel();
+        if self.send(LogMsg::Close(ack_tx)) {
+            ack_rx.recv_timeout(Duration::from_secs(30)).ok().flatten()
+        } else {
+            None
         }
     }
 
@@ -218,11 +328,8 @@ impl<S: Subscriber> Layer<S> for RunLogLayer {
         if let Some(tap) = &self.tap {
             tap(&record);
         }
-        let mut line = Vec::with_capacity(256);
-        if serde_json::to_writer(&mut line, &record).is_ok() {
-            line.push(b'\n');
-            self.send(LogMsg::Line(line));
-        }
+        // Serialised on the writer thread, not the caller's.
+        self.send(LogMsg::Line(record));
     }
 }
 

@@ -6,6 +6,7 @@ mod configs;
 mod degradation;
 mod hil;
 mod long_game;
+mod record;
 mod served;
 mod short_game;
 mod support;

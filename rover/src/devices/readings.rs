@@ -2,11 +2,11 @@
 
 use super::MissionTime;
 use crate::geo::LatLon;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A value from a device with the mission time it was taken at and the
 /// device's own verdict on it (a GPS without a fix still reports, invalid).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reading<T> {
     pub value: T,
     pub stamp: MissionTime,
@@ -33,7 +33,7 @@ impl<T> Reading<T> {
 
 /// Normalised drive command. `speed` 1 = full forward, -1 = full reverse;
 /// `turn` 1 = full turn rate to the left (counter-clockwise).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DriveCommand {
     pub speed: f64,
     pub turn: f64,
@@ -47,7 +47,7 @@ impl DriveCommand {
 }
 
 /// A position fix from a GPS receiver.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GpsFix {
     pub position: LatLon,
     /// Altitude above mean sea level, metres.
@@ -60,13 +60,13 @@ pub struct GpsFix {
 
 /// A compass bearing: degrees, 0 = North, clockwise (the device's edge
 /// convention; `geo::bearing_deg_to_heading` converts it).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CompassReading {
     pub bearing_deg: f64,
 }
 
 /// One position report from the CanSat.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BeaconReport {
     pub position: LatLon,
     /// Altitude above mean sea level, metres (as its GPS reports it).
@@ -76,7 +76,7 @@ pub struct BeaconReport {
 }
 
 /// One detected colour blob, in image pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Blob {
     pub centroid_x: f64,
     pub centroid_y: f64,
@@ -90,7 +90,7 @@ pub struct Blob {
 }
 
 /// The blobs of one camera frame, largest first.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BlobFrame {
     pub width: u32,
     pub height: u32,
@@ -99,7 +99,7 @@ pub struct BlobFrame {
 
 /// One scan of a sonar array. `ranges[i]` is `None` when transducer `i` is in
 /// error; a value at or above `max_range_m` means nothing was heard.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SonarScan {
     /// Transducer angles relative to the rover's centre line, radians, left positive.
     pub angles: Vec<f64>,
@@ -107,14 +107,14 @@ pub struct SonarScan {
     pub max_range_m: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ArmCommand {
     Up,
     Down,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ArmPosition {
     Up,

@@ -5,13 +5,13 @@
 
 use super::*;
 use crate::drivers::link_stats::{LinkStats, LinkStatsSnapshot};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// Everything sensed in one tick. A field is `None` when the device does not
 /// exist, failed this tick, or had nothing fresh.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sensors {
     pub now: MissionTime,
     pub gps: Option<Reading<GpsFix>>,
@@ -23,7 +23,7 @@ pub struct Sensors {
     pub basket: Option<Reading<bool>>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DeviceStatus {
     /// Answering, with data newer than its staleness limit.

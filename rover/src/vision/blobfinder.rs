@@ -27,6 +27,9 @@ pub struct CameraBlobfinder {
     /// Someone watches: keep the mask and the frame of each detection.
     watched: bool,
     view: Option<VisionView>,
+    /// The run record wants the next frame (`keep_frame`).
+    keep_frame: bool,
+    kept: Option<Arc<crate::devices::Frame>>,
     /// The camera controls last applied.
     controls: CameraControls,
     profile: Option<String>,
@@ -53,6 +56,8 @@ impl CameraBlobfinder {
             last_frame: None,
             watched: false,
             view: None,
+            keep_frame: false,
+            kept: None,
             controls: CameraControls::default(),
             profile: None,
             revision: 0,
@@ -150,6 +155,19 @@ impl CameraBlobfinder {
         self.view.take()
     }
 
+    /// Keeps the next frame read for the run record (or stops keeping).
+    pub fn keep_frame(&mut self, keep: bool) {
+        self.keep_frame = keep;
+        if !keep {
+            self.kept = None;
+        }
+    }
+
+    /// The frame kept for the record, once.
+    pub fn take_kept_frame(&mut self) -> Option<Arc<crate::devices::Frame>> {
+        self.kept.take()
+    }
+
     /// The vision part of telemetry: the last frame's patch, drift,
     /// fallback, thresholds and blobs. `now` gives the frame's age.
     pub fn telemetry(&self, now: MissionTime) -> VisionTelemetry {
@@ -204,11 +222,15 @@ impl Blobfinder for CameraBlobfinder {
         let valid = frame_valid && detection.thresholds.is_some();
         let value = detection.blobs.clone();
         self.last_frame = Some((stamp, frame.index));
+        let frame = Arc::new(frame);
+        if self.keep_frame {
+            self.kept = Some(Arc::clone(&frame));
+        }
         if self.watched {
             let cfg = self.detector.config();
             self.view = Some(VisionView {
                 stamp,
-                frame: Arc::new(frame),
+                frame,
                 detection: detection.clone(),
                 patch: cfg.patch,
                 max_patch_drift: cfg.max_patch_drift,
