@@ -8,9 +8,11 @@
 
 mod campaign_cmd;
 mod doctor_cmd;
+mod export_cmd;
 mod gps_decode_cmd;
 mod map_cmd;
 mod plan_cmd;
+mod replay_cmd;
 mod run_cmd;
 mod serve_cmd;
 mod sim_cmd;
@@ -65,6 +67,10 @@ enum Command {
     Doctor(doctor_cmd::DoctorArgs),
     /// Run many seeded simulated missions in parallel and report on them.
     Campaign(campaign_cmd::CampaignArgs),
+    /// Feed a recorded run through a fresh controller and print the decisions that differ.
+    Replay(replay_cmd::ReplayArgs),
+    /// Make a GPX track, KML or telemetry CSV from a run's record.
+    Export(export_cmd::ExportArgs),
 }
 
 /// Outcome of a subcommand, mapped to the exit code.
@@ -92,6 +98,8 @@ fn main() -> ExitCode {
         Some(Command::GpsDecode(args)) => gps_decode_cmd::run(args),
         Some(Command::Doctor(args)) => doctor_cmd::run(args),
         Some(Command::Campaign(args)) => campaign_cmd::run(args),
+        Some(Command::Replay(args)) => replay_cmd::run(args),
+        Some(Command::Export(args)) => export_cmd::run(args),
         None => sim_cmd::run_default(),
     };
     match exit {

@@ -64,6 +64,26 @@ pub struct ServerArgs {
     /// (while editing web/).
     #[arg(long, value_name = "DIR")]
     pub web_dir: Option<PathBuf>,
+    /// Camera frames kept in the run record (run.mcap) per mission second,
+    /// 0 to 30 (0: none).
+    #[arg(long, default_value_t = 2.0, value_name = "FPS")]
+    pub record_fps: f64,
+}
+
+impl ServerArgs {
+    /// How the run record is written (`--record-fps`).
+    pub fn record_options(&self) -> Result<rover::record::RecordOptions, String> {
+        if !(self.record_fps.is_finite() && (0.0..=30.0).contains(&self.record_fps)) {
+            return Err(format!(
+                "--record-fps {}: must be between 0 and 30",
+                self.record_fps
+            ));
+        }
+        Ok(rover::record::RecordOptions {
+            frame_rate_hz: self.record_fps,
+            ..Default::default()
+        })
+    }
 }
 
 /// The serving side of `sim` and `run`.
@@ -185,6 +205,10 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Err(e) => return Exit::BadInput(e),
     };
     let speed = args.speed;
+    let record = match args.server.record_options() {
+        Ok(r) => r,
+        Err(e) => return Exit::BadInput(e),
+    };
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
@@ -192,6 +216,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         pace: Some(speed),
         wait_for_start: args.wait_for_start,
         stepper: None,
+        record,
     };
     let spawned = match served {
         Served::Hardware(_) if speed != 1.0 => {

@@ -102,6 +102,10 @@ pub fn run(args: SimArgs) -> Exit {
     if !args.headless {
         return crate::serve_cmd::serve_sim(scenario, config, args);
     }
+    let record = match args.server.record_options() {
+        Ok(r) => r,
+        Err(e) => return Exit::BadInput(e),
+    };
     let opts = SimOptions {
         seed: args.seed,
         runs_dir: folders.runs,
@@ -109,6 +113,7 @@ pub fn run(args: SimArgs) -> Exit {
         pace: None,
         wait_for_start: false,
         stepper: None,
+        record,
     };
     let summary = match mission::run_sim(&scenario, &config, &opts) {
         Ok(s) => s,

@@ -8,6 +8,7 @@ mod doctor;
 mod failures;
 mod hil;
 mod long_game;
+mod record;
 mod served;
 mod short_game;
 mod support;

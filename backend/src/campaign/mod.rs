@@ -126,6 +126,12 @@ impl Campaign {
             pace: None,
             wait_for_start: false,
             stepper: None,
+            // No run.mcap per campaign run: it would cost every tick a
+            // telemetry snapshot, and each run is reproduced from its seed.
+            record: rover::record::RecordOptions {
+                enabled: false,
+                ..Default::default()
+            },
         };
         let mut hooks = Track::default();
         let summary = mission::run_sim_with(&scenario, &self.config, &opts, &mut hooks)
