@@ -40,12 +40,25 @@ function say(text, bad = false) {
   say.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
 }
 
-async function send(path, label) {
+/** Clearing never restarts motion: the mission stays paused until Resume. */
+export const CLEARED = "E-STOP cleared — Resume to drive";
+
+// post() sends the X-Comeback header and a JSON body, which the server
+// requires of every change made with the console's cookie.
+async function send(path, label, done = `${label}: sent`) {
   try {
     await post(path);
-    say(`${label}: sent`);
+    say(done);
+    return true;
   } catch (e) {
     say(`${label} failed: ${e.message}`, true);
+    return false;
+  }
+}
+
+async function clearEstop() {
+  if (await send("estop/clear", "clear E-STOP", CLEARED)) {
+    document.dispatchEvent(new CustomEvent("comeback:estop-cleared"));
   }
 }
 
@@ -64,6 +77,9 @@ function render(on) {
   latched = on;
   document.getElementById("estop").dataset.latched = String(on);
   document.getElementById("estop-banner").hidden = !on;
+  // Clearing is the operator's (a viewer may only press the E-STOP);
+  // role.js marks the page's role on <body>.
+  document.getElementById("estop-banner-clear").hidden = document.body.dataset.role === "viewer";
   document.body.classList.toggle("estopped", on);
 }
 
@@ -80,7 +96,7 @@ function build() {
   banner.hidden = true;
   const clear = make("button", "estop-banner-clear", "", "Clear E-STOP");
   clear.type = "button";
-  clear.addEventListener("click", () => send("estop/clear", "clear E-STOP"));
+  clear.addEventListener("click", clearEstop);
   banner.append(make("b", "", "", "E-STOP LATCHED"), make("span", "", "", " the rover is stopped until it is cleared "), clear);
 
   const note = make("div", "estop-note", "estop-note");

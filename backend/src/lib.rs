@@ -5,9 +5,15 @@
 
 pub mod api;
 pub mod camera;
+pub mod campaign;
+pub mod command_gate;
+pub mod data_dir;
+pub mod doctor;
 pub mod imagery;
+pub mod listen;
 pub mod live;
 pub mod profiles;
 pub mod server;
+pub mod shipped;
 
 pub use server::{app, AppState};

@@ -3,17 +3,24 @@
 //! on a stepped clock, the run log, and the summary a script reads.
 //!
 //! Headless runs go as fast as the CPU allows; `pace` makes the loop keep
-//! to a multiple of real time for watching.
+//! to a multiple of real time for watching; a `Stepper` (tests) runs one
+//! tick per grant.
 
 use crate::controller::config::{DeviceEntry, RoverConfig};
+use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
 use crate::controller::{Controller, EndReason, Mission, Phase};
 use crate::devices::{Blobfinder, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
+use crate::record::sink::McapSink;
+use crate::record::tick::TickRecorder;
+use crate::record::{MissionRecord, RecordOptions};
 use crate::runlog::{new_run_dir, LogTap, MissionClock, RunLogLayer};
-use crate::sim::{render_scene, Scenario, SceneSetup, SimWorld};
+use crate::sim::{render_scene, Scenario, SimWorld};
+use crate::stepper::Stepper;
+use crate::tick_budget::{self, Stage};
 use crate::vision::{
     sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
     VisionView,
@@ -47,6 +54,11 @@ pub struct SimOptions {
     pub pace: Option<f64>,
     /// Hold the rover until the ground station sends `start`.
     pub wait_for_start: bool,
+    /// A stepped clock (tests): each tick waits for the stepper's grant,
+    /// `pace` is ignored and no tick counts as an overrun.
+    pub stepper: Option<Stepper>,
+    /// How the run record (`run.mcap`) is written.
+    pub record: RecordOptions,
 }
 
 impl Default for SimOptions {
@@ -57,6 +69,8 @@ impl Default for SimOptions {
             log_level: tracing::Level::DEBUG,
             pace: None,
             wait_for_start: false,
+            stepper: None,
+            record: RecordOptions::default(),
         }
     }
 }
@@ -66,9 +80,12 @@ impl Default for SimOptions {
 pub struct Summary {
     pub run_id: String,
     pub seed: u64,
-    /// `success` or `failure`.
-    pub outcome: &'static str,
-    pub reason: EndReason,
+    /// `success`, `returned_without_cansat`, `stranded`, `aborted` or `estop`.
+    pub outcome: Outcome,
+    /// Why (`completed`, `camera_lost`, `pickup_failed`, `time_limit`, ...).
+    pub reason: Reason,
+    /// Where a stranded rover stopped, [lat, lon] (its own estimate).
+    pub stranded_at: Option<[f64; 2]>,
     pub mission_time_s: f64,
     pub wall_time_s: f64,
     /// True distance from the rover's final position to the flag.
@@ -87,6 +104,8 @@ pub struct Summary {
     pub ticks: u64,
     /// Ticks that took longer than their period (paced runs only).
     pub tick_overruns: u64,
+    /// Ticks on which the fence guard overrode the command.
+    pub fence_interventions: u64,
 }
 
 /// Loads a scenario's map, when it names one.
@@ -143,16 +162,8 @@ fn sim_blobfinder(
 ) -> Result<Box<dyn Blobfinder>, VisionError> {
     let mut vision = config.vision.clone();
     if vision.reference.is_none() {
-        let setup = world.camera_setup();
-        let start = world.truth();
-        let scene = SceneSetup {
-            camera: setup.camera,
-            lighting: setup.lighting,
-            rover: start.rover,
-            heading: start.heading,
-            ..SceneSetup::default()
-        };
-        let (frame, _) = render_scene(&scene, 0, setup.seed);
+        let scene = world.calibration_scene();
+        let (frame, _) = render_scene(&scene, 0, world.camera_setup().seed);
         let reference = sample_patch(&frame, &vision);
         tracing::info!(target: "vision", mean_r = reference.mean_r, mean_g = reference.mean_g, "calibrated the sample patch before the run");
         vision.reference = Some(reference);
@@ -241,8 +252,9 @@ pub fn setup_hardware(
             flag: Some(flag),
             ground_alt_m: mission.ground_alt_m,
             map: map.clone(),
-            map_name,
+            map_name: map_name.clone(),
             seed: 0,
+            time_limit_s: Some(mission.time_limit_s),
         },
     );
     Ok(MissionSetup {
@@ -255,6 +267,8 @@ pub fn setup_hardware(
         zone,
         seed: 0,
         open_problems,
+        ground_alt_m: mission.ground_alt_m,
+        map_name,
     })
 }
 
@@ -272,6 +286,9 @@ pub struct MissionSetup {
     pub zone: UtmZone,
     pub seed: u64,
     pub open_problems: Vec<String>,
+    /// The field's elevation and the map's API name, for the run record.
+    pub ground_alt_m: f64,
+    pub map_name: Option<String>,
 }
 
 impl std::fmt::Debug for MissionSetup {
@@ -299,6 +316,12 @@ pub fn setup_sim(
         .to_point(LatLon::new(scenario.flag.lat, scenario.flag.lon))
         .map_err(|e| MissionError::Input(format!("scenario flag: {e}")))?;
     let world = SimWorld::new(scenario, seed, zone);
+    let map_name = scenario
+        .map
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .map(String::from);
     let (robot, open_problems) = open_sim_robot(&world, config);
     let tasks: Tasks = self_config::infer(&Resources {
         devices: robot.present().into_iter().collect(),
@@ -314,13 +337,9 @@ pub fn setup_sim(
             flag: Some(flag),
             ground_alt_m: scenario.ground_alt_m,
             map: map.clone(),
-            map_name: scenario
-                .map
-                .as_ref()
-                .and_then(|p| p.file_stem())
-                .and_then(|s| s.to_str())
-                .map(String::from),
+            map_name: map_name.clone(),
             seed,
+            time_limit_s: Some(scenario.time_limit_s),
         },
     );
     Ok(MissionSetup {
@@ -333,6 +352,8 @@ pub fn setup_sim(
         zone,
         seed,
         open_problems,
+        ground_alt_m: scenario.ground_alt_m,
+        map_name,
     })
 }
 
@@ -399,6 +420,8 @@ pub trait MissionHooks {
         None
     }
     fn finished(&mut self, _summary: &Summary) {}
+    /// In simulation, the rover's true path (mission frame) at the end.
+    fn sim_track(&mut self, _path: &[Point]) {}
     /// The devices found and the self-configuration decisions.
     fn configured(&mut self, _config: &ConfigReport) {}
     /// Whether someone watches the camera (the calibration page). The loop
@@ -489,13 +512,31 @@ fn run_mission_with(
         })?;
     let clock = MissionClock::default();
     let log_path = dir.join("log.jsonl");
-    let mut layer =
-        RunLogLayer::create(&log_path, clock.clone(), opts.log_level).map_err(|source| {
-            MissionError::RunDir {
-                path: log_path.display().to_string(),
-                source,
-            }
+    let start_unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mcap_path = dir.join("run.mcap");
+    let sink = match opts.record.enabled {
+        true => Some(
+            McapSink::create(&mcap_path, start_unix_ns, opts.record.clone()).map_err(|source| {
+                MissionError::RunDir {
+                    path: mcap_path.display().to_string(),
+                    source,
+                }
+            })?,
+        ),
+        false => None,
+    };
+    let recording = sink.is_some();
+    let mut layer = RunLogLayer::create_with_record(&log_path, sink, clock.clone(), opts.log_level)
+        .map_err(|source| MissionError::RunDir {
+            path: log_path.display().to_string(),
+            source,
         })?;
+    let mut recorder = TickRecorder::new(
+        recording.then(|| layer.recorder()),
+        opts.record.frame_rate_hz,
+    );
     if let Some(tap) = hooks.log_tap() {
         layer = layer.with_tap(tap);
     }
@@ -504,12 +545,56 @@ fn run_mission_with(
     let result = tracing::subscriber::with_default(subscriber, || {
         tracing::info!(target: "mission", run_id = %run_id, seed, label, config = %config.name, "run starts");
         let setup = setup()?;
-        Ok(run_loop(setup, config, opts, &clock, run_id.clone(), hooks))
+        recorder.start(
+            MissionRecord {
+                run_id: run_id.clone(),
+                label: label.to_string(),
+                seed,
+                config_name: config.name.clone(),
+                kind: if setup.world.is_some() {
+                    "sim"
+                } else {
+                    "hardware"
+                }
+                .into(),
+                zone: setup.zone,
+                flag: setup.controller.flag(),
+                ground_alt_m: setup.ground_alt_m,
+                map_name: setup.map_name.clone(),
+                devices: setup.robot.present(),
+                tick_hz: config.controller.tick_hz,
+                time_limit_s: Some(setup.time_limit_s),
+                start_unix_ns,
+            },
+            config,
+            setup.map.as_deref(),
+        );
+        Ok(run_loop(
+            setup,
+            config,
+            opts,
+            &clock,
+            run_id.clone(),
+            hooks,
+            &mut recorder,
+        ))
     });
+    if let Ok(summary) = &result {
+        recorder.summary(serde_json::to_value(summary).unwrap_or_default());
+    }
+    if let Some(e) = layer.close_record() {
+        tracing::error!(target: "mission", error = %e, path = %mcap_path.display(), "the run record is incomplete");
+    }
     layer.flush();
+    if let Some(stepper) = &opts.stepper {
+        stepper.finish(result.as_ref().ok().map(|s| s.ticks));
+    }
     if let Ok(summary) = &result {
         if let Ok(text) = serde_json::to_string_pretty(summary) {
-            let _ = std::fs::write(dir.join("summary.json"), text + "\n");
+            let _ = crate::atomic_write::write_atomic(
+                &dir.join("summary.json"),
+                (text + "\n").as_bytes(),
+            );
         }
         hooks.finished(summary);
     }
@@ -531,6 +616,7 @@ fn run_loop(
     clock: &MissionClock,
     run_id: String,
     hooks: &mut dyn MissionHooks,
+    recorder: &mut TickRecorder,
 ) -> Summary {
     hooks.configured(&ConfigReport {
         config_name: config.name.clone(),
@@ -555,10 +641,20 @@ fn run_loop(
         LoopState::Running
     };
     let mut aborted = false;
+    // A stepped loop keeps no pace: its ticks wait for the test instead.
+    let pace = opts.pace.filter(|_| opts.stepper.is_none());
+    let watchdog = start_watchdog(&mut s);
+    // The E-STOP as commanded: latched, it keeps Resume from applying.
+    let mut estop = false;
+    // log.jsonl gets the position once a mission second.
+    let position_every = (config.controller.tick_hz.round() as u64).max(1);
     let reason = loop {
+        if let Some(stepper) = &opts.stepper {
+            stepper.await_tick(ticks);
+        }
         let now = ticks as f64 * dt;
         clock.set(now);
-        if let Some(pace) = opts.pace {
+        if let Some(pace) = pace {
             let due = Duration::from_secs_f64(now / pace);
             if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
                 std::thread::sleep(wait);
@@ -572,16 +668,34 @@ fn run_loop(
                     state = LoopState::Running
                 }
                 MissionCommand::Pause if state == LoopState::Running => state = LoopState::Paused,
-                MissionCommand::Resume if state == LoopState::Paused => state = LoopState::Running,
+                MissionCommand::Resume if state == LoopState::Paused && !estop => {
+                    state = LoopState::Running
+                }
                 MissionCommand::Abort => aborted = true,
-                MissionCommand::Estop => s.controller.set_estop(true),
-                MissionCommand::EstopClear => s.controller.set_estop(false),
+                MissionCommand::Estop => {
+                    estop = true;
+                    recorder.estop(true);
+                    s.controller.set_estop(true)
+                }
+                MissionCommand::EstopClear => {
+                    estop = false;
+                    recorder.estop(false);
+                    s.controller.set_estop(false);
+                    // Clearing never restarts motion: Resume does.
+                    if state == LoopState::Running {
+                        state = LoopState::Paused;
+                        tracing::warn!(target: "mission", "E-STOP cleared — Resume to drive");
+                    }
+                }
                 MissionCommand::Note(note) => {
                     tracing::info!(target: "mission", note = %note, "operator note")
                 }
                 // The summary's no-go check stays on the map the run began
                 // with: the path before the swap was planned on it.
-                MissionCommand::SetMap(map, name) => s.controller.set_map(map, name),
+                MissionCommand::SetMap(map, name) => {
+                    recorder.map(ticks, now, &map, &name);
+                    s.controller.set_map(map, name)
+                }
                 MissionCommand::SetCalibration {
                     id,
                     calibration,
@@ -596,9 +710,11 @@ fn run_loop(
         if aborted {
             s.controller.abort();
         }
-        if let Some(world) = &s.world {
-            world.step_to(now);
-        }
+        tick_budget::time(Stage::Sense, || {
+            if let Some(world) = &s.world {
+                world.step_to(now);
+            }
+        });
         let watching = hooks.wants_frames() && s.robot.camera_vision().is_some();
         let view_due = watching
             && last_view_capture.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0 / VIEW_FPS);
@@ -609,20 +725,37 @@ fn run_loop(
         if view_due {
             last_view_capture = Some(Instant::now());
         }
-        let sensors = s.robot.sense(now);
+        let keep_frame = recorder.frame_due(now);
+        if let Some(camera) = s.robot.camera_vision() {
+            camera.keep_frame(keep_frame);
+        }
+        let sensors = tick_budget::time(Stage::Sense, || s.robot.sense(now));
+        // Only frames the controller read go into the record.
+        if let Some(frame) = s.robot.camera_vision().and_then(|c| c.take_kept_frame()) {
+            if sensors.blobs.is_some() {
+                recorder.frame(now, frame);
+            }
+        }
         if let Some(view) = s.robot.camera_vision().and_then(|c| c.take_view()) {
             hooks.publish_frame(view);
         }
         let health = s.robot.health(now);
-        let out = s.controller.tick(&sensors, &health);
+        let hold = state != LoopState::Running;
+        let out = tick_budget::time(Stage::Behaviours, || s.controller.tick(&sensors, &health));
         s.robot.drive(out.drive, now);
         if let Some(cmd) = out.arm {
             s.robot.arm(cmd, now);
         }
         s.robot.want_blobfinder(out.wants_camera);
+        if let Some(dog) = &watchdog {
+            dog.tick_done(now);
+        }
+        let tick = ticks;
         ticks += 1;
-        if hooks.wants_telemetry() {
-            let mut t = s.controller.telemetry(health);
+        let log_position_now = tick.is_multiple_of(position_every);
+        if hooks.wants_telemetry() || recorder.active() || log_position_now {
+            let _stage = tick_budget::enter(Stage::Telemetry);
+            let mut t = s.controller.telemetry(health.clone());
             t.mission_state = match (state, out.end) {
                 (_, Some(_)) => t.mission_state,
                 (LoopState::WaitingForStart, _) => "ready".into(),
@@ -644,11 +777,18 @@ fn run_loop(
             t.published_unix_ms = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
-            hooks.publish(t);
+            if log_position_now {
+                log_position(&t, &sensors);
+            }
+            if hooks.wants_telemetry() {
+                hooks.publish(t.clone());
+            }
+            recorder.tick(tick, &sensors, &health, hold, aborted, &out, t);
         }
+        tick_budget::end_tick();
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;
         worst_tick_ms = worst_tick_ms.max(last_tick_ms);
-        if let Some(pace) = opts.pace {
+        if let Some(pace) = pace {
             if tick_start.elapsed().as_secs_f64() > dt / pace {
                 overruns += 1;
                 tracing::warn!(target: "mission", overruns, took_ms = tick_start.elapsed().as_secs_f64() * 1e3, "tick overran its period");
@@ -676,22 +816,35 @@ fn run_loop(
     s.robot
         .drive(crate::devices::DriveCommand::STOP, mission_time_s);
     let end = match s.world.clone() {
-        Some(world) => sim_end(&mut s, world, mission_time_s),
+        Some(world) => {
+            let end = sim_end(&mut s, world.clone(), mission_time_s);
+            hooks.sim_track(&world.rover_path());
+            end
+        }
         None => estimated_end(&s),
     };
     // A rover that can drive up and pick up must really hold the CanSat;
     // partial missions (no arm, no drive) succeed by completing their task.
     let tasks = s.controller.tasks();
     let truth_required = tasks.pickup_with_arm && tasks.short_game;
-    let success = reason.is_success() && (!truth_required || end.cansat_in_basket);
-    if reason.is_success() && !success {
+    let mut verdict = crate::controller::verdict_of(reason, s.controller.given_up());
+    if verdict.outcome == Outcome::Success && truth_required && !end.cansat_in_basket {
         tracing::warn!(target: "mission", "the controller finished but the CanSat is not in the basket");
+        verdict.outcome = Outcome::ReturnedWithoutCansat;
+        verdict.reason = Reason::CansatNotAboard;
     }
+    tracing::info!(target: "mission", event = "mission_outcome", outcome = verdict.outcome.name(), reason = verdict.reason.name(), "outcome");
+    let stranded_at = (verdict.outcome == Outcome::Stranded)
+        .then(|| s.controller.last_position())
+        .flatten()
+        .and_then(|p| s.zone.to_lat_lon(p).ok())
+        .map(|l| [l.lat, l.lon]);
     let summary = Summary {
         run_id,
         seed: s.seed,
-        outcome: if success { "success" } else { "failure" },
-        reason,
+        outcome: verdict.outcome,
+        reason: verdict.reason,
+        stranded_at,
         mission_time_s,
         wall_time_s: wall_start.elapsed().as_secs_f64(),
         stop_distance_to_flag_m: end.stop_distance_to_flag_m,
@@ -703,9 +856,67 @@ fn run_loop(
         phases: s.controller.phases().to_vec(),
         ticks,
         tick_overruns: overruns,
+        fence_interventions: s.controller.fence_interventions(),
     };
-    tracing::info!(target: "mission", summary = %serde_json::to_string(&summary).unwrap_or_default(), "run ends");
+    tracing::info!(
+        target: "mission",
+        outcome = summary.outcome.name(),
+        reason = summary.reason.name(),
+        mission_time_s = summary.mission_time_s,
+        distance_travelled_m = summary.distance_travelled_m,
+        stop_distance_to_flag_m = summary.stop_distance_to_flag_m,
+        cansat_in_basket = summary.cansat_in_basket,
+        pickup_attempts = summary.pickup_attempts,
+        ticks = summary.ticks,
+        tick_overruns = summary.tick_overruns,
+        "run ends"
+    );
     summary
+}
+
+/// A real rover's drive goes behind the control-loop watchdog (see
+/// [`crate::watchdog`]); a simulated one does not (its world steps in
+/// mission time, and a stop from another thread would make runs differ).
+fn start_watchdog(s: &mut MissionSetup) -> Option<Arc<crate::watchdog::TickWatchdog>> {
+    use crate::watchdog::{SystemClock, TickWatchdog};
+    if s.world.is_some() {
+        return None;
+    }
+    let drive = s.robot.drive.take()?;
+    let (dog, watched) = TickWatchdog::new(drive, Arc::new(SystemClock::default()));
+    s.robot.drive = Some(Box::new(watched));
+    if let Err(e) = TickWatchdog::spawn(&dog) {
+        tracing::error!(target: "mission", error = %e, "cannot start the control-loop watchdog");
+    }
+    Some(dog)
+}
+
+/// The run log's position record: the estimate, the raw GPS fix and the
+/// bearing, so the track can be rebuilt from log.jsonl alone.
+fn log_position(t: &Telemetry, sensors: &crate::devices::Sensors) {
+    let rover = t.rover.as_ref();
+    let gps = t.devices.iter().find(|d| d.kind == DeviceKind::Gps);
+    let fix = sensors.gps.as_ref();
+    tracing::debug!(
+        target: "mission",
+        gps_lat = fix.map(|f| f.value.position.lat),
+        gps_lon = fix.map(|f| f.value.position.lon),
+        gps_alt_m = fix.map(|f| f.value.alt_m),
+        gps_valid = fix.map(|f| f.valid),
+        lat = rover.map(|r| r.lat),
+        lon = rover.map(|r| r.lon),
+        bearing_deg = rover.map(|r| r.bearing_deg),
+        speed_mps = rover.map(|r| r.speed_mps),
+        behavior = t.active_behavior,
+        gps_status = gps.map(|g| match g.status {
+            crate::devices::DeviceStatus::Ok => "ok",
+            crate::devices::DeviceStatus::Stale => "stale",
+            crate::devices::DeviceStatus::Failed => "failed",
+            crate::devices::DeviceStatus::Absent => "absent",
+        }),
+        beacon = %t.beacon.state,
+        "position"
+    );
 }
 
 /// Applies a calibration to the camera blobfinder and reports the outcome.

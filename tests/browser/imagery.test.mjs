@@ -67,7 +67,7 @@ describe("offline imagery", () => {
     fs.copyFileSync(path.join(REPO, "maps/white_lake.json"), path.join(mapsDir, "white_lake.json"));
     browser = await openBrowser();
     page = browser.page;
-    server = await startServer({ speed: 20, args: ["--wait-for-start", "--maps-dir", mapsDir] });
+    server = await startServer({ speed: 20, args: ["--wait-for-start", "--data-dir", tmp, "--maps-dir", mapsDir] });
     await page.goto(server.url);
   });
 
@@ -109,7 +109,7 @@ describe("offline imagery", () => {
     fs.copyFileSync(src, copy);
     await page.setInputFiles('[data-testid="imagery-file"]', copy);
     await until(async () => (await page.$eval("#imagery-status", (e) => e.dataset.state)) === "ok", { what: "upload stored" });
-    assert.ok(fs.existsSync(path.join(tmp, "maps", "team_upload.tif")), "stored in the maps folder");
+    assert.ok(fs.existsSync(path.join(tmp, "imagery", "team_upload.tif")), "stored in the data folder's imagery/");
     const names = await page.$$eval("#imagery-select option", (o) => o.map((x) => x.value));
     assert.ok(names.includes("team_upload.tif"), names.join(","));
     await page.selectOption("#imagery-select", "team_upload.tif");

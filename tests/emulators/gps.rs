@@ -275,7 +275,11 @@ mod tests {
         c.send(b"$PGRMO,,2\r\n");
         let deadline = Instant::now() + Duration::from_secs(10);
         while emu.device().bytes_from_driver < 11 || emu.stats().line.is_none() {
-            assert!(Instant::now() < deadline, "{:?}", emu.stats());
+            assert!(
+                Instant::now() < deadline,
+                "timed out waiting for the driver's bytes: {:?}",
+                emu.stats()
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
         assert_eq!(emu.stats().line.map(|l| l.baud), Some(4800));
@@ -307,9 +311,8 @@ mod tests {
 
     #[test]
     fn replays_a_real_capture_line_by_line() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../shared/testdata/nmea/garmin17n.log");
-        let text = std::fs::read_to_string(&path).expect("GPSD capture in ../shared/testdata");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/nmea/garmin17n.log");
+        let text = std::fs::read_to_string(&path).expect("GPSD capture in tests/data/nmea");
         let expected: Vec<&str> = text
             .lines()
             .filter(|l| !l.is_empty() && !l.starts_with('#'))

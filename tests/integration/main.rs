@@ -4,8 +4,11 @@
 
 mod configs;
 mod degradation;
+mod doctor;
+mod failures;
 mod hil;
 mod long_game;
+mod record;
 mod served;
 mod short_game;
 mod support;

@@ -1,12 +1,13 @@
 // controls.js: mission commands (start, pause, resume, abort) and the
 // latched E-STOP's state in the top bar. The E-STOP button and the Escape
 // key are the shared ../estop.js (every page has them); the E-STOP is
-// latched in the controller until "Clear E-STOP". Abort asks for a second
-// click. Commands are only queued
+// latched in the controller until "Clear E-STOP", and clearing it leaves
+// the mission paused until Resume. Abort asks for a second click. Commands
+// are only queued
 // by the server: the buttons show what telemetry says actually happened.
 
 import { post } from "./api.js";
-import { show as showEstop } from "../estop.js";
+import { show as showEstop, CLEARED } from "../estop.js";
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "completed" || s.startsWith("ended");
@@ -20,12 +21,18 @@ function status(text, bad = false) {
   status.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
 }
 
-async function send(path, label) {
+// Set once an E-STOP clear is accepted, until the mission drives again:
+// clearing never restarts motion, the operator must Resume.
+let clearedAwaitingResume = false;
+
+async function send(path, label, done = `${label}: sent`) {
   try {
     await post(path);
-    status(`${label}: sent`);
+    status(done);
+    return true;
   } catch (e) {
     status(`${label} failed: ${e.message}`, true);
+    return false;
   }
 }
 
@@ -52,7 +59,13 @@ export function setupControls() {
     abort.classList.remove("armed");
     send("mission/abort", "abort");
   });
-  $("btn-estop-clear").addEventListener("click", () => send("estop/clear", "clear E-STOP"));
+  $("btn-estop-clear").addEventListener("click", async () => {
+    if (await send("estop/clear", "clear E-STOP", CLEARED)) clearedAwaitingResume = true;
+  });
+  // The banner's Clear (../estop.js) says the same and is remembered too.
+  document.addEventListener("comeback:estop-cleared", () => {
+    clearedAwaitingResume = true;
+  });
 }
 
 export function renderControls(t) {
@@ -60,11 +73,15 @@ export function renderControls(t) {
   const ended = ENDED(s);
   $("btn-start").disabled = s !== "ready";
   $("btn-pause").disabled = s !== "running";
-  $("btn-resume").disabled = s !== "paused";
+  $("btn-resume").disabled = s !== "paused" || !!t.estop;
   $("btn-abort").disabled = ended;
   $("btn-estop-clear").disabled = !t.estop || ended;
   const latched = $("estop-state");
   latched.dataset.latched = String(!!t.estop);
-  latched.textContent = t.estop ? "E-STOP LATCHED" : "E-STOP clear";
+  // A frame from before the clear still says running (with the E-STOP on):
+  // only driving again, unlatched, ends the reminder.
+  if ((s === "running" && !t.estop) || ended) clearedAwaitingResume = false;
+  latched.dataset.awaitingResume = String(clearedAwaitingResume);
+  latched.textContent = t.estop ? "E-STOP LATCHED" : clearedAwaitingResume ? CLEARED : "E-STOP clear";
   showEstop(t);
 }

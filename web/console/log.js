@@ -7,6 +7,7 @@
 // line with a count (×N) and the newest fields.
 
 import { formatFields } from "./logformat.js";
+import { checkLabel } from "./text.js";
 
 const MAX_LINES = 1500;
 const LEVELS = ["trace", "debug", "info", "warn", "error"];
@@ -41,13 +42,8 @@ export class LogView {
   addComponent(name) {
     if (this.components.has(name)) return;
     this.components.add(name);
-    const lab = document.createElement("label");
-    lab.className = "chip";
-    const box = document.createElement("input");
-    box.type = "checkbox";
-    box.value = name;
-    box.dataset.testid = `logc-${name}`;
-    lab.append(box, ` ${name}`);
+    // A component name comes from the run log: text, never HTML.
+    const lab = checkLabel(name, { value: name, "data-testid": `logc-${name}` }, "chip");
     lab.querySelector("input").addEventListener("change", () => {
       lab.classList.toggle("on", lab.querySelector("input").checked);
       this.subscribe();

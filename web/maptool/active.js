@@ -11,7 +11,10 @@ const $ = (id) => document.getElementById(id);
 
 function marker(cls, text, tip) {
   const icon = L.divIcon({ className: `live-icon ${cls}`, html: "", iconSize: [22, 22], iconAnchor: [11, 11] });
-  const m = L.marker([0, 0], { icon, interactive: true, keyboard: false, pmIgnore: true }).bindTooltip(tip);
+  // A click on it is a click on the map beneath (bubbling): picking the
+  // start on the rover, or drawing over the flag, must not be swallowed
+  // by a marker that is only there for reference.
+  const m = L.marker([0, 0], { icon, interactive: true, bubblingMouseEvents: true, keyboard: false, pmIgnore: true }).bindTooltip(tip);
   m.on("add", () => { m.getElement().textContent = text; });
   return m;
 }

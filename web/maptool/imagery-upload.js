@@ -1,6 +1,7 @@
-// imagery-upload.js: adds imagery files to the maps folder from the Map
-// Tool (PUT /api/imagery/{file}, one request per file: an image and its
-// world file are picked together), then refreshes the imagery picker.
+// imagery-upload.js: adds imagery files to the data folder's imagery/ from
+// the Map Tool (PUT /api/imagery/{file}, one request per file: an image and
+// its world file are picked together), then refreshes the imagery picker.
+// Uploading is the operator's: a viewer's page hides it (main.js).
 
 import { apiUrl } from "./api.js";
 
@@ -24,6 +25,10 @@ export function setupImageryUpload(imagery) {
         res = await fetch(apiUrl(`imagery/${encodeURIComponent(f.name)}?overwrite=true`), {
           method: "PUT",
           credentials: "same-origin",
+          // The body is the file, not JSON: X-Comeback marks the change as
+          // the console's own (the server refuses cookie-carried changes
+          // without it).
+          headers: { "X-Comeback": "console" },
           body: f,
         });
       } catch (e) {

@@ -1,9 +1,9 @@
 //! `/api/imagery`: the offline imagery (see `crate::imagery`). The list, a
 //! single image as a lat/lon-aligned PNG with its bounds in the list,
-//! MBTiles tiles by XYZ, and uploads into the maps folder (the token is
-//! required like every API call; size-limited). File and pixel work runs
-//! on the blocking pool, never on the workers that carry telemetry and the
-//! E-STOP.
+//! MBTiles tiles by XYZ, and uploads into `<data-dir>/imagery` (the
+//! operator's token only, like every change; size-limited). File and pixel
+//! work runs on the map-work pool (`heavy.rs`), never on the workers that
+//! carry telemetry and the E-STOP.
 
 use super::error::ApiError;
 use crate::imagery::{Problem, MAX_UPLOAD};
@@ -29,18 +29,18 @@ impl From<Problem> for ApiError {
     }
 }
 
+/// File and pixel work on the map-work pool (bounded, low priority, with a
+/// time budget), never on the workers that carry telemetry and the E-STOP.
 async fn blocking<T: Send + 'static>(
+    state: &AppState,
     f: impl FnOnce() -> Result<T, Problem> + Send + 'static,
 ) -> Result<T, ApiError> {
-    match tokio::task::spawn_blocking(f).await {
-        Ok(r) => r.map_err(ApiError::from),
-        Err(e) => Err(ApiError::internal(format!("imagery: {e}"))),
-    }
+    state.heavy.run(f).await?.map_err(ApiError::from)
 }
 
 pub async fn list(State(state): State<AppState>) -> Result<Json<serde_json::Value>, ApiError> {
     let catalog = state.imagery.clone();
-    let entries = blocking(move || Ok(catalog.list())).await?;
+    let entries = blocking(&state, move || Ok(catalog.list())).await?;
     Ok(Json(json!({ "imagery": entries })))
 }
 
@@ -49,7 +49,7 @@ pub async fn image(
     Path(name): Path<String>,
 ) -> Result<Response, ApiError> {
     let catalog = state.imagery.clone();
-    let png = blocking(move || catalog.image_png(&name)).await?;
+    let png = blocking(&state, move || catalog.image_png(&name)).await?;
     Ok((
         [
             (header::CONTENT_TYPE, "image/png"),
@@ -73,7 +73,7 @@ pub async fn tile(
             ApiError::bad_request(format!("tile row {y:?} is not a number")).with_field("y")
         })?;
     let catalog = state.imagery.clone();
-    let (bytes, format) = blocking(move || catalog.tile(&name, z, x, y)).await?;
+    let (bytes, format) = blocking(&state, move || catalog.tile(&name, z, x, y)).await?;
     let mime = match format.as_str() {
         "jpg" => "image/jpeg",
         "webp" => "image/webp",
@@ -105,7 +105,7 @@ pub async fn upload(
     let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
     let catalog = state.imagery.clone();
     let stored = name.clone();
-    let entry = blocking(move || catalog.store(&stored, &bytes, overwrite)).await?;
+    let entry = blocking(&state, move || catalog.store(&stored, &bytes, overwrite)).await?;
     Ok((
         StatusCode::CREATED,
         Json(json!({ "stored": name, "entry": entry })),

@@ -16,7 +16,7 @@ use axum::Json;
 use base64::Engine as _;
 use rover::geo::LatLon;
 use rover::mission::MissionCommand;
-use rover::planner::{self, check_zones, interchange, Bounds, Map, RouteError, Zone};
+use rover::planner::{self, check_zones, interchange, limits, Bounds, Map, RouteError, Zone};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::HashMap;
@@ -31,12 +31,6 @@ pub struct MapBody {
     pub zones: Value,
     pub bounds: Bounds,
     pub cell_m: f64,
-}
-
-fn parse<T: serde::de::DeserializeOwned>(
-    body: Result<Bytes, BytesRejection>,
-) -> Result<T, ApiError> {
-    parse_json(&body_bytes(body)?)
 }
 
 /// A 422 with one entry per offending zone.
@@ -61,6 +55,17 @@ fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
         .ok_or_else(|| {
             ApiError::invalid("zones", "must be a GeoJSON FeatureCollection").into_response()
         })?;
+    if features.len() > limits::MAX_ZONES {
+        return Err(ApiError::invalid(
+            "zones",
+            format!(
+                "{} zones is more than the {} allowed per map",
+                features.len(),
+                limits::MAX_ZONES
+            ),
+        )
+        .into_response());
+    }
     let mut zones: Vec<Zone> = Vec::new();
     let mut problems = Vec::new();
     for (index, f) in features.iter().enumerate() {
@@ -79,6 +84,9 @@ fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
     if !problems.is_empty() {
         return Err(zone_errors(problems));
     }
+    // Before the pairwise checks: they are quadratic in the vertices.
+    limits::check_zone_limits(&zones)
+        .map_err(|e| ApiError::invalid(&e.field, e.message).into_response())?;
     let (problems, warnings) = check_zones(&zones, &body.bounds);
     if !problems.is_empty() {
         return Err(zone_errors(problems));
@@ -107,14 +115,22 @@ fn summary(map: &Map, warnings: &[String]) -> Value {
     })
 }
 
-pub async fn preview(body: Result<Bytes, BytesRejection>) -> Response {
-    let body: MapBody = match parse(body) {
+pub async fn preview(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    let bytes = match body_bytes(body) {
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
-    match build("preview", &body) {
-        Ok((map, warnings)) => Json(summary(&map, &warnings)).into_response(),
-        Err(r) => r,
+    let work = state.heavy.run(move || {
+        let body: MapBody = parse_json(&bytes).map_err(IntoResponse::into_response)?;
+        build("preview", &body).map(|(map, warnings)| summary(&map, &warnings))
+    });
+    match work.await {
+        Ok(Ok(v)) => Json(v).into_response(),
+        Ok(Err(r)) => r,
+        Err(e) => e.into_response(),
     }
 }
 
@@ -127,16 +143,33 @@ pub async fn put(
     if let Err(e) = check_name("map", &name) {
         return e.into_response();
     }
-    let body: MapBody = match parse(body) {
+    let bytes = match body_bytes(body) {
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
-    let (mut map, warnings) = match build(&name, &body) {
+    let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
+    let dir = state.maps_dir.clone();
+    match state
+        .heavy
+        .run(move || save(&dir, &name, &bytes, overwrite))
+        .await
+    {
+        Ok(r) => r,
+        Err(e) => e.into_response(),
+    }
+}
+
+/// Parses, checks, rasterises and writes one map (on the map-work pool).
+fn save(dir: &std::path::Path, name: &str, bytes: &[u8], overwrite: bool) -> Response {
+    let body: MapBody = match parse_json(bytes) {
+        Ok(b) => b,
+        Err(e) => return e.into_response(),
+    };
+    let (mut map, warnings) = match build(name, &body) {
         Ok(v) => v,
         Err(r) => return r,
     };
-    let path = state.maps_dir.join(format!("{name}.json"));
-    let overwrite = q.get("overwrite").is_some_and(|v| v == "true");
+    let path = dir.join(format!("{name}.json"));
     let existing = Map::load(&path).ok();
     let existed = path.exists();
     if existed && !overwrite {
@@ -147,7 +180,7 @@ pub async fn put(
     }
     // Versions only go up, so the controller and the console can tell a re-save.
     map.version = existing.map_or(1, |m| m.version + 1);
-    if let Err(e) = write_atomically(&state.maps_dir, &name, &map.to_json()) {
+    if let Err(e) = write_atomically(dir, name, &map.to_json()) {
         return ApiError::internal(format!("writing map {name}: {e}")).into_response();
     }
     let status = if existed {
@@ -160,13 +193,10 @@ pub async fn put(
     (status, Json(out)).into_response()
 }
 
-/// Temporary file in the same folder, then rename: a reader sees the old
-/// file or the new one, never half of one.
+/// A reader sees the old file or the new one, never half of one.
 fn write_atomically(dir: &std::path::Path, name: &str, text: &str) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let tmp = dir.join(format!(".{name}.json.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, dir.join(format!("{name}.json")))
+    rover::atomic_write::write_atomic(&dir.join(format!("{name}.json")), text.as_bytes())
 }
 
 pub async fn delete(
@@ -184,13 +214,20 @@ pub async fn delete(
     }
 }
 
-fn load(state: &AppState, name: &str) -> Result<Map, ApiError> {
+fn load(dir: &std::path::Path, name: &str) -> Result<Map, ApiError> {
     check_name("map", name)?;
-    let path = state.maps_dir.join(format!("{name}.json"));
+    let path = dir.join(format!("{name}.json"));
     if !path.is_file() {
         return Err(ApiError::not_found(format!("no map {name:?}")));
     }
     Map::load(&path).map_err(|e| ApiError::invalid("map", e.to_string()))
+}
+
+/// Loads a map on the map-work pool (reading and checking a big grid is
+/// not free).
+async fn load_off_loop(state: &AppState, name: &str) -> Result<Map, ApiError> {
+    let (dir, name) = (state.maps_dir.clone(), name.to_string());
+    state.heavy.run(move || load(&dir, &name)).await?
 }
 
 /// Plan on a saved map (`map`) or on the Map Tool's unsaved drawing
@@ -210,31 +247,36 @@ struct PlanBody {
 const TOOL_BUDGET_NODES: usize = 4_000_000;
 
 pub async fn plan(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    let body: PlanBody = match parse(body) {
+    let bytes = match body_bytes(body) {
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
+    let dir = state.maps_dir.clone();
     // Rasterising a drawing and an A* search of up to TOOL_BUDGET_NODES are
-    // heavy: off the async workers that carry telemetry and the E-STOP.
-    let work = tokio::task::spawn_blocking(move || {
-        let map = match (&body.map, &body.draft) {
-            (Some(name), None) => load(&state, name).map_err(IntoResponse::into_response)?,
-            (None, Some(draft)) => build("draft", draft)?.0,
-            _ => {
-                return Err(ApiError::invalid(
-                    "map",
-                    "give either map (a saved map's name) or draft (zones, bounds, cell_m)",
-                )
-                .into_response())
-            }
-        };
-        plan_on(&map, &body).map_err(IntoResponse::into_response)
-    });
-    match work.await {
+    // heavy: on the map-work pool, off the workers that carry the E-STOP.
+    match state.heavy.run(move || plan_request(&dir, &bytes)).await {
         Ok(Ok(v)) => Json(v).into_response(),
         Ok(Err(r)) => r,
-        Err(e) => ApiError::internal(format!("planning: {e}")).into_response(),
+        Err(e) => e.into_response(),
     }
+}
+
+/// Reads the request, finds the map (saved or drawn) and plans on it (on
+/// the map-work pool).
+fn plan_request(dir: &std::path::Path, bytes: &[u8]) -> Result<Value, Response> {
+    let body: PlanBody = parse_json(bytes).map_err(IntoResponse::into_response)?;
+    let map = match (&body.map, &body.draft) {
+        (Some(name), None) => load(dir, name).map_err(IntoResponse::into_response)?,
+        (None, Some(draft)) => build("draft", draft)?.0,
+        _ => {
+            return Err(ApiError::invalid(
+                "map",
+                "give either map (a saved map's name) or draft (zones, bounds, cell_m)",
+            )
+            .into_response())
+        }
+    };
+    plan_on(&map, &body).map_err(IntoResponse::into_response)
 }
 
 fn plan_on(map: &Map, body: &PlanBody) -> Result<Value, ApiError> {
@@ -274,8 +316,16 @@ pub async fn activate(
     State(state): State<AppState>,
     Path(name): Path<String>,
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
-    let map = load(&state, &name)?;
+    let map = load_off_loop(&state, &name).await?;
     let version = map.version;
+    let outside = off_map(&map, &state.live.telemetry.borrow());
+    if !outside.is_empty() {
+        return Err(ApiError::conflict(format!(
+            "map {name:?} does not contain {}: the rover would plan off it and drive straight",
+            outside.join(" or ")
+        ))
+        .with_field(outside.join(",")));
+    }
     if !state
         .live
         .command(MissionCommand::SetMap(Arc::new(map), name.clone()))
@@ -288,7 +338,32 @@ pub async fn activate(
     ))
 }
 
+/// What the mission needs on a map that the map lacks: the rover's
+/// position and the flag, as telemetry last reported them (an unknown one
+/// cannot be checked and does not refuse the map).
+fn off_map(map: &Map, t: &rover::controller::telemetry::Telemetry) -> Vec<&'static str> {
+    let on_map = |lat: f64, lon: f64| {
+        map.to_point(LatLon::new(lat, lon))
+            .ok()
+            .and_then(|p| map.cell_of(p))
+            .is_some()
+    };
+    let mut out = Vec::new();
+    if let Some(r) = &t.rover {
+        if !on_map(r.lat, r.lon) {
+            out.push("rover");
+        }
+    }
+    if let Some([lat, lon]) = t.flag {
+        if !on_map(lat, lon) {
+            out.push("flag");
+        }
+    }
+    out
+}
+
 pub async fn import(
+    State(state): State<AppState>,
     Query(q): Query<HashMap<String, String>>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<Value>, ApiError> {
@@ -303,9 +378,18 @@ pub async fn import(
             ApiError::bad_request(e.body_text())
         }
     })?;
-    let text = std::str::from_utf8(&bytes)
+    state
+        .heavy
+        .run(move || import_file(q.get("format").map(String::as_str), &bytes))
+        .await?
+        .map(Json)
+}
+
+/// Reads an imported file into the Map Tool's zones (on the map-work pool).
+fn import_file(format: Option<&str>, bytes: &[u8]) -> Result<Value, ApiError> {
+    let text = std::str::from_utf8(bytes)
         .map_err(|_| ApiError::bad_request("the file is not UTF-8 text"))?;
-    let format = q.get("format").map(String::as_str).unwrap_or_else(|| {
+    let format = format.unwrap_or_else(|| {
         if text.contains("\"fileType\"") {
             "plan"
         } else {
@@ -325,11 +409,11 @@ pub async fn import(
     .map_err(|m| {
         ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid", m).with_field("file")
     })?;
-    Ok(Json(json!({
+    Ok(json!({
         "zones": planner::map_file::zones_to_geojson(&imported.zones),
         "bounds": imported.bounds,
         "warnings": imported.warnings,
-    })))
+    }))
 }
 
 pub async fn export(
@@ -337,7 +421,7 @@ pub async fn export(
     Path(name): Path<String>,
     Query(q): Query<HashMap<String, String>>,
 ) -> Result<Response, ApiError> {
-    let map = load(&state, &name)?;
+    let map = load_off_loop(&state, &name).await?;
     let format = q.get("format").map(String::as_str).unwrap_or("geojson");
     // ?dry_run=true: what the format cannot keep, for the user to accept
     // before downloading (GeoJSON keeps everything of ours).

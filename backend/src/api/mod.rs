@@ -4,7 +4,9 @@
 pub mod auth;
 pub mod calibration;
 pub mod camera;
+pub mod cross_site;
 pub mod error;
+pub mod heavy;
 pub mod imagery;
 pub mod map_edit;
 pub mod maps;

@@ -1,5 +1,5 @@
-//! Offline imagery the team brings: files in the maps folder (or uploaded
-//! there) and the simulator's own picture, listed and served to the
+//! Offline imagery the team brings: files uploaded into the imagery folder
+//! (or put in the maps folder) and the simulator's own picture, listed and served to the
 //! console and the Map Tool, which draw them under the zones.
 //!
 //! - GeoTIFF (`.tif`, `.tiff`; geotiff.rs),
@@ -9,7 +9,7 @@
 //! A single image is re-projected once into a lat/lon-aligned PNG
 //! (georef.rs) and kept, keyed by the file's size and modification time, so
 //! a re-dropped file is read again. Everything here is blocking file and
-//! pixel work: the API calls it from `spawn_blocking`.
+//! pixel work: the API calls it on the map-work pool.
 
 pub mod georef;
 pub mod geotiff;

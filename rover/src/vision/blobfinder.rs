@@ -27,6 +27,9 @@ pub struct CameraBlobfinder {
     /// Someone watches: keep the mask and the frame of each detection.
     watched: bool,
     view: Option<VisionView>,
+    /// The run record wants the next frame (`keep_frame`).
+    keep_frame: bool,
+    kept: Option<Arc<crate::devices::Frame>>,
     /// The camera controls last applied.
     controls: CameraControls,
     profile: Option<String>,
@@ -53,6 +56,8 @@ impl CameraBlobfinder {
             last_frame: None,
             watched: false,
             view: None,
+            keep_frame: false,
+            kept: None,
             controls: CameraControls::default(),
             profile: None,
             revision: 0,
@@ -150,6 +155,19 @@ impl CameraBlobfinder {
         self.view.take()
     }
 
+    /// Keeps the next frame read for the run record (or stops keeping).
+    pub fn keep_frame(&mut self, keep: bool) {
+        self.keep_frame = keep;
+        if !keep {
+            self.kept = None;
+        }
+    }
+
+    /// The frame kept for the record, once.
+    pub fn take_kept_frame(&mut self) -> Option<Arc<crate::devices::Frame>> {
+        self.kept.take()
+    }
+
     /// The vision part of telemetry: the last frame's patch, drift,
     /// fallback, thresholds and blobs. `now` gives the frame's age.
     pub fn telemetry(&self, now: MissionTime) -> VisionTelemetry {
@@ -189,9 +207,10 @@ impl Blobfinder for CameraBlobfinder {
         else {
             return Ok(None);
         };
-        let detection = self.detector.detect(&frame).map_err(|e| {
-            DeviceError::new("blobfinder", DeviceErrorKind::Protocol, e.to_string())
-        })?;
+        let detection = crate::tick_budget::time(crate::tick_budget::Stage::Vision, || {
+            self.detector.detect(&frame)
+        })
+        .map_err(|e| DeviceError::new("blobfinder", DeviceErrorKind::Protocol, e.to_string()))?;
         tracing::debug!(
             target: "vision",
             frame = frame.index,
@@ -204,11 +223,15 @@ impl Blobfinder for CameraBlobfinder {
         let valid = frame_valid && detection.thresholds.is_some();
         let value = detection.blobs.clone();
         self.last_frame = Some((stamp, frame.index));
+        let frame = Arc::new(frame);
+        if self.keep_frame {
+            self.kept = Some(Arc::clone(&frame));
+        }
         if self.watched {
             let cfg = self.detector.config();
             self.view = Some(VisionView {
                 stamp,
-                frame: Arc::new(frame),
+                frame,
                 detection: detection.clone(),
                 patch: cfg.patch,
                 max_patch_drift: cfg.max_patch_drift,
@@ -297,7 +320,15 @@ mod tests {
         let mut bf =
             CameraBlobfinder::new(Box::new(Scripted(script)), VisionConfig::default()).unwrap();
         let before = bf.read(1.0).unwrap().unwrap();
-        assert!(before.value.blobs.is_empty() || before.value.blobs[0].area < 100);
+        // Thresholds from the shaded patch: the parachute is not found,
+        // only a speck of a few pixels at most (27 px on this frame; the
+        // parachute has thousands).
+        let (chute_area, chute_x, chute_y) = chute_truth();
+        assert!(
+            before.value.blobs.iter().all(|b| b.area * 20 < chute_area),
+            "nothing near the parachute's {chute_area} px: {:?}",
+            before.value.blobs
+        );
 
         let mut cfg = bf.config().clone();
         let noon = render(&Scene::default());
@@ -310,6 +341,12 @@ mod tests {
 
         let after = bf.read(2.0).unwrap().unwrap();
         assert_eq!(after.value.blobs.len(), 1);
+        // The one blob is the parachute.
+        let b = &after.value.blobs[0];
+        assert!(
+            (b.centroid_x - chute_x).abs() < 3.0 && (b.centroid_y - chute_y).abs() < 3.0,
+            "{b:?} vs the parachute at ({chute_x:.1}, {chute_y:.1})"
+        );
         assert!(bf.last_detection().unwrap().fallback);
     }
 
