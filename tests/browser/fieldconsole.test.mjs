@@ -163,6 +163,13 @@ describe("field console: status, positions, measuring, progress", () => {
     await page.click("#estop-banner-clear");
     await until(async () => !(await telemetry(page)).estop, { what: "estop cleared" });
     await page.waitForSelector("#estop-banner", { state: "hidden" });
+    // Clearing never restarts motion: the mission waits, paused, for Resume.
+    await until(async () => (await page.textContent("#estop-note")) === "E-STOP cleared — Resume to drive",
+      { what: "the banner's Clear says Resume to drive" });
+    await until(async () => (await telemetry(page)).mission_state === "paused", { what: "clearing leaves the mission paused" });
+    await until(() => page.isEnabled("#btn-resume"), { what: "Resume enabled once cleared" });
+    await page.click("#btn-resume");
+    await until(async () => (await telemetry(page)).mission_state === "running", { what: "running after Resume" });
   });
 
   test("after the pickup the status line says it returns to the flag", async () => {

@@ -115,8 +115,10 @@ describe("offline imagery", () => {
     await page.selectOption("#imagery-select", "team_upload.tif");
     await until(() => probe(page, "maptool", t.flag), { what: "the uploaded image shown" });
     await screenshot(page, "imagery-maptool", { fullPage: false });
-    // A bad name is refused with a message.
-    const bad = await page.evaluate(async () => (await fetch("api/imagery/..%2Fx.tif", { method: "PUT", body: "x" })).status);
+    // A bad name is refused with a message (sent as the console sends
+    // changes: with X-Comeback, which the server requires of the cookie).
+    const bad = await page.evaluate(async () => (await fetch("api/imagery/..%2Fx.tif",
+      { method: "PUT", headers: { "X-Comeback": "console" }, body: "x" })).status);
     assert.ok(bad === 400 || bad === 404, `bad name: ${bad}`);
     assert.deepEqual(browser.errors.filter((e) => !/status of 4\d\d/.test(e)), []);
   });

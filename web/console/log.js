@@ -59,12 +59,18 @@ export class LogView {
     const level = $("log-level").value;
     const components = this.selected();
     this.live.subscribe({ components, level });
+    this.filter = { min: LEVELS.indexOf(level), components };
     // Hide lines already shown that the new filter would not have sent.
-    const min = LEVELS.indexOf(level);
-    for (const line of this.view.children) {
-      line.hidden = LEVELS.indexOf(line.dataset.level) < min
-        || (components.length > 0 && !components.includes(line.dataset.component));
-    }
+    for (const line of this.view.children) line.hidden = this.filtered(line);
+  }
+
+  /** Whether the current filter leaves `line` out: lines sent under the
+   * old subscription may still arrive after a change. */
+  filtered(line) {
+    const f = this.filter;
+    if (!f) return false;
+    return LEVELS.indexOf(line.dataset.level) < f.min
+      || (f.components.length > 0 && !f.components.includes(line.dataset.component));
   }
 
   setPaused(paused) {
@@ -114,6 +120,7 @@ export class LogView {
     line.dataset.key = key;
     line.dataset.count = "1";
     line.textContent = text;
+    line.hidden = this.filtered(line);
     this.view.append(line);
     while (this.view.children.length > MAX_LINES) this.view.firstChild.remove();
     if (atBottom) this.view.scrollTop = this.view.scrollHeight;
