@@ -18,6 +18,10 @@ use std::sync::Arc;
 /// The console, built into the binary so the rover runs one file.
 static WEB: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/../web");
 
+/// How long reading one imagery file may take (a 64 MiB GeoTIFF on a
+/// loaded ground-station laptop), queueing included.
+pub const IMAGERY_BUDGET: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// Bodies larger than this are refused with 413.
 pub const MAX_BODY: usize = 1 << 20;
 
@@ -47,6 +51,10 @@ pub struct AppState {
     /// Offline imagery: the imagery folder (uploads go there), then the
     /// maps folder and the simulator's picture in `<runs>/imagery`.
     pub imagery: Arc<crate::imagery::Catalog>,
+    /// Imagery decoding and re-projection: a pool of the same kind as
+    /// `heavy` but its own, so a big picture being read never queues the
+    /// Map Tool's previews past their budget.
+    pub imagery_pool: api::heavy::HeavyPool,
 }
 
 impl AppState {
@@ -77,6 +85,7 @@ impl AppState {
             calibration_dir: PathBuf::from("calibration"),
             camera,
             heavy: api::heavy::HeavyPool::default(),
+            imagery_pool: api::heavy::HeavyPool::new(1, api::heavy::QUEUE, IMAGERY_BUDGET),
         }
     }
 

@@ -2,7 +2,7 @@
 //! single image as a lat/lon-aligned PNG with its bounds in the list,
 //! MBTiles tiles by XYZ, and uploads into `<data-dir>/imagery` (the
 //! operator's token only, like every change; size-limited). File and pixel
-//! work runs on the map-work pool (`heavy.rs`), never on the workers that
+//! work runs on a pool of its own like the map work's (`heavy.rs`), never on the workers that
 //! carry telemetry and the E-STOP.
 
 use super::error::ApiError;
@@ -29,13 +29,14 @@ impl From<Problem> for ApiError {
     }
 }
 
-/// File and pixel work on the map-work pool (bounded, low priority, with a
-/// time budget), never on the workers that carry telemetry and the E-STOP.
+/// File and pixel work on the imagery pool (a bounded, low-priority
+/// `heavy.rs` pool with a time budget, apart from the map work), never on
+/// the workers that carry telemetry and the E-STOP.
 async fn blocking<T: Send + 'static>(
     state: &AppState,
     f: impl FnOnce() -> Result<T, Problem> + Send + 'static,
 ) -> Result<T, ApiError> {
-    state.heavy.run(f).await?.map_err(ApiError::from)
+    state.imagery_pool.run(f).await?.map_err(ApiError::from)
 }
 
 pub async fn list(State(state): State<AppState>) -> Result<Json<serde_json::Value>, ApiError> {
