@@ -110,7 +110,34 @@ pub fn reproject(raster: &Raster, georef: &Georef) -> Result<(Raster, LatLonBoun
     // Keep the pixel count: the aspect of the lat/lon box, in ground metres.
     let ground_w = (b.east - b.west) * b.south.to_radians().cos().max(0.01);
     let ground_h = b.north - b.south;
-    let pixels = w * h;
+    // Keep the source's resolution: a rotated image's box is larger than
+    // the image, so the box gets more pixels (its area over the image's).
+    let corner = |col: f64, row: f64| {
+        georef
+            .lat_lon(col, row)
+            .map(|ll| (ll.lon * b.south.to_radians().cos().max(0.01), ll.lat))
+            .ok_or_else(|| format!("pixel ({col:.0}, {row:.0}) is not on the earth"))
+    };
+    let c = [
+        corner(0.0, 0.0)?,
+        corner(w, 0.0)?,
+        corner(w, h)?,
+        corner(0.0, h)?,
+    ];
+    let image_area = (0..4)
+        .map(|i| {
+            let (p, q) = (c[i], c[(i + 1) % 4]);
+            p.0 * q.1 - q.0 * p.1
+        })
+        .sum::<f64>()
+        .abs()
+        / 2.0;
+    let grow = if image_area > 0.0 {
+        (ground_w * ground_h / image_area).clamp(1.0, 4.0)
+    } else {
+        1.0
+    };
+    let pixels = w * h * grow;
     let out_w = (pixels * ground_w / ground_h)
         .sqrt()
         .round()
