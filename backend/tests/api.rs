@@ -263,7 +263,13 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let tick = step(&stepper, 1).await;
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
-    assert_eq!(format!("{:?}", summary.reason), "Aborted");
+    assert_eq!(
+        (summary.outcome, summary.reason),
+        (
+            rover::controller::outcome::Outcome::Aborted,
+            rover::controller::outcome::Reason::Operator
+        )
+    );
     assert_eq!(summary.ticks, tick, "aborted on the tick after the POST");
 
     let req = Request::post("/api/mission/launch")

@@ -547,7 +547,14 @@ fn bad_input_on_every_port_raises_error_counters_without_a_crash_or_a_stalled_lo
     let a = run.served().post("/api/mission/abort");
     assert_eq!(a.status, 202, "{}", a.body);
     let (summary, _) = run.watch(Duration::from_secs(30), |_, _| {});
-    assert_eq!(summary["reason"], "aborted", "{summary}");
+    assert_eq!(
+        (&summary["outcome"], &summary["reason"]),
+        (
+            &serde_json::json!("aborted"),
+            &serde_json::json!("operator")
+        ),
+        "{summary}"
+    );
     eprintln!(
         "hil: tick overruns over the whole run: {} of {} ticks",
         summary["tick_overruns"], summary["ticks"]
