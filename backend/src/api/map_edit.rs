@@ -34,13 +34,14 @@ pub struct MapBody {
 }
 
 /// A 422 with one entry per offending zone.
-fn zone_errors(problems: Vec<planner::ZoneProblem>) -> Response {
+/// `field` is the JSON path of the first problem's value, or `zones`.
+fn zone_errors(problems: Vec<planner::ZoneProblem>, field: &str) -> Response {
     let first = problems
         .first()
         .map(|p| format!("zone {:?}: {}", p.name, p.message))
         .unwrap_or_default();
     let body = json!({
-        "error": { "code": "invalid", "message": first, "field": "zones" },
+        "error": { "code": "invalid", "message": first, "field": field },
         "zones": problems,
     });
     (StatusCode::UNPROCESSABLE_ENTITY, Json(body)).into_response()
@@ -82,14 +83,33 @@ fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
         }
     }
     if !problems.is_empty() {
-        return Err(zone_errors(problems));
+        return Err(zone_errors(problems, "zones"));
+    }
+    // A bad name belongs to its zone's row in the Map Tool, like any other
+    // problem of one zone (the limits below would name only the first).
+    let named: Vec<planner::ZoneProblem> = zones
+        .iter()
+        .enumerate()
+        .filter_map(|(index, z)| {
+            limits::check_zone_name(&z.name)
+                .err()
+                .map(|message| planner::ZoneProblem {
+                    index,
+                    name: z.name.clone(),
+                    message,
+                })
+        })
+        .collect();
+    if let Some(first) = named.first() {
+        let field = format!("zones[{}].name", first.index);
+        return Err(zone_errors(named, &field));
     }
     // Before the pairwise checks: they are quadratic in the vertices.
     limits::check_zone_limits(&zones)
         .map_err(|e| ApiError::invalid(&e.field, e.message).into_response())?;
     let (problems, warnings) = check_zones(&zones, &body.bounds);
     if !problems.is_empty() {
-        return Err(zone_errors(problems));
+        return Err(zone_errors(problems, "zones"));
     }
     let title = body.title.clone().unwrap_or_else(|| name.to_string());
     let map = Map::build(&title, zones, body.bounds, body.cell_m).map_err(|e| {
