@@ -735,14 +735,14 @@ async fn a_camera_that_disappears_fails_the_blobfinder_until_it_returns() {
     })
     .await;
     let _watching = b.live.frame_demand.stream();
+    // Telemetry published before the first tick lists no devices yet, so a
+    // missing blobfinder means "not yet", not a failure.
     let blobfinder = |t: &Value| {
         t["devices"]
             .as_array()
-            .expect("devices")
-            .iter()
-            .find(|d| d["kind"] == "blobfinder")
-            .expect("blobfinder")
-            .clone()
+            .and_then(|devices| devices.iter().find(|d| d["kind"] == "blobfinder"))
+            .cloned()
+            .unwrap_or(Value::Null)
     };
     let t = telemetry_until(&b.live, "the blobfinder failed", |t| {
         blobfinder(t)["status"] == "failed"
