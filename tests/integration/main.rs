@@ -6,6 +6,7 @@ mod configs;
 mod degradation;
 mod doctor;
 mod failures;
+mod golden;
 mod hil;
 mod long_game;
 mod record;
