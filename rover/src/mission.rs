@@ -6,7 +6,7 @@
 //! to a multiple of real time for watching; a `Stepper` (tests) runs one
 //! tick per grant.
 
-use crate::controller::config::{DeviceEntry, RoverConfig};
+use crate::controller::config::RoverConfig;
 use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
@@ -123,10 +123,11 @@ pub fn load_scenario_map(scenario: &Scenario) -> Result<Option<Arc<Map>>, Missio
 fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>) {
     let mut robot = Robot::default();
     let mut problems = Vec::new();
-    for (kind, DeviceEntry { driver, .. }) in &config.devices {
-        if driver != "sim" {
+    for (kind, entry) in &config.devices {
+        if !entry.is_sim() {
             problems.push(format!(
-                "{kind}: driver {driver:?} is not available in simulation"
+                "{kind}: driver {:?} is not available in simulation",
+                entry.driver
             ));
             continue;
         }
@@ -192,7 +193,7 @@ pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
     let mut robot = Robot::default();
     let mut problems = Vec::new();
     for (kind, entry) in &config.devices {
-        if entry.driver == "sim" {
+        if entry.is_sim() {
             problems.push(format!(
                 "{kind}: the sim driver needs a simulated world (use `comeback sim`)"
             ));

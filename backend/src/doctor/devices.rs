@@ -40,7 +40,7 @@ pub fn probe_all(config: &RoverConfig, listen: Duration) -> Vec<Check> {
 fn probe(kind: DeviceKind, entry: &DeviceEntry, config: &RoverConfig, listen: Duration) -> Check {
     let name = kind.name();
     let port = entry.port.clone().unwrap_or_default();
-    if entry.driver == "sim" {
+    if entry.is_sim() {
         return Check::new(
             name,
             Status::Info,

@@ -13,6 +13,10 @@ use crate::behaviors::waypoint_attract::WaypointAttractConfig;
 use crate::behaviors::waypoint_tracker::WaypointTrackerConfig;
 use crate::devices::DeviceKind;
 use crate::vision::VisionConfig;
+
+/// A device's config entry lives beside the driver registry, the one list
+/// of driver names; a config holds one per device.
+pub use crate::drivers::registry::DeviceEntry;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -62,131 +66,6 @@ pub struct RoverConfig {
     pub vision: VisionConfig,
     /// Weights of the primitive behaviours in each abstract behaviour.
     pub weights: Weights,
-}
-
-/// One device: the driver that provides it and the driver's settings.
-/// The line settings are optional: each hardware driver has its device's
-/// defaults (docs/devices.md).
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct DeviceEntry {
-    /// `sim` (the simulated world) or a hardware driver (`KNOWN_DRIVERS`).
-    pub driver: String,
-    /// Serial port path (a symlink is fine); for `frame_stream` a Unix
-    /// socket or FIFO, for `opencv` a V4L2 device or video file.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub port: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub baud: Option<u32>,
-    /// 5, 6, 7 or 8.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub data_bits: Option<u8>,
-    /// `none`, `odd` or `even`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub parity: Option<String>,
-    /// 1 or 2.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stop_bits: Option<u8>,
-    /// How long the driver waits for an answer (or, for streams, for the
-    /// next message) before it calls the device silent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub timeout_ms: Option<u64>,
-}
-
-impl DeviceEntry {
-    /// Checks the settings of `devices.<kind>`; the error names the field.
-    pub fn validate(&self, kind: DeviceKind) -> Result<(), String> {
-        let field = |name: &str| format!("devices.{kind}.{name}");
-        if !KNOWN_DRIVERS.contains(&self.driver.as_str()) {
-            return Err(format!(
-                "{}: unknown driver {:?} (known: {})",
-                field("driver"),
-                self.driver,
-                KNOWN_DRIVERS.join(", ")
-            ));
-        }
-        if self.driver == "sim" {
-            return Ok(());
-        }
-        let provides = crate::drivers::driver_kind(&self.driver);
-        if provides != Some(kind) {
-            let fitting: Vec<&str> = crate::drivers::HARDWARE_DRIVERS
-                .iter()
-                .filter(|(_, k)| *k == kind)
-                .map(|(d, _)| *d)
-                .collect();
-            return Err(format!(
-                "{}: the {} driver provides a {}, not a {kind} ({kind} drivers: {})",
-                field("driver"),
-                self.driver,
-                provides.map_or("device", DeviceKind::name),
-                std::iter::once("sim")
-                    .chain(fitting)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ));
-        }
-        match self.port.as_deref() {
-            None | Some("") => {
-                return Err(format!(
-                    "{}: the {} driver needs a port (a path such as {})",
-                    field("port"),
-                    self.driver,
-                    crate::drivers::example_port(&self.driver)
-                ))
-            }
-            Some(_) => {}
-        }
-        let serial = crate::drivers::is_serial_driver(&self.driver);
-        let no_line = |name: &str| {
-            format!(
-                "{}: the {} driver reads a stream, not a serial line; remove it",
-                field(name),
-                self.driver
-            )
-        };
-        if let Some(b) = self.baud {
-            if !serial {
-                return Err(no_line("baud"));
-            }
-            if !(50..=4_000_000).contains(&b) {
-                return Err(format!("{}: {b} is outside 50..=4000000", field("baud")));
-            }
-        }
-        if let Some(d) = self.data_bits {
-            if !serial {
-                return Err(no_line("data_bits"));
-            }
-            if !(5..=8).contains(&d) {
-                return Err(format!("{}: {d} must be 5, 6, 7 or 8", field("data_bits")));
-            }
-        }
-        if let Some(p) = &self.parity {
-            if !serial {
-                return Err(no_line("parity"));
-            }
-            if !matches!(p.as_str(), "none" | "odd" | "even") {
-                return Err(format!(
-                    "{}: {p:?} must be \"none\", \"odd\" or \"even\"",
-                    field("parity")
-                ));
-            }
-        }
-        if let Some(s) = self.stop_bits {
-            if !serial {
-                return Err(no_line("stop_bits"));
-            }
-            if !(1..=2).contains(&s) {
-                return Err(format!("{}: {s} must be 1 or 2", field("stop_bits")));
-            }
-        }
-        if let Some(t) = self.timeout_ms {
-            if !(1..=60_000).contains(&t) {
-                return Err(format!("{}: {t} is outside 1..=60000", field("timeout_ms")));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// What the team asks the rover to do (the thesis's switches).
@@ -322,19 +201,6 @@ pub struct Weights {
 pub const COMPOSITION_1: &[&str] = &["waypoint_attract", "sonar_wander"];
 pub const COMPOSITION_2: &[&str] = &["waypoint_attract", "camera_attract"];
 pub const COMPOSITION_3: &[&str] = &["waypoint_attract", "sonar_wander"];
-
-/// Every driver name a config may use: the simulated world and the
-/// hardware drivers of `crate::drivers`.
-pub const KNOWN_DRIVERS: &[&str] = &[
-    "sim",
-    "ax2550",
-    "nmea_gps",
-    "cmps03_board",
-    "arm_board",
-    "xstream_beacon",
-    "frame_stream",
-    "opencv",
-];
 
 impl Weights {
     pub fn weight(map: &BTreeMap<String, f64>, name: &str) -> f64 {

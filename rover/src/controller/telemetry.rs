@@ -3,6 +3,8 @@
 //! Field names and units are the ones the ground-station API documents.
 
 use crate::devices::{DeviceHealth, DriveCommand};
+/// The blobfinder's part, defined beside the vision pipeline that fills it.
+pub use crate::vision::telemetry::{PatchTelemetry, VisionTelemetry};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -54,46 +56,6 @@ pub struct HeadingTelemetry {
     pub source: &'static str,
     /// Added to the compass bearing: configured plus learned, degrees.
     pub compass_offset_deg: f64,
-}
-
-/// What the blobfinder made of its last frame: the sample patch, its drift
-/// from the calibrated reference and whether detection fell back to it.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct VisionTelemetry {
-    /// Index of the last processed frame; null before the first.
-    pub frame_index: Option<u64>,
-    /// Mission seconds since that frame was taken.
-    pub age_s: Option<f64>,
-    pub patch: Option<PatchTelemetry>,
-    /// Drift of the live patch from the reference (null without one).
-    pub drift: Option<f64>,
-    /// The bound beyond which the reference is used.
-    pub max_drift: f64,
-    /// The live patch was rejected (shaded, occluded, too dark) and the
-    /// thresholds came from the reference.
-    pub fallback: bool,
-    /// The colour box used; null when there was none (no usable patch
-    /// and no reference).
-    pub thresholds: Option<crate::vision::Thresholds>,
-    /// Blobs that passed the area filter.
-    pub blobs: usize,
-    pub largest_blob_area: Option<u32>,
-    /// The calibration profile in use, if the settings are still its.
-    pub profile: Option<String>,
-}
-
-/// The live sample patch's statistics.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct PatchTelemetry {
-    /// Mean chromaticity r = R/(R+G+B) and g = G/(R+G+B), and their spread.
-    pub mean_r: f64,
-    pub mean_g: f64,
-    pub std_r: f64,
-    pub std_g: f64,
-    /// Mean R+G+B of the bright-enough pixels.
-    pub mean_sum: f64,
-    /// Fraction of the patch bright enough to measure.
-    pub valid_fraction: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]

@@ -8,6 +8,7 @@
 //! itself considers them valid.
 
 mod frame;
+pub mod link_stats;
 mod readings;
 mod robot;
 

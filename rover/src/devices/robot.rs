@@ -4,7 +4,7 @@
 //! gives the behaviours nothing, never a panic).
 
 use super::*;
-use crate::drivers::link_stats::{LinkStats, LinkStatsSnapshot};
+use super::link_stats::{LinkStats, LinkStatsSnapshot};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -280,7 +280,7 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::drivers::link_stats::Refusal;
+    use super::link_stats::Refusal;
 
     struct Silent;
     impl Gps for Silent {

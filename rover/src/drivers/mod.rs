@@ -27,7 +27,8 @@ pub mod device_thread;
 pub mod frame_stream;
 pub mod line_port;
 pub mod line_reader;
-pub mod link_stats;
+// The link counters every driver keeps are part of a device's health (`devices`).
+pub use crate::devices::link_stats;
 pub mod nmea;
 pub mod nmea_decode;
 pub mod nmea_gps;
@@ -35,6 +36,7 @@ pub mod nmea_gps;
 // skips this one until the file is merged (drop the skip then).
 #[cfg(feature = "opencv")]
 pub mod opencv_camera;
+pub mod registry;
 pub mod serial;
 pub mod xstream_beacon;
 
@@ -45,52 +47,14 @@ pub use device_thread::{DeviceHandle, Exchange, Turn};
 pub use link_stats::{LinkStats, LinkStatsSnapshot, Refusal};
 pub use serial::{LineDefaults, SerialSettings};
 
-use crate::controller::config::DeviceEntry;
+pub use registry::{DeviceEntry, Driver};
+
 use crate::devices::{
     Arm, Beacon, Blobfinder, Compass, DeviceError, DeviceErrorKind, DeviceKind, Drive, Gps, Robot,
 };
 use crate::vision::{CameraBlobfinder, VisionConfig};
 use std::fmt;
 use std::sync::Arc;
-
-/// Every hardware driver and the kind of device it provides.
-pub const HARDWARE_DRIVERS: &[(&str, DeviceKind)] = &[
-    ("ax2550", DeviceKind::Drive),
-    ("nmea_gps", DeviceKind::Gps),
-    ("cmps03_board", DeviceKind::Compass),
-    ("arm_board", DeviceKind::Arm),
-    ("xstream_beacon", DeviceKind::Beacon),
-    ("frame_stream", DeviceKind::Blobfinder),
-    ("opencv", DeviceKind::Blobfinder),
-];
-
-/// The kind of device a hardware driver provides.
-pub fn driver_kind(driver: &str) -> Option<DeviceKind> {
-    HARDWARE_DRIVERS
-        .iter()
-        .find(|(d, _)| *d == driver)
-        .map(|(_, k)| *k)
-}
-
-/// Whether the driver talks over a serial line (and so takes baud, data
-/// bits, parity and stop bits).
-pub fn is_serial_driver(driver: &str) -> bool {
-    !matches!(driver, "frame_stream" | "opencv" | "sim")
-}
-
-/// A realistic port for a driver, for error messages.
-pub fn example_port(driver: &str) -> &'static str {
-    match driver {
-        "ax2550" => "/dev/ttyS0",
-        "nmea_gps" => "/dev/ttyS1",
-        "cmps03_board" => "/dev/ttyS2",
-        "arm_board" => "/dev/ttyS3",
-        "xstream_beacon" => "/dev/ttyUSB0",
-        "frame_stream" => "/run/comeback/camera.sock",
-        "opencv" => "/dev/video0",
-        _ => "/dev/ttyS0",
-    }
-}
 
 /// One opened device, ready for the `Robot`.
 pub enum OpenedDevice {
@@ -199,12 +163,15 @@ pub fn open_device(
     entry: &DeviceEntry,
     vision: &VisionConfig,
 ) -> Result<Opened, DeviceError> {
-    if driver_kind(&entry.driver) != Some(kind) {
-        return Err(config_error(
-            kind,
-            format!("no {:?} driver for a {kind} in this build", entry.driver),
-        ));
-    }
+    let driver = match entry.driver() {
+        Some(driver) if driver.kind() == Some(kind) => driver,
+        _ => {
+            return Err(config_error(
+                kind,
+                format!("no {:?} driver for a {kind} in this build", entry.driver),
+            ))
+        }
+    };
     // Every serial device but the beacon has a default timeout.
     let timeout = |s: &SerialSettings| s.timeout.unwrap_or(std::time::Duration::from_secs(1));
     let opened = |device, stats: &Arc<LinkStats>, description: String| Opened {
@@ -212,47 +179,47 @@ pub fn open_device(
         link: Some(Arc::clone(stats)),
         description,
     };
-    match entry.driver.as_str() {
-        "ax2550" => {
+    match driver {
+        Driver::Ax2550 => {
             let (h, desc) = open_serial(kind, entry, LineDefaults::AX2550, |p, st, s| {
                 ax2550::Ax2550::new(p, st, timeout(s))
             })?;
             let stats = Arc::clone(h.stats());
             Ok(opened(OpenedDevice::Drive(Box::new(h)), &stats, desc))
         }
-        "nmea_gps" => {
+        Driver::NmeaGps => {
             let (h, desc) = open_serial(kind, entry, LineDefaults::NMEA_GPS, |p, st, s| {
                 nmea_gps::NmeaGps::new(p, st, timeout(s))
             })?;
             let stats = Arc::clone(h.stats());
             Ok(opened(OpenedDevice::Gps(Box::new(h)), &stats, desc))
         }
-        "cmps03_board" => {
+        Driver::Cmps03Board => {
             let (h, desc) = open_serial(kind, entry, LineDefaults::CMPS03_BOARD, |p, st, s| {
                 cmps03_board::Cmps03Board::new(p, st, timeout(s))
             })?;
             let stats = Arc::clone(h.stats());
             Ok(opened(OpenedDevice::Compass(Box::new(h)), &stats, desc))
         }
-        "arm_board" => {
+        Driver::ArmBoard => {
             let (h, desc) = open_serial(kind, entry, LineDefaults::ARM_BOARD, |p, st, s| {
                 arm_board::ArmBoard::new(p, st, timeout(s))
             })?;
             let stats = Arc::clone(h.stats());
             Ok(opened(OpenedDevice::Arm(Box::new(h)), &stats, desc))
         }
-        "xstream_beacon" => {
+        Driver::XStreamBeacon => {
             let (h, desc) = open_serial(kind, entry, LineDefaults::XSTREAM, |p, st, s| {
                 xstream_beacon::XStreamBeacon::new(p, st, s.timeout)
             })?;
             let stats = Arc::clone(h.stats());
             Ok(opened(OpenedDevice::Beacon(Box::new(h)), &stats, desc))
         }
-        "frame_stream" => open_frame_stream(kind, entry, vision),
-        "opencv" => open_opencv(kind, entry, vision),
-        other => Err(config_error(
+        Driver::FrameStream => open_frame_stream(kind, entry, vision),
+        Driver::OpenCv => open_opencv(kind, entry, vision),
+        Driver::Sim => Err(config_error(
             kind,
-            format!("no {other:?} driver in this build"),
+            "the sim driver is the simulated world's, not hardware",
         )),
     }
 }

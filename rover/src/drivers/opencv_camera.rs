@@ -30,7 +30,7 @@ pub use controls::{
 pub use grabber::Opener;
 pub use source::{CaptureSource, FrameSource, Grab, Port};
 
-use crate::controller::config::DeviceEntry;
+use crate::drivers::registry::DeviceEntry;
 use crate::devices::{
     Camera, CameraControlSupport, CameraControls, DeviceError, DeviceErrorKind, Frame, MissionTime,
     Reading,

@@ -2,7 +2,7 @@
 //! entry over the device's defaults), opening the port, and reading from
 //! any transport without ever blocking a driver thread for long.
 
-use crate::controller::config::DeviceEntry;
+use crate::drivers::registry::DeviceEntry;
 use crate::devices::{DeviceError, DeviceErrorKind};
 use serialport::{DataBits, Parity, SerialPort, StopBits, TTYPort};
 use std::io::{self, Read};

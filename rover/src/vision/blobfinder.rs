@@ -10,7 +10,7 @@ use super::config::VisionConfig;
 use super::detector::{Detection, Detector};
 use super::view::VisionView;
 use super::VisionError;
-use crate::controller::telemetry::{PatchTelemetry, VisionTelemetry};
+use super::telemetry::{PatchTelemetry, VisionTelemetry};
 use crate::devices::{
     BlobFrame, Blobfinder, Camera, CameraControls, DeviceError, DeviceErrorKind, MissionTime,
     Reading,

@@ -21,6 +21,7 @@ mod label;
 mod morphology;
 mod patch;
 mod segment;
+pub mod telemetry;
 mod threshold;
 mod view;
 
