@@ -8,7 +8,7 @@
 
 use super::{Check, Status};
 use rover::controller::config::{DeviceEntry, RoverConfig};
-use rover::devices::{DeviceKind, DriveCommand};
+use rover::devices::{Blobfinder, DeviceKind, DriveCommand};
 use rover::drivers::{open_device, Opened, OpenedDevice};
 use std::time::{Duration, Instant};
 

@@ -135,12 +135,6 @@ pub trait Beacon: Send {
 /// Colour-blob detector (camera + vision, or a smart camera).
 pub trait Blobfinder: Send {
     fn read(&mut self, now: MissionTime) -> Result<Option<Reading<BlobFrame>>, DeviceError>;
-
-    /// Our own camera-and-vision pipeline, which can be calibrated and
-    /// watched while it runs; None for a smart camera that does its own.
-    fn camera_vision(&mut self) -> Option<&mut crate::vision::CameraBlobfinder> {
-        None
-    }
 }
 
 /// Ultrasonic ranger array.

@@ -3,8 +3,8 @@
 //! controller's degradation rules (thesis 3.2.3: a missing or failed device
 //! gives the behaviours nothing, never a panic).
 
-use super::*;
 use super::link_stats::{LinkStats, LinkStatsSnapshot};
+use super::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -232,11 +232,6 @@ impl Robot {
         self.blobfinder_watched = watched;
     }
 
-    /// The camera-and-vision blobfinder, if the rover has one.
-    pub fn camera_vision(&mut self) -> Option<&mut crate::vision::CameraBlobfinder> {
-        self.blobfinder.as_mut().and_then(|b| b.camera_vision())
-    }
-
     /// Sends the drive command. Returns false when there is no drive or it failed.
     pub fn drive(&mut self, cmd: DriveCommand, now: MissionTime) -> bool {
         let Some(drive) = self.drive.as_mut() else {
@@ -279,8 +274,8 @@ impl Robot {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use super::link_stats::Refusal;
+    use super::*;
 
     struct Silent;
     impl Gps for Silent {

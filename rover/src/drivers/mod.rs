@@ -50,9 +50,9 @@ pub use serial::{LineDefaults, SerialSettings};
 pub use registry::{DeviceEntry, Driver};
 
 use crate::devices::{
-    Arm, Beacon, Blobfinder, Compass, DeviceError, DeviceErrorKind, DeviceKind, Drive, Gps, Robot,
+    Arm, Beacon, Compass, DeviceError, DeviceErrorKind, DeviceKind, Drive, Gps, Robot,
 };
-use crate::vision::{CameraBlobfinder, VisionConfig};
+use crate::vision::{CameraBlobfinder, SharedCameraBlobfinder, VisionConfig};
 use std::fmt;
 use std::sync::Arc;
 
@@ -63,7 +63,8 @@ pub enum OpenedDevice {
     Compass(Box<dyn Compass>),
     Beacon(Box<dyn Beacon>),
     Arm(Box<dyn Arm>),
-    Blobfinder(Box<dyn Blobfinder>),
+    /// Our camera-and-vision blobfinder (every blobfinder driver is one).
+    Blobfinder(SharedCameraBlobfinder),
 }
 
 impl fmt::Debug for OpenedDevice {
@@ -91,7 +92,9 @@ pub struct Opened {
 
 impl Opened {
     /// Puts the device into the robot, with its link counters for telemetry.
-    pub fn install(self, robot: &mut Robot) {
+    /// A camera blobfinder's other handle is returned, for the run loop.
+    pub fn install(self, robot: &mut Robot) -> Option<SharedCameraBlobfinder> {
+        let mut camera = None;
         let kind = match self.device {
             OpenedDevice::Drive(d) => {
                 robot.drive = Some(d);
@@ -114,13 +117,15 @@ impl Opened {
                 DeviceKind::Arm
             }
             OpenedDevice::Blobfinder(d) => {
-                robot.blobfinder = Some(d);
+                robot.blobfinder = Some(Box::new(d.clone()));
+                camera = Some(d);
                 DeviceKind::Blobfinder
             }
         };
         if let Some(link) = self.link {
             robot.attach_link_stats(kind, link);
         }
+        camera
     }
 }
 
@@ -228,9 +233,9 @@ fn blobfinder(
     kind: DeviceKind,
     camera: Box<dyn crate::devices::Camera>,
     vision: &VisionConfig,
-) -> Result<Box<dyn Blobfinder>, DeviceError> {
+) -> Result<SharedCameraBlobfinder, DeviceError> {
     CameraBlobfinder::new(camera, vision.clone())
-        .map(|b| Box::new(b) as Box<dyn Blobfinder>)
+        .map(SharedCameraBlobfinder::new)
         .map_err(|e| config_error(kind, format!("vision: {e}")))
 }
 

@@ -30,11 +30,11 @@ pub use controls::{
 pub use grabber::Opener;
 pub use source::{CaptureSource, FrameSource, Grab, Port};
 
-use crate::drivers::registry::DeviceEntry;
 use crate::devices::{
     Camera, CameraControlSupport, CameraControls, DeviceError, DeviceErrorKind, Frame, MissionTime,
     Reading,
 };
+use crate::drivers::registry::DeviceEntry;
 use grabber::{Grabber, Request, Shared};
 use std::fmt;
 use std::sync::atomic::Ordering;

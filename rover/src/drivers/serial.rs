@@ -2,8 +2,8 @@
 //! entry over the device's defaults), opening the port, and reading from
 //! any transport without ever blocking a driver thread for long.
 
-use crate::drivers::registry::DeviceEntry;
 use crate::devices::{DeviceError, DeviceErrorKind};
+use crate::drivers::registry::DeviceEntry;
 use serialport::{DataBits, Parity, SerialPort, StopBits, TTYPort};
 use std::io::{self, Read};
 use std::time::Duration;

@@ -8,9 +8,9 @@
 use super::calibration::{Calibration, CalibrationError, CalibrationState};
 use super::config::VisionConfig;
 use super::detector::{Detection, Detector};
+use super::telemetry::{PatchTelemetry, VisionTelemetry};
 use super::view::VisionView;
 use super::VisionError;
-use super::telemetry::{PatchTelemetry, VisionTelemetry};
 use crate::devices::{
     BlobFrame, Blobfinder, Camera, CameraControls, DeviceError, DeviceErrorKind, MissionTime,
     Reading,
@@ -246,10 +246,6 @@ impl Blobfinder for CameraBlobfinder {
             stamp,
             valid,
         }))
-    }
-
-    fn camera_vision(&mut self) -> Option<&mut CameraBlobfinder> {
-        Some(self)
     }
 }
 

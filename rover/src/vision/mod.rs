@@ -21,6 +21,7 @@ mod label;
 mod morphology;
 mod patch;
 mod segment;
+mod shared_blobfinder;
 pub mod telemetry;
 mod threshold;
 mod view;
@@ -35,6 +36,7 @@ pub use label::{Component, Labeler};
 pub use morphology::Morphologist;
 pub use patch::{drift, predict, sample as sample_patch, PatchStats};
 pub use segment::{Mask, Segmenter};
+pub use shared_blobfinder::SharedCameraBlobfinder;
 pub use threshold::Thresholds;
 pub use view::VisionView;
 
