@@ -5,12 +5,13 @@
 //! file I/O, so a slow disk never stalls a control tick; it flushes at
 //! least twice a second and when the log closes, so a download while the
 //! run goes on sees recent records and a crash loses under a second.
-//! The same thread writes the run record (`run.mcap`, `crate::record`):
-//! the control loop hands it values through a `Recorder`.
+//! The same thread writes a second file when asked (the run record,
+//! `run.mcap`, a `SideFile` from `crate::record`): the control loop hands it
+//! values through a `Recorder`. The log knows nothing of that file's
+//! contents, so every module may log without depending on the record.
 
-use crate::record::sink::McapSink;
-use crate::record::RecordMsg;
 use serde_json::{Map, Value};
+use std::any::Any;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -36,9 +37,25 @@ impl MissionClock {
     }
 }
 
+/// A file the run-log thread writes beside log.jsonl, so that one thread
+/// does all of a run's disk I/O and the control loop never waits for it.
+pub trait SideFile: Send {
+    /// Each log record, as written to log.jsonl.
+    fn log(&mut self, record: &Value);
+    /// A message the control loop sent through a `Recorder`.
+    fn handle(&mut self, msg: SideMsg);
+    /// Makes what was written so far durable.
+    fn flush(&mut self);
+    /// Finishes the file; returns the first error it met, if any.
+    fn finish(self: Box<Self>) -> Option<String>;
+}
+
+/// What a `Recorder` carries to the `SideFile`, which knows its type.
+pub type SideMsg = Box<dyn Any + Send>;
+
 enum LogMsg {
     Line(Value),
-    Record(RecordMsg),
+    Record(SideMsg),
     Flush(mpsc::Sender<()>),
     /// Finish the record (its summary section) and acknowledge.
     Close(mpsc::Sender<Option<String>>),
@@ -58,7 +75,7 @@ const CHUNK_EVERY: Duration = Duration::from_secs(1);
 /// The thread's two files: log.jsonl and, when recording, run.mcap.
 struct Files {
     log: BufWriter<File>,
-    record: Option<McapSink>,
+    record: Option<Box<dyn SideFile>>,
     chunked: std::time::Instant,
 }
 
@@ -85,11 +102,14 @@ impl Files {
     }
 
     fn close_record(&mut self) -> Option<String> {
-        self.record.take().and_then(McapSink::finish)
+        self.record.take().and_then(SideFile::finish)
     }
 }
 
-fn spawn_writer(file: File, record: Option<McapSink>) -> std::io::Result<mpsc::Sender<LogMsg>> {
+fn spawn_writer(
+    file: File,
+    record: Option<Box<dyn SideFile>>,
+) -> std::io::Result<mpsc::Sender<LogMsg>> {
     let (tx, rx) = mpsc::channel::<LogMsg>();
     std::thread::Builder::new()
         .name("run-log".into())
@@ -163,7 +183,7 @@ impl std::fmt::Debug for Recorder {
 }
 
 impl Recorder {
-    pub fn send(&self, msg: RecordMsg) {
+    pub fn send(&self, msg: SideMsg) {
         let _ = self.writer.tx.lock().map(|tx| tx.send(LogMsg::Record(msg)));
     }
 }
@@ -195,11 +215,11 @@ impl RunLogLayer {
         Self::create_with_record(path, None, clock, max_level)
     }
 
-    /// Creates the log file at `path` and, with `record`, writes the run
-    /// record on the same thread.
+    /// Creates the log file at `path` and, with `record`, writes that file
+    /// (the run record) on the same thread.
     pub fn create_with_record(
         path: &Path,
-        record: Option<McapSink>,
+        record: Option<Box<dyn SideFile>>,
         clock: MissionClock,
         max_level: Level,
     ) -> std::io::Result<Self> {

@@ -6,6 +6,7 @@
 use super::{log_time_ns, schemas, topics, MissionRecord, RecordMsg, RecordOptions};
 use crate::controller::telemetry::Telemetry;
 use crate::devices::Frame;
+use crate::runlog::{SideFile, SideMsg};
 use base64::Engine;
 use mcap::records::MessageHeader;
 use serde_json::{json, Value};
@@ -331,5 +332,31 @@ impl McapSink {
         let r = self.writer.finish().map(|_| ());
         self.note(r);
         self.error
+    }
+}
+
+/// The record is the run log's side file: written on the run-log thread.
+impl SideFile for McapSink {
+    fn log(&mut self, record: &Value) {
+        McapSink::log(self, record);
+    }
+
+    fn handle(&mut self, msg: SideMsg) {
+        match msg.downcast::<RecordMsg>() {
+            Ok(msg) => McapSink::handle(self, *msg),
+            Err(_) => {
+                self.error.get_or_insert_with(|| {
+                    "the run record was sent something other than a record message".into()
+                });
+            }
+        }
+    }
+
+    fn flush(&mut self) {
+        McapSink::flush(self);
+    }
+
+    fn finish(self: Box<Self>) -> Option<String> {
+        McapSink::finish(*self)
     }
 }

@@ -37,7 +37,7 @@ impl TickRecorder {
 
     fn send(&self, msg: RecordMsg) {
         if let Some(r) = &self.recorder {
-            r.send(msg);
+            r.send(Box::new(msg));
         }
     }
 
