@@ -14,6 +14,7 @@ mod map_cmd;
 mod plan_cmd;
 mod replay_cmd;
 mod run_cmd;
+mod run_summary;
 mod serve_cmd;
 mod sim_cmd;
 

@@ -4,7 +4,7 @@
 //! station is served beside it. Prints `console: http://HOST:PORT/?token=TOKEN`
 //! once listening; keeps serving after the mission ends, until Ctrl-C.
 
-use crate::sim_cmd::{print_summary, SimArgs};
+use crate::run_summary::print_summary;
 use crate::Exit;
 use backend::live;
 use backend::{app, AppState};
@@ -98,31 +98,6 @@ pub struct ServeOptions {
     pub seed: Option<u64>,
     pub log_level: tracing::Level,
     pub wait_for_start: bool,
-}
-
-impl ServeOptions {
-    pub fn from_sim(args: &SimArgs) -> Self {
-        let folders = args.data.folders();
-        Self {
-            server: args.server.clone(),
-            runs_dir: folders.runs,
-            maps_dir: folders.maps,
-            calibration_dir: folders.calibration,
-            json: args.json,
-            speed: args.speed.unwrap_or(1.0),
-            seed: args.seed,
-            log_level: args.log_level,
-            wait_for_start: args.wait_for_start,
-        }
-    }
-}
-
-pub fn serve_sim(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
-    serve_blocking(
-        Served::Sim(Box::new(scenario)),
-        config,
-        ServeOptions::from_sim(&args),
-    )
 }
 
 pub fn serve_blocking(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {

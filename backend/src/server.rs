@@ -2,9 +2,8 @@
 //! static files (embedded in the binary, or read from `--web-dir` while
 //! developing), and the `/?token=` exchange for the console's cookie.
 
+pub use crate::api::state::AppState;
 use crate::api::{self, auth, error::ApiError};
-use crate::camera::CameraFeed;
-use crate::live::Live;
 use axum::extract::{DefaultBodyLimit, Query, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
 use axum::response::{IntoResponse, Redirect, Response};
@@ -12,89 +11,12 @@ use axum::routing::{get, post};
 use axum::Router;
 use include_dir::{include_dir, Dir};
 use std::collections::HashMap;
-use std::path::PathBuf;
-use std::sync::Arc;
 
 /// The console, built into the binary so the rover runs one file.
 static WEB: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/../web");
 
 /// Bodies larger than this are refused with 413.
 pub const MAX_BODY: usize = 1 << 20;
-
-#[derive(Debug, Clone)]
-pub struct AppState {
-    /// The operator's token: everything.
-    pub token: Arc<str>,
-    /// The viewer's token: watching and the E-STOP (none: no viewers).
-    pub viewer_token: Option<Arc<str>>,
-    /// Names besides IP addresses and `localhost` that `Host` may carry.
-    pub allowed_hosts: Arc<Vec<String>>,
-    /// Served over TLS: the cookie gets `Secure`.
-    pub tls: bool,
-    pub live: Live,
-    /// The latest telemetry as JSON, serialised once for all viewers.
-    pub telemetry_json: tokio::sync::watch::Receiver<Arc<str>>,
-    pub runs_dir: PathBuf,
-    pub maps_dir: PathBuf,
-    /// Serve the console from this folder instead of the embedded copy.
-    pub web_dir: Option<PathBuf>,
-    /// Calibration profiles (`<name>.toml`).
-    pub calibration_dir: PathBuf,
-    /// Camera frames, encoded once for every client.
-    pub camera: CameraFeed,
-    /// Map work (rasterise, preview, save, import, plan), off the async workers.
-    pub heavy: api::heavy::HeavyPool,
-}
-
-impl AppState {
-    /// Must be called inside a tokio runtime (it starts the telemetry
-    /// serialiser and the frame encoder). Profiles go to `calibration/`
-    /// unless `with_calibration_dir` says otherwise.
-    pub fn new(
-        token: &str,
-        live: Live,
-        runs_dir: PathBuf,
-        maps_dir: PathBuf,
-        web_dir: Option<PathBuf>,
-    ) -> Self {
-        let telemetry_json = crate::live::spawn_telemetry_json(&live);
-        let camera = CameraFeed::spawn(live.frames.clone(), live.frame_demand.clone());
-        Self {
-            token: token.into(),
-            viewer_token: None,
-            allowed_hosts: Arc::new(Vec::new()),
-            tls: false,
-            live,
-            telemetry_json,
-            runs_dir,
-            maps_dir,
-            web_dir,
-            calibration_dir: PathBuf::from("calibration"),
-            camera,
-            heavy: api::heavy::HeavyPool::default(),
-        }
-    }
-
-    pub fn with_calibration_dir(mut self, dir: PathBuf) -> Self {
-        self.calibration_dir = dir;
-        self
-    }
-
-    pub fn with_viewer_token(mut self, token: Option<&str>) -> Self {
-        self.viewer_token = token.map(Arc::from);
-        self
-    }
-
-    pub fn with_allowed_hosts(mut self, hosts: Vec<String>) -> Self {
-        self.allowed_hosts = Arc::new(hosts);
-        self
-    }
-
-    pub fn with_tls(mut self, tls: bool) -> Self {
-        self.tls = tls;
-        self
-    }
-}
 
 pub fn app(state: AppState) -> Router {
     let protected = Router::new()

@@ -1,13 +1,15 @@
 //! `comeback sim`: load a scenario and a rover configuration, run the
 //! mission in the simulated world, print the summary.
 
-use crate::serve_cmd::ServerArgs;
+use crate::run_summary::print_summary;
+use crate::serve_cmd::{serve_blocking, ServeOptions, Served, ServerArgs};
 use crate::Exit;
 use backend::data_dir::DataDirArgs;
 use backend::shipped;
 use clap::Args;
-use rover::controller::config::TaskRequest;
+use rover::controller::config::{RoverConfig, TaskRequest};
 use rover::mission::{self, MissionError, SimOptions};
+use rover::sim::Scenario;
 use std::path::PathBuf;
 
 pub const DEFAULT_SCENARIO: &str = "scenarios/white_lake.toml";
@@ -100,7 +102,7 @@ pub fn run(args: SimArgs) -> Exit {
         }
     }
     if !args.headless {
-        return crate::serve_cmd::serve_sim(scenario, config, args);
+        return serve_sim(scenario, config, args);
     }
     let record = match args.server.record_options() {
         Ok(r) => r,
@@ -123,35 +125,26 @@ pub fn run(args: SimArgs) -> Exit {
     print_summary(&summary, args.json, &opts.runs_dir)
 }
 
-/// Prints the summary (one JSON line with `json`), and maps the outcome to the exit.
-pub fn print_summary(
-    summary: &rover::mission::Summary,
-    json: bool,
-    runs_dir: &std::path::Path,
-) -> Exit {
-    if json {
-        match serde_json::to_string(&summary) {
-            Ok(line) => println!("{line}"),
-            Err(e) => return Exit::BadInput(format!("summary: {e}")),
-        }
-    } else {
-        println!(
-            "run {}: {} ({}) after {:.0} s of mission time in {:.2} s; stopped {} from the flag; travelled {:.0} m; entered no-go: {}; log: {}/{}/log.jsonl",
-            summary.run_id,
-            summary.outcome.name(),
-            summary.reason.name(),
-            summary.mission_time_s,
-            summary.wall_time_s,
-            summary.stop_distance_to_flag_m.map_or("?".into(), |d| format!("{d:.1} m")),
-            summary.distance_travelled_m,
-            summary.entered_no_go,
-            runs_dir.display(),
-            summary.run_id
-        );
+/// The serving side of a simulated mission with the console.
+fn serve_options(args: &SimArgs) -> ServeOptions {
+    let folders = args.data.folders();
+    ServeOptions {
+        server: args.server.clone(),
+        runs_dir: folders.runs,
+        maps_dir: folders.maps,
+        calibration_dir: folders.calibration,
+        json: args.json,
+        speed: args.speed.unwrap_or(1.0),
+        seed: args.seed,
+        log_level: args.log_level,
+        wait_for_start: args.wait_for_start,
     }
-    if summary.outcome == rover::controller::outcome::Outcome::Success {
-        Exit::Success
-    } else {
-        Exit::Failure
-    }
+}
+
+fn serve_sim(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
+    serve_blocking(
+        Served::Sim(Box::new(scenario)),
+        config,
+        serve_options(&args),
+    )
 }

@@ -9,7 +9,7 @@
 //! WebSocket upgrade included.
 
 use super::error::ApiError;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::extract::{Request, State};
 use axum::http::{header, HeaderMap, Method, StatusCode};
 use axum::middleware::Next;

@@ -12,8 +12,8 @@
 use super::camera::fresh_view;
 use super::error::{body_bytes, parse_json, ApiError};
 use super::names::check_name;
+use super::state::AppState;
 use crate::profiles::{self, ProfileError};
-use crate::server::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, Query, State};

@@ -7,9 +7,9 @@
 
 use super::calibration::active;
 use super::error::ApiError;
+use super::state::AppState;
 use crate::camera::tap::LEASE;
 use crate::camera::{mjpeg, Encoded, PublishedView, Variant};
-use crate::server::AppState;
 use axum::body::Body;
 use axum::extract::{Query, State};
 use axum::http::header;

@@ -16,7 +16,7 @@
 //!   otherwise 403 `cross_origin`.
 
 use super::error::ApiError;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::extract::{Request, State};
 use axum::http::{header, Method, StatusCode};
 use axum::middleware::Next;

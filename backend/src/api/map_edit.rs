@@ -6,7 +6,7 @@
 
 use super::error::{body_bytes, parse_json, ApiError};
 use super::names::check_name;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, Query, State};

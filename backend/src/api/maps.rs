@@ -4,7 +4,7 @@
 
 use super::error::ApiError;
 use super::names::check_name;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::extract::{Path, State};
 use axum::Json;
 use rover::planner::Map;

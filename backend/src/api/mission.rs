@@ -9,8 +9,8 @@
 //! mission paused until Resume.
 
 use super::error::{body_bytes, parse_json, ApiError};
+use super::state::AppState;
 use crate::live::Refused;
-use crate::server::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};

@@ -12,5 +12,6 @@ pub mod maps;
 pub mod mission;
 pub mod names;
 pub mod runs;
+pub mod state;
 pub mod telemetry;
 pub mod ws;

@@ -12,7 +12,7 @@
 
 use super::error::ApiError;
 use super::names::check_name;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::body::Body;
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, StatusCode};

@@ -2,7 +2,7 @@
 //! `GET /api/config` (devices found and self-configuration decisions).
 
 use super::error::ApiError;
-use crate::server::AppState;
+use super::state::AppState;
 use axum::extract::State;
 use axum::Json;
 use serde_json::{json, Value};

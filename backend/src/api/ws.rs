@@ -9,7 +9,7 @@
 //! mission ending, E-STOP, warnings and errors) go to every client.
 //! Each client is its own task; one that never reads stalls only itself.
 
-use crate::server::AppState;
+use super::state::AppState;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
 use axum::response::Response;
