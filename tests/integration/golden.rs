@@ -44,7 +44,10 @@ fn differences(path: &str, want: &Value, got: &Value, out: &mut Vec<String>) {
         (Value::Object(a), Value::Object(b)) => {
             let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
             for k in keys {
-                let (x, y) = (a.get(k).unwrap_or(&Value::Null), b.get(k).unwrap_or(&Value::Null));
+                let (x, y) = (
+                    a.get(k).unwrap_or(&Value::Null),
+                    b.get(k).unwrap_or(&Value::Null),
+                );
                 differences(&format!("{path}.{k}"), x, y, out);
             }
         }
@@ -70,7 +73,10 @@ fn the_golden_seeds_give_the_golden_summaries() {
                     chunk
                         .iter()
                         .map(|&(name, cfg, seed)| {
-                            (format!("{name} {cfg} seed {seed}"), summary_of(name, cfg, seed, runs))
+                            (
+                                format!("{name} {cfg} seed {seed}"),
+                                summary_of(name, cfg, seed, runs),
+                            )
                         })
                         .collect::<Vec<_>>()
                 })
@@ -91,10 +97,14 @@ fn the_golden_seeds_give_the_golden_summaries() {
     }
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{}: {e} (bless with COMEBACK_BLESS=1)", path.display()));
-    let want: BTreeMap<String, Value> = serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let want: BTreeMap<String, Value> =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut wrong = Vec::new();
-    for key in want.keys().chain(got.keys()).collect::<std::collections::BTreeSet<_>>() {
+    for key in want
+        .keys()
+        .chain(got.keys())
+        .collect::<std::collections::BTreeSet<_>>()
+    {
         match (want.get(key), got.get(key)) {
             (Some(w), Some(g)) => differences(key, w, g, &mut wrong),
             (None, Some(_)) => wrong.push(format!("{key}: run but not in the golden file")),
