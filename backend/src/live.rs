@@ -212,21 +212,14 @@ impl MissionHooks for LiveEnds {
 }
 
 /// Records every viewer should hear about, subscribed or not: warnings,
-/// errors and the mission's turning points.
+/// errors and the mission's turning points (`rover::event::Event`, named
+/// in the record's `event` field; the message's wording does not matter).
 pub fn is_event(record: &Value) -> bool {
-    let msg = record["msg"].as_str().unwrap_or("");
     let level = record["level"].as_str().unwrap_or("");
     matches!(level, "warn" | "error")
-        || matches!(
-            msg,
-            "abstract behaviour change"
-                | "mission ends"
-                | "E-STOP latched"
-                | "E-STOP cleared"
-                | "cansat_acquired"
-                | "run starts"
-                | "run ends"
-        )
+        || record["event"]
+            .as_str()
+            .is_some_and(|e| rover::event::Event::from_name(e).is_some())
 }
 
 /// Serialises each new snapshot once, for every viewer to share: a

@@ -218,9 +218,10 @@ async fn telemetry_has_every_documented_key() {
 async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let (scenario, config) = white_lake();
     let stepper = Stepper::new();
+    let runs = scratch("api", "commands-runs");
     let opts = SimOptions {
         wait_for_start: true,
-        ..stepped_options(scratch("api", "commands-runs"), &stepper)
+        ..stepped_options(runs.clone(), &stepper)
     };
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("spawn");
     let router = app(state(live.clone(), scratch("api", "commands")));
@@ -271,6 +272,26 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
         )
     );
     assert_eq!(summary.ticks, tick, "aborted on the tick after the POST");
+    // The run log names each turning point in its `event` field.
+    let log =
+        std::fs::read_to_string(runs.join(&summary.run_id).join("log.jsonl")).expect("run log");
+    let events: Vec<String> = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|r| r["event"].as_str().map(String::from))
+        .collect();
+    for event in [
+        "run_started",
+        "estop_latched",
+        "estop_cleared",
+        "mission_ended",
+        "run_ended",
+    ] {
+        assert!(
+            events.iter().any(|e| e == event),
+            "no {event} in {events:?}"
+        );
+    }
 
     let req = Request::post("/api/mission/launch")
         .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))

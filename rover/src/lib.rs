@@ -7,6 +7,7 @@ pub mod behaviors;
 pub mod controller;
 pub mod devices;
 pub mod drivers;
+pub mod event;
 pub mod geo;
 pub mod mission;
 pub mod planner;

@@ -11,7 +11,8 @@ use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::self_config::{self, Resources, Tasks, Verification};
 use crate::controller::telemetry::{SimTelemetry, Telemetry};
 use crate::controller::{Controller, EndReason, Mission, Phase};
-use crate::devices::{Blobfinder, DeviceKind, Robot};
+use crate::devices::{DeviceKind, Robot};
+use crate::event::Event;
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::record::sink::McapSink;
@@ -22,8 +23,8 @@ use crate::sim::{render_scene, Scenario, SimWorld};
 use crate::stepper::Stepper;
 use crate::tick_budget::{self, Stage};
 use crate::vision::{
-    sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder, VisionError,
-    VisionView,
+    sample_patch, Calibration, CalibrationOutcome, CalibrationState, CameraBlobfinder,
+    SharedCameraBlobfinder, VisionError, VisionView,
 };
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -120,8 +121,9 @@ pub fn load_scenario_map(scenario: &Scenario) -> Result<Option<Arc<Map>>, Missio
 
 /// Opens the configured devices in the simulated world. A device whose
 /// driver cannot provide it is reported and left out.
-fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>) {
+fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> OpenedRobot {
     let mut robot = Robot::default();
+    let mut camera = None;
     let mut problems = Vec::new();
     for (kind, entry) in &config.devices {
         if !entry.is_sim() {
@@ -140,7 +142,10 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
             DeviceKind::Arm => robot.arm = Some(world.open_arm()),
             DeviceKind::Basket => robot.basket = Some(world.open_basket()),
             DeviceKind::Blobfinder => match sim_blobfinder(world, config) {
-                Ok(b) => robot.blobfinder = Some(b),
+                Ok(b) => {
+                    robot.blobfinder = Some(Box::new(b.clone()));
+                    camera = Some(b);
+                }
                 Err(e) => problems.push(format!("blobfinder: {e}")),
             },
         }
@@ -148,7 +153,11 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
     for p in &problems {
         tracing::warn!(target: "robot", problem = %p, "device not opened");
     }
-    (robot, problems)
+    OpenedRobot {
+        robot,
+        camera,
+        problems,
+    }
 }
 
 /// The simulated camera behind the vision pipeline. Without a reference
@@ -160,7 +169,7 @@ fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> (Robot, Vec<String>
 fn sim_blobfinder(
     world: &SimWorld,
     config: &RoverConfig,
-) -> Result<Box<dyn Blobfinder>, VisionError> {
+) -> Result<SharedCameraBlobfinder, VisionError> {
     let mut vision = config.vision.clone();
     if vision.reference.is_none() {
         let scene = world.calibration_scene();
@@ -169,7 +178,7 @@ fn sim_blobfinder(
         tracing::info!(target: "vision", mean_r = reference.mean_r, mean_g = reference.mean_g, "calibrated the sample patch before the run");
         vision.reference = Some(reference);
     }
-    Ok(Box::new(CameraBlobfinder::new(
+    Ok(SharedCameraBlobfinder::new(CameraBlobfinder::new(
         world.open_camera(),
         vision,
     )?))
@@ -189,8 +198,9 @@ pub struct HardwareMission {
 /// (`crate::drivers`). A device that fails to open is reported and left
 /// out; self-configuration goes on without it (thesis 3.2.3). Each opened
 /// device runs on its own thread and reopens itself after a failure.
-pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
+pub fn open_hardware_robot(config: &RoverConfig) -> OpenedRobot {
     let mut robot = Robot::default();
+    let mut camera = None;
     let mut problems = Vec::new();
     for (kind, entry) in &config.devices {
         if entry.is_sim() {
@@ -202,7 +212,7 @@ pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
         match crate::drivers::open_device(*kind, entry, &config.vision) {
             Ok(opened) => {
                 tracing::info!(target: "robot", device = %kind, driver = %entry.driver, port = %opened.description, "device opened");
-                opened.install(&mut robot);
+                camera = opened.install(&mut robot).or(camera);
             }
             Err(e) => problems.push(format!("{kind}: {}", e.message)),
         }
@@ -210,7 +220,21 @@ pub fn open_hardware_robot(config: &RoverConfig) -> (Robot, Vec<String>) {
     for p in &problems {
         tracing::warn!(target: "robot", problem = %p, "device not opened");
     }
-    (robot, problems)
+    OpenedRobot {
+        robot,
+        camera,
+        problems,
+    }
+}
+
+/// The devices opened for a run, and what could not be.
+#[derive(Debug)]
+pub struct OpenedRobot {
+    pub robot: Robot,
+    /// The camera blobfinder's run-loop handle, when the robot has one (the
+    /// robot reads it through the other).
+    pub camera: Option<SharedCameraBlobfinder>,
+    pub problems: Vec<String>,
 }
 
 pub fn setup_hardware(
@@ -232,7 +256,11 @@ pub fn setup_hardware(
     let flag = zone
         .to_point(mission.flag)
         .map_err(|e| MissionError::Input(format!("--flag: {e}")))?;
-    let (robot, open_problems) = open_hardware_robot(config);
+    let OpenedRobot {
+        robot,
+        camera,
+        problems: open_problems,
+    } = open_hardware_robot(config);
     let tasks = self_config::infer(&Resources {
         devices: robot.present().into_iter().collect(),
         requested: config.tasks.clone(),
@@ -263,6 +291,7 @@ pub fn setup_hardware(
         estimated_path: Vec::new(),
         time_limit_s: mission.time_limit_s,
         robot,
+        camera,
         controller,
         map,
         zone,
@@ -282,6 +311,9 @@ pub struct MissionSetup {
     pub estimated_path: Vec<Point>,
     pub time_limit_s: f64,
     pub robot: Robot,
+    /// The camera blobfinder beside the robot: calibrated, watched and
+    /// reported through this handle while the robot reads it.
+    pub camera: Option<SharedCameraBlobfinder>,
     pub controller: Controller,
     pub map: Option<Arc<Map>>,
     pub zone: UtmZone,
@@ -323,7 +355,11 @@ pub fn setup_sim(
         .and_then(|p| p.file_stem())
         .and_then(|s| s.to_str())
         .map(String::from);
-    let (robot, open_problems) = open_sim_robot(&world, config);
+    let OpenedRobot {
+        robot,
+        camera,
+        problems: open_problems,
+    } = open_sim_robot(&world, config);
     let tasks: Tasks = self_config::infer(&Resources {
         devices: robot.present().into_iter().collect(),
         requested: config.tasks.clone(),
@@ -348,6 +384,7 @@ pub fn setup_sim(
         estimated_path: Vec::new(),
         time_limit_s: scenario.time_limit_s,
         robot,
+        camera,
         controller,
         map,
         zone,
@@ -380,6 +417,23 @@ pub enum MissionCommand {
         calibration: Box<Calibration>,
         profile: Option<String>,
     },
+}
+
+impl MissionCommand {
+    /// Its name in the run log (the API's command names).
+    pub fn name(&self) -> &'static str {
+        match self {
+            MissionCommand::Start => "start",
+            MissionCommand::Pause => "pause",
+            MissionCommand::Resume => "resume",
+            MissionCommand::Abort => "abort",
+            MissionCommand::Estop => "estop",
+            MissionCommand::EstopClear => "estop_clear",
+            MissionCommand::Note(_) => "note",
+            MissionCommand::SetMap(..) => "set_map",
+            MissionCommand::SetCalibration { .. } => "set_calibration",
+        }
+    }
 }
 
 impl std::fmt::Debug for MissionCommand {
@@ -529,6 +583,7 @@ fn run_mission_with(
         false => None,
     };
     let recording = sink.is_some();
+    let sink = sink.map(|s| Box::new(s) as Box<dyn crate::runlog::SideFile>);
     let mut layer = RunLogLayer::create_with_record(&log_path, sink, clock.clone(), opts.log_level)
         .map_err(|source| MissionError::RunDir {
             path: log_path.display().to_string(),
@@ -544,7 +599,7 @@ fn run_mission_with(
     hooks.run_started(&run_id, &log_path);
     let subscriber = tracing_subscriber::registry().with(layer.clone());
     let result = tracing::subscriber::with_default(subscriber, || {
-        tracing::info!(target: "mission", run_id = %run_id, seed, label, config = %config.name, "run starts");
+        tracing::info!(target: "mission", event = Event::RunStarted.name(), run_id = %run_id, seed, label, config = %config.name, "run starts");
         let setup = setup()?;
         recorder.start(
             MissionRecord {
@@ -625,8 +680,8 @@ fn run_loop(
         problems: s.open_problems.clone(),
         tasks: s.controller.tasks().clone(),
     });
-    if let Some(camera) = s.robot.camera_vision() {
-        hooks.calibration(&camera.calibration_state());
+    if let Some(camera) = &s.camera {
+        hooks.calibration(&camera.lock().calibration_state());
     }
     // Wall time of the last capture made for watchers only.
     let mut last_view_capture: Option<Instant> = None;
@@ -662,7 +717,7 @@ fn run_loop(
         }
         let tick_start = Instant::now();
         for cmd in hooks.commands() {
-            tracing::info!(target: "mission", command = ?cmd, "command from the ground station");
+            tracing::info!(target: "mission", command = cmd.name(), "command from the ground station");
             match cmd {
                 MissionCommand::Start if state == LoopState::WaitingForStart => {
                     state = LoopState::Running
@@ -700,9 +755,9 @@ fn run_loop(
                     id,
                     calibration,
                     profile,
-                } => set_calibration(&mut s.robot, hooks, id, &calibration, profile),
+                } => set_calibration(s.camera.as_ref(), hooks, id, &calibration, profile),
                 other => {
-                    tracing::info!(target: "mission", command = ?other, "command does not apply now")
+                    tracing::info!(target: "mission", command = other.name(), "command does not apply now")
                 }
             }
         }
@@ -715,29 +770,31 @@ fn run_loop(
                 world.step_to(now);
             }
         });
-        let watching = hooks.wants_frames() && s.robot.camera_vision().is_some();
+        let watching = hooks.wants_frames() && s.camera.is_some();
         let view_due = watching
             && last_view_capture.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0 / VIEW_FPS);
-        if let Some(camera) = s.robot.camera_vision() {
-            camera.set_watched(watching);
-        }
         s.robot.watch_blobfinder(view_due);
         if view_due {
             last_view_capture = Some(Instant::now());
         }
         let keep_frame = recorder.frame_due(now);
-        if let Some(camera) = s.robot.camera_vision() {
+        if let Some(camera) = &s.camera {
+            let mut camera = camera.lock();
+            camera.set_watched(watching);
             camera.keep_frame(keep_frame);
         }
         let sensors = tick_budget::time(Stage::Sense, || s.robot.sense(now));
-        // Only frames the controller read go into the record.
-        if let Some(frame) = s.robot.camera_vision().and_then(|c| c.take_kept_frame()) {
-            if sensors.blobs.is_some() {
-                recorder.frame(now, frame);
+        if let Some(camera) = &s.camera {
+            let mut camera = camera.lock();
+            // Only frames the controller read go into the record.
+            if let Some(frame) = camera.take_kept_frame() {
+                if sensors.blobs.is_some() {
+                    recorder.frame(now, frame);
+                }
             }
-        }
-        if let Some(view) = s.robot.camera_vision().and_then(|c| c.take_view()) {
-            hooks.publish_frame(view);
+            if let Some(view) = camera.take_view() {
+                hooks.publish_frame(view);
+            }
         }
         let health = s.robot.health(now);
         let hold = state != LoopState::Running;
@@ -765,7 +822,7 @@ fn run_loop(
             t.tick_overruns = overruns;
             t.last_tick_ms = last_tick_ms;
             t.sim = s.world.as_ref().map(|w| sim_telemetry(w, s.zone));
-            t.vision = s.robot.camera_vision().map(|c| c.telemetry(now));
+            t.vision = s.camera.as_ref().map(|c| c.lock().telemetry(now));
             t.published_unix_ms = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64() * 1e3);
@@ -824,7 +881,7 @@ fn run_loop(
         verdict.outcome = Outcome::ReturnedWithoutCansat;
         verdict.reason = Reason::CansatNotAboard;
     }
-    tracing::info!(target: "mission", event = "mission_outcome", outcome = verdict.outcome.name(), reason = verdict.reason.name(), "outcome");
+    tracing::info!(target: "mission", event = crate::event::Event::MissionOutcome.name(), outcome = verdict.outcome.name(), reason = verdict.reason.name(), "outcome");
     let stranded_at = (verdict.outcome == Outcome::Stranded)
         .then(|| s.controller.last_position())
         .flatten()
@@ -851,6 +908,7 @@ fn run_loop(
     };
     tracing::info!(
         target: "mission",
+        event = Event::RunEnded.name(),
         outcome = summary.outcome.name(),
         reason = summary.reason.name(),
         mission_time_s = summary.mission_time_s,
@@ -912,13 +970,13 @@ fn log_position(t: &Telemetry, sensors: &crate::devices::Sensors) {
 
 /// Applies a calibration to the camera blobfinder and reports the outcome.
 fn set_calibration(
-    robot: &mut Robot,
+    camera: Option<&SharedCameraBlobfinder>,
     hooks: &mut dyn MissionHooks,
     id: u64,
     calibration: &Calibration,
     profile: Option<String>,
 ) {
-    let Some(camera) = robot.camera_vision() else {
+    let Some(mut camera) = camera.map(SharedCameraBlobfinder::lock) else {
         tracing::error!(target: "vision", id, "calibration refused: this rover has no camera blobfinder");
         return;
     };

@@ -194,7 +194,7 @@ describe("mission console, default long-game mission", () => {
       return { status: r.status, first: text.split("\n")[0] };
     }, href);
     assert.equal(res.status, 200);
-    assert.equal(JSON.parse(res.first).msg, "run starts");
+    assert.equal(JSON.parse(res.first).event, "run_started");
     assert.deepEqual(browser.errors, [], "no page errors");
   });
 });

@@ -84,8 +84,33 @@ fn the_run_log_records_the_decisions() {
     );
     assert!(has("waypoint_tracker", "TENTATIVE -> GOOD"));
     assert!(has("astar_search_map", "planned"));
-    assert!(has("controller", "abstract behaviour change"));
-    assert!(has("controller", "mission ends"));
+    // The turning points carry their event name (the console reads it).
+    let fired = |event: &str| records.iter().any(|r| r["event"] == event);
+    for event in [
+        "run_started",
+        "behavior_changed",
+        "cansat_acquired",
+        "mission_ended",
+        "run_ended",
+    ] {
+        assert!(fired(event), "no {event} event in the run log");
+    }
+    let change = records
+        .iter()
+        .find(|r| r["event"] == "behavior_changed")
+        .expect("a behaviour change");
+    assert!(
+        change["to"].is_u64() && change["holding"].is_string(),
+        "{change}"
+    );
+    // Log fields are values, never Rust's Debug text.
+    for r in &records {
+        let text = r.to_string();
+        assert!(
+            !text.contains("Preconditions {") && !text.contains("Some("),
+            "a Debug-formatted field: {r}"
+        );
+    }
     let mut last_t = 0.0;
     for r in &records {
         let t = r["t"].as_f64().expect("t is a number");

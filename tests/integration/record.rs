@@ -146,8 +146,8 @@ fn exports_hold_the_track_by_behaviour_and_one_csv_row_per_tick() {
         .any(|p| p["lat"].is_f64() && p["gps_lat"].is_f64() && p["bearing_deg"].is_f64()));
     let end = records
         .iter()
-        .find(|r| r["msg"] == "run ends")
-        .expect("run ends");
+        .find(|r| r["event"] == "run_ended")
+        .expect("run_ended event");
     assert_eq!(end["outcome"], "success");
     assert_eq!(end["ticks"], summary.ticks);
 }

@@ -157,7 +157,7 @@ async function start() {
       const text = `${ev.component ? `${ev.component}: ` : ""}${ev.msg}`;
       $("last-event").textContent = text;
       $("last-event").dataset.level = ev.level ?? "info";
-      if (ev.msg === "run ends" || ev.msg === "run starts" || ev.msg === "mission ends") refreshRuns();
+      if (["run_started", "run_ended", "mission_ended"].includes(ev.event)) refreshRuns();
     },
     onState: showConn,
     onAuthCheck: () => get("telemetry").catch(() => {}),

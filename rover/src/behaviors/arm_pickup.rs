@@ -132,9 +132,9 @@ impl ArmPickup {
         };
         if let Some(next) = next {
             if next == PickupState::Fault {
-                tracing::warn!(target: "arm_pickup", during = self.state.name(), position = ?pos, "arm move timed out");
+                tracing::warn!(target: "arm_pickup", during = self.state.name(), position = pos.name(), "arm move timed out");
             } else {
-                tracing::info!(target: "arm_pickup", from = self.state.name(), to = next.name(), position = ?pos, "pickup step");
+                tracing::info!(target: "arm_pickup", from = self.state.name(), to = next.name(), position = pos.name(), "pickup step");
             }
             self.state = next;
             self.since = now;

@@ -177,7 +177,7 @@ impl HeadingCheck {
         }
         tracing::warn!(
             target: "heading",
-            event = "heading_source",
+            event = crate::event::Event::HeadingSource.name(),
             source = "gps_course",
             why,
             offset_deg = self.offset_deg(),
@@ -197,7 +197,7 @@ impl HeadingCheck {
         self.recent.clear();
         tracing::info!(
             target: "heading",
-            event = "heading_source",
+            event = crate::event::Event::HeadingSource.name(),
             source = "compass",
             offset_deg = self.offset_deg(),
             t = now,

@@ -199,14 +199,14 @@ impl FenceGuard {
                 }
                 (FenceState::TurningAway, Some(p)) => tracing::warn!(
                     target: "fence",
-                    event = "fence_breach_ahead",
+                    event = crate::event::Event::FenceBreachAhead.name(),
                     x = p.x,
                     y = p.y,
                     "fence guard: a no-go cell lies ahead: stopping and turning away"
                 ),
                 (FenceState::Leaving, Some(p)) => tracing::warn!(
                     target: "fence",
-                    event = "fence_inside",
+                    event = crate::event::Event::FenceInside.name(),
                     x = p.x,
                     y = p.y,
                     "fence guard: inside a no-go cell: leaving by the shortest way out"

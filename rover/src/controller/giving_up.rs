@@ -26,7 +26,7 @@ impl Controller {
         }
         tracing::warn!(
             target: "controller",
-            event = "cansat_given_up",
+            event = crate::event::Event::CansatGivenUp.name(),
             reason = reason.name(),
             t = now,
             "giving the CanSat up: going home without it"
@@ -72,7 +72,7 @@ impl Controller {
     }
 
     fn lose_device(&mut self, kind: DeviceKind, health: &[DeviceHealth], now: f64) {
-        tracing::warn!(target: "self_config", event = "device_lost", device = kind.name(), t = now, "device lost mid-mission: configuring again without it");
+        tracing::warn!(target: "self_config", event = crate::event::Event::DeviceLost.name(), device = kind.name(), t = now, "device lost mid-mission: configuring again without it");
         let devices = health
             .iter()
             .filter(|h| h.status != DeviceStatus::Absent && h.kind != kind)
@@ -168,7 +168,7 @@ impl Controller {
         }
         let since = *self.aboard_far_since.get_or_insert(now);
         if now - since >= self.params.lost_after_s * 10.0 {
-            tracing::warn!(target: "controller", event = "cansat_lost", distance_m = pose.position.distance(report.position), "the CanSat's beacon is far from the rover: it is not aboard");
+            tracing::warn!(target: "controller", event = crate::event::Event::CansatLost.name(), distance_m = pose.position.distance(report.position), "the CanSat's beacon is far from the rover: it is not aboard");
             self.cansat_acquired = false;
             self.acquired_at = None;
             self.aboard_far_since = None;
@@ -181,7 +181,7 @@ impl Controller {
         let since = *self.no_path_since.get_or_insert_with(|| {
             tracing::warn!(
                 target: "controller",
-                event = "no_path",
+                event = crate::event::Event::NoPath.name(),
                 planner = self.astar.status().name(),
                 behavior = behavior.number(),
                 "planner has no path: holding still while re-planning"
@@ -193,7 +193,7 @@ impl Controller {
         }
         match behavior {
             AbstractBehavior::LongGameHome => {
-                tracing::error!(target: "controller", event = "flag_unreachable", "no path to the flag: the rover cannot get home");
+                tracing::error!(target: "controller", event = crate::event::Event::FlagUnreachable.name(), "no path to the flag: the rover cannot get home");
                 self.home_unreachable = true;
             }
             _ => {

@@ -24,6 +24,7 @@ use crate::behaviors::sonar_wander::{SonarWander, WanderState};
 use crate::behaviors::waypoint_attract::{AttractState, WaypointAttract};
 use crate::behaviors::waypoint_tracker::{DataState, WaypointTracker};
 use crate::devices::{ArmCommand, DeviceHealth, DeviceKind, DeviceStatus, DriveCommand, Sensors};
+use crate::event::Event;
 use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
 use crate::planner::Map;
 use crate::tick_budget::{self, Stage};
@@ -346,9 +347,9 @@ impl Controller {
     pub fn set_estop(&mut self, latched: bool) {
         if latched != self.estop {
             if latched {
-                tracing::warn!(target: "controller", "E-STOP latched");
+                tracing::warn!(target: "controller", event = Event::EstopLatched.name(), "E-STOP latched");
             } else {
-                tracing::info!(target: "controller", "E-STOP cleared");
+                tracing::info!(target: "controller", event = Event::EstopCleared.name(), "E-STOP cleared");
             }
         }
         self.estop = latched;
@@ -441,13 +442,13 @@ impl Controller {
         let behavior = match selection {
             Selection::Finished => return self.finish(EndReason::Completed, now),
             Selection::NoBehavior => {
-                tracing::error!(target: "controller", pre = ?self.pre, "no abstract behaviour's preconditions hold");
+                tracing::error!(target: "controller", holding = %self.pre.holding(), "no abstract behaviour's preconditions hold");
                 return self.finish(EndReason::NoBehavior, now);
             }
             Selection::Active(b) => b,
         };
         if self.active != Some(behavior) {
-            tracing::info!(target: "controller", from = self.active.map(|b| b.number()), to = behavior.number(), pre = ?self.pre, "abstract behaviour change");
+            tracing::info!(target: "controller", event = Event::BehaviorChanged.name(), from = self.active.map(|b| b.number()), to = behavior.number(), holding = %self.pre.holding(), "abstract behaviour change");
             self.phases.push(Phase {
                 behavior: behavior.number(),
                 start_s: now,
@@ -520,7 +521,8 @@ impl Controller {
 
     fn finish(&mut self, reason: EndReason, now: f64) -> TickOutput {
         if self.end.is_none() {
-            tracing::info!(target: "controller", reason = ?reason, t = now, "mission ends");
+            let verdict = verdict_of(reason, self.given_up());
+            tracing::info!(target: "controller", event = Event::MissionEnded.name(), outcome = verdict.outcome.name(), reason = verdict.reason.name(), t = now, "mission ends");
         }
         self.end = Some(reason);
         self.active = None;
@@ -583,7 +585,7 @@ impl Controller {
         };
         pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
         if pre != self.pre {
-            tracing::info!(target: "controller", pre = ?pre, "preconditions changed");
+            tracing::info!(target: "controller", holding = %pre.holding(), "preconditions changed");
         }
         self.pre = pre;
     }
@@ -642,11 +644,11 @@ impl Controller {
             return None;
         }
         let since = *self.needed_missing_since.get_or_insert_with(|| {
-            tracing::warn!(target: "controller", devices = ?missing, "needed devices failed or silent: holding still");
+            tracing::warn!(target: "controller", devices = %missing.join(","), "needed devices failed or silent: holding still");
             now
         });
         (now - since > self.params.device_failure_timeout_s).then(|| {
-            tracing::error!(target: "controller", devices = ?missing, "needed devices gone too long");
+            tracing::error!(target: "controller", devices = %missing.join(","), "needed devices gone too long");
             EndReason::DeviceFailure
         })
     }
@@ -682,7 +684,7 @@ impl Controller {
                 return Vector2::ZERO;
             }
             if self.no_path_since.take().is_some() {
-                tracing::info!(target: "controller", event = "path_found", "the planner found a path again");
+                tracing::info!(target: "controller", event = crate::event::Event::PathFound.name(), "the planner found a path again");
             }
         }
         match self.astar.route().filter(|_| self.tasks.planner) {

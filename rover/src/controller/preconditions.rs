@@ -24,6 +24,16 @@ pub struct Preconditions {
 }
 
 impl Preconditions {
+    /// The names of those that hold, comma-separated (for the log).
+    pub fn holding(&self) -> String {
+        self.named()
+            .into_iter()
+            .filter(|(_, holds)| *holds)
+            .map(|(name, _)| name)
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
     /// Name -> value, in a fixed order, for telemetry.
     pub fn named(&self) -> [(&'static str, bool); 7] {
         [

@@ -42,6 +42,16 @@ pub enum Verification {
     TrustArm,
 }
 
+impl Verification {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verification::Basket => "basket",
+            Verification::Camera => "camera",
+            Verification::TrustArm => "trust_arm",
+        }
+    }
+}
+
 /// What is available to reason about.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Resources {
@@ -185,7 +195,7 @@ pub fn infer(res: &Resources) -> Tasks {
     if arm {
         decide(
             "verification",
-            format!("pickups confirmed by {verification:?}"),
+            format!("pickups confirmed by {}", verification.name()),
         );
     }
     let long_game_home = mobile && localization && res.flag_known && res.requested.allows(3);

@@ -147,7 +147,7 @@ impl Controller {
                         self.believe_acquired(now, "tracking in place is all this rover can do");
                     }
                     Some(false) => {
-                        tracing::warn!(target: "controller", verification = ?self.tasks.verification, attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
+                        tracing::warn!(target: "controller", verification = self.tasks.verification.name(), attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
                         self.pickup_failed(now);
                     }
                     None => {}
@@ -194,7 +194,7 @@ impl Controller {
     }
 
     fn believe_acquired(&mut self, now: f64, why: &str) {
-        tracing::info!(target: "controller", reason = why, t = now, "cansat_acquired");
+        tracing::info!(target: "controller", event = crate::event::Event::CansatAcquired.name(), reason = why, t = now, "CanSat acquired");
         self.cansat_acquired = true;
         self.acquired_at = Some(now);
         self.basket_empty_since = None;

@@ -114,6 +114,15 @@ pub enum ArmCommand {
     Down,
 }
 
+impl ArmCommand {
+    pub fn name(self) -> &'static str {
+        match self {
+            ArmCommand::Up => "up",
+            ArmCommand::Down => "down",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ArmPosition {
@@ -121,4 +130,15 @@ pub enum ArmPosition {
     Down,
     Moving,
     Unknown,
+}
+
+impl ArmPosition {
+    pub fn name(self) -> &'static str {
+        match self {
+            ArmPosition::Up => "up",
+            ArmPosition::Down => "down",
+            ArmPosition::Moving => "moving",
+            ArmPosition::Unknown => "unknown",
+        }
+    }
 }

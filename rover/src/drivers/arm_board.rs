@@ -175,7 +175,7 @@ impl<T: Read + Write + Send + 'static> Exchange for ArmBoard<T> {
         if let Some(target) = self.target.filter(|t| self.needs_move(*t, now)) {
             let (request, confirm) = move_request(target);
             self.ask(request, |l| (l == confirm).then_some(()))?;
-            tracing::info!(target: "arm_board", command = ?target, "move started");
+            tracing::info!(target: "arm_board", command = target.name(), "move started");
             self.sent = Some((target, now));
             turn = Turn::Answered;
         }
