@@ -1,5 +1,5 @@
 // mapfile.test.mjs: the console's own UTM formulas and blocked-cell decoding
-// (plain node, no browser): reference values from DESIGN.md, the bit order
+// (plain node, no browser): reference values from docs/design.md, the bit order
 // example from maps/README.md, and White Lake's cells lining up with its
 // no-go line.
 

@@ -7,8 +7,8 @@
 // 8-17 to 8-25 with the footpoint latitude series 3-24 to 3-26. The series
 // are good to well under a millimetre inside a 6° zone, far below a 70 m cell.
 //
-// Check value (DESIGN.md): lat 39.6, lon -119.9 <-> zone 11S,
-// E 250998.402, N 4387381.318 (tests/browser/utm.test.mjs).
+// Check value (docs/design.md): lat 39.6, lon -119.9 <-> zone 11S,
+// E 250998.402, N 4387381.318 (tests/browser/mapfile.test.mjs).
 
 const A = 6378137.0; // WGS84 semi-major axis, m
 const F = 1 / 298.257223563;
