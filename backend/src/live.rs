@@ -90,7 +90,8 @@ impl Live {
         *self.gate.lock().unwrap_or_else(|e| e.into_inner()) = CommandGate::new(wait);
     }
 
-    /// A handle with no mission behind it (router tests, `--no-mission`).
+    /// A handle with no mission behind it yet: `spawn_loop` starts from one
+    /// and hands its ends to the loop; router tests and benchmarks use it bare.
     pub fn idle() -> (Self, LiveEnds) {
         let (telemetry_tx, telemetry) = watch::channel(Arc::new(initial_telemetry()));
         let (logs, _) = broadcast::channel(LOG_BUFFER);

@@ -1,7 +1,9 @@
-//! `comeback`: the rover controller, its simulator front-end and (later)
-//! its ground-station server. Glue over the `rover` library: parse the
-//! command line, run, print. Anything a script reads goes to stdout, one
-//! JSON object per line; messages for humans go to stderr.
+//! `comeback`: the rover controller, its simulator front-end and its
+//! ground-station server (served by `run`, by `sim` without `--headless`
+//! and when no command is given). Glue over the `rover` and `backend`
+//! libraries: parse the command line, run, print. Anything a script reads
+//! goes to stdout, one JSON object per line; messages for humans go to
+//! stderr.
 //!
 //! Exit codes: 0 success, 1 mission failure (or no path, or `doctor`
 //! found something missing), 2 bad input.

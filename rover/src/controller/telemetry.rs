@@ -1,5 +1,8 @@
-//! The controller's snapshot of everything it knows and decides, published
-//! once per tick (to the run's end summary now, the ground station later).
+//! The controller's snapshot of everything it knows and decides, built in
+//! a tick when someone reads it: the ground station, the run record, the
+//! run log's position line (`mission::run_loop` fills in what only the
+//! loop knows: ready or paused, tick timing, the simulator's truth, the
+//! vision summary).
 //! Field names and units are the ones the ground-station API documents.
 
 use crate::devices::{DeviceHealth, DriveCommand};

@@ -9,6 +9,8 @@
 //! - [`map_file`]: the map file format v1 and the validated [`Map`]
 //! - [`rasterize`]: zones -> blocked cells, [`Map::build`]
 //! - [`limits`]: what a map built from client input may cost
+//! - [`zone_check`]: every problem of every zone against the map's bounds
+//! - [`interchange`]: zones in and out of GeoJSON and QGroundControl `.plan`
 //! - [`route`]: planning on a map in UTM metres
 //! - [`movingai`]: the Moving AI benchmark reader (conformance tests)
 

@@ -193,7 +193,9 @@ impl SimWorld {
         }
     }
 
-    /// A robot with every simulated device (the sim has no blobfinder).
+    /// A robot with the simulated drive, GPS, compass, beacon, sonar and
+    /// arm, for tests. No basket, and no blobfinder: that is the vision
+    /// pipeline over `open_camera` (`mission::open_sim_robot` builds it).
     pub fn open_robot(&self) -> Robot {
         let mut robot = Robot::default();
         robot.drive = Some(self.open_drive());
