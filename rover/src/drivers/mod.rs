@@ -31,8 +31,8 @@ pub mod link_stats;
 pub mod nmea;
 pub mod nmea_decode;
 pub mod nmea_gps;
-// Another helper's driver; rustfmt resolves cfg'd-out modules too, so it
-// skips this one until the file is merged (drop the skip then).
+// The webcam driver links OpenCV's system libraries: only with the
+// `opencv` cargo feature.
 #[cfg(feature = "opencv")]
 pub mod opencv_camera;
 pub mod serial;
