@@ -15,7 +15,7 @@ use backend::live;
 use backend::{app, AppState};
 use futures_util::StreamExt;
 use rover::controller::config::RoverConfig;
-use rover::mission::{MissionCommand, SimOptions};
+use rover::mission::{MissionCommand, RunOptions};
 use rover::sim::Scenario;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -135,10 +135,10 @@ async fn run(viewers: usize, secs: f64) -> Window {
         "comeback-bench-fanout-{}-{viewers}",
         std::process::id()
     ));
-    let opts = SimOptions {
+    let opts = RunOptions {
         runs_dir: runs.clone(),
         pace: Some(1.0),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await

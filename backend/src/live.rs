@@ -11,7 +11,7 @@ use crate::camera::{FrameDemand, PublishedView};
 use crate::command_gate::CommandGate;
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
-use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, SimOptions, Summary};
+use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, RunOptions, Summary};
 use rover::runlog::LogTap;
 use rover::sim::Scenario;
 use rover::vision::{CalibrationState, VisionView};
@@ -275,7 +275,7 @@ fn raise_priority() {
 pub fn spawn_hardware(
     mission: mission::HardwareMission,
     config: RoverConfig,
-    opts: SimOptions,
+    opts: RunOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     spawn_loop(true, opts.wait_for_start, move |ends| {
         mission::run_hardware_with(&mission, &config, &opts, ends).map(|_| ())
@@ -311,7 +311,7 @@ fn spawn_loop(
 pub fn spawn_sim(
     scenario: Scenario,
     config: RoverConfig,
-    opts: SimOptions,
+    opts: RunOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     spawn_loop(
         opts.pace.is_some() && opts.stepper.is_none(),

@@ -9,7 +9,7 @@ use crate::Exit;
 use backend::live;
 use backend::{app, AppState};
 use rover::controller::config::RoverConfig;
-use rover::mission::{HardwareMission, MissionCommand, SimOptions};
+use rover::mission::{HardwareMission, MissionCommand, RunOptions};
 use rover::sim::Scenario;
 use std::io::Write;
 use std::path::PathBuf;
@@ -184,7 +184,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),
     };
-    let opts = SimOptions {
+    let opts = RunOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
         log_level: args.log_level,

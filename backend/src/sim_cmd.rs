@@ -8,7 +8,7 @@ use backend::data_dir::DataDirArgs;
 use backend::shipped;
 use clap::Args;
 use rover::controller::config::{RoverConfig, TaskRequest};
-use rover::mission::{self, MissionError, SimOptions};
+use rover::mission::{self, MissionError, RunOptions};
 use rover::sim::Scenario;
 use std::path::PathBuf;
 
@@ -108,7 +108,7 @@ pub fn run(args: SimArgs) -> Exit {
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),
     };
-    let opts = SimOptions {
+    let opts = RunOptions {
         seed: args.seed,
         runs_dir: folders.runs,
         log_level: args.log_level,

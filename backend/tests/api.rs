@@ -8,7 +8,7 @@ use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use backend::live::{self, Live, LiveEnds};
 use backend::{app, AppState};
-use rover::mission::{MissionCommand, MissionHooks, SimOptions};
+use rover::mission::{MissionCommand, MissionHooks, RunOptions};
 use rover::stepper::Stepper;
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -219,7 +219,7 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let (scenario, config) = white_lake();
     let stepper = Stepper::new();
     let runs = scratch("api", "commands-runs");
-    let opts = SimOptions {
+    let opts = RunOptions {
         wait_for_start: true,
         ..stepped_options(runs.clone(), &stepper)
     };
@@ -418,11 +418,11 @@ where
 
 /// A mission on the stepped clock: it runs a tick only when `stepper`
 /// grants one.
-fn stepped_options(runs: PathBuf, stepper: &Stepper) -> SimOptions {
-    SimOptions {
+fn stepped_options(runs: PathBuf, stepper: &Stepper) -> RunOptions {
+    RunOptions {
         runs_dir: runs,
         stepper: Some(stepper.clone()),
-        ..SimOptions::default()
+        ..RunOptions::default()
     }
 }
 
@@ -682,9 +682,9 @@ fn finished_summary() -> rover::mission::Summary {
             .expect("config");
     let mut cfg = config.clone();
     cfg.tasks.behaviors = Some(vec![3]);
-    let opts = SimOptions {
+    let opts = RunOptions {
         runs_dir: scratch("api", "summary-runs"),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     rover::mission::run_sim(&scenario, &cfg, &opts).expect("runs")
 }

@@ -15,7 +15,7 @@ use backend::live::{self, Live};
 use backend::{app, AppState};
 use http_body_util::BodyExt;
 use rover::controller::config::RoverConfig;
-use rover::mission::{MissionCommand, SimOptions};
+use rover::mission::{MissionCommand, RunOptions};
 use rover::sim::Scenario;
 use rover::stepper::Stepper;
 use serde_json::{json, Value};
@@ -70,12 +70,12 @@ async fn bench_on(
     let dir = scratch("camera", label);
     let runs = dir.join("runs");
     let profiles = dir.join("calibration");
-    let opts = SimOptions {
+    let opts = RunOptions {
         runs_dir: runs.clone(),
         pace,
         wait_for_start: true,
         stepper: stepper.clone(),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("mission thread");
     let state = AppState::new(TOKEN, live.clone(), runs.clone(), repo("maps"), None)

@@ -317,7 +317,7 @@ async fn an_activated_map_is_planned_on_by_the_tick_after_it_is_applied() {
     );
     let dt = 1.0 / config.controller.tick_hz;
     let stepper = rover::stepper::Stepper::new();
-    let opts = rover::mission::SimOptions {
+    let opts = rover::mission::RunOptions {
         runs_dir: scratch("map-tool", "live-runs"),
         stepper: Some(stepper.clone()),
         ..Default::default()

@@ -12,7 +12,7 @@
 
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
-use rover::mission::{run_sim_with, MissionHooks, SimOptions};
+use rover::mission::{run_sim_with, MissionHooks, RunOptions};
 use rover::sim::Scenario;
 use rover::tick_budget;
 use std::path::PathBuf;
@@ -59,10 +59,10 @@ fn main() {
         let scenario = Scenario::load(&repo(scenario)).expect("scenario loads");
         let config = RoverConfig::load(&repo(config)).expect("config loads");
         for seed in 1..=3 {
-            let opts = SimOptions {
+            let opts = RunOptions {
                 seed: Some(seed),
                 runs_dir: runs.clone(),
-                ..SimOptions::default()
+                ..RunOptions::default()
             };
             tick_budget::enable();
             let s = run_sim_with(&scenario, &config, &opts, &mut Watching).expect("runs");

@@ -9,7 +9,7 @@
 //! `cargo run --release -p rover --example bench_record`
 
 use rover::controller::config::RoverConfig;
-use rover::mission::{run_sim, SimOptions, Summary};
+use rover::mission::{run_sim, RunOptions, Summary};
 use rover::record::RecordOptions;
 use rover::sim::Scenario;
 use std::path::{Path, PathBuf};
@@ -27,11 +27,11 @@ fn once(
     record: RecordOptions,
     runs: &Path,
 ) -> (Summary, u64) {
-    let opts = SimOptions {
+    let opts = RunOptions {
         seed: Some(seed),
         runs_dir: runs.to_path_buf(),
         record,
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     let s = run_sim(scenario, config, &opts).expect("runs");
     let bytes = std::fs::metadata(runs.join(&s.run_id).join("run.mcap")).map_or(0, |m| m.len());

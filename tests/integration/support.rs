@@ -1,7 +1,7 @@
 //! Paths and helpers shared by the integration tests.
 
 use rover::controller::config::RoverConfig;
-use rover::mission::{run_sim, SimOptions, Summary};
+use rover::mission::{run_sim, RunOptions, Summary};
 use rover::sim::Scenario;
 use std::path::PathBuf;
 
@@ -39,10 +39,10 @@ impl Drop for TempRuns {
 }
 
 pub fn run(scenario: &Scenario, config: &RoverConfig, seed: u64, runs: &TempRuns) -> Summary {
-    let opts = SimOptions {
+    let opts = RunOptions {
         seed: Some(seed),
         runs_dir: runs.0.clone(),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     run_sim(scenario, config, &opts)
         .unwrap_or_else(|e| panic!("seed {seed}: run failed to start: {e}"))

@@ -15,7 +15,7 @@ pub mod thesis;
 
 use rover::controller::config::RoverConfig;
 use rover::geo::{Point, UtmZone};
-use rover::mission::{self, MissionHooks, SimOptions, Summary};
+use rover::mission::{self, MissionHooks, RunOptions, Summary};
 use rover::planner::Map;
 use rover::sim::{field, Scenario};
 use serde_json::Value;
@@ -119,7 +119,7 @@ impl Campaign {
     /// Runs one seed to its end.
     pub fn run_one(&self, seed: u64) -> Result<RunResult, String> {
         let (scenario, injected) = self.scenario_for(seed);
-        let opts = SimOptions {
+        let opts = RunOptions {
             seed: Some(seed),
             runs_dir: self.runs_dir.clone(),
             log_level: self.log_level,

@@ -1,20 +1,42 @@
-//! The controller (thesis 3.2.1): each tick every primitive behaviour
-//! updates, preconditions are computed from their outputs, the first
-//! abstract behaviour whose preconditions hold fuses its behaviours'
-//! trajectories, and the command is adjusted for the actuator. It never
-//! knows whether the robot is simulated or real; time comes in as a value.
+//! The controller (thesis 3.2.1): each tick the estimators (pose, beacon
+//! tracker) update, beliefs and preconditions are computed from them, the
+//! first abstract behaviour whose preconditions hold runs its primitive
+//! behaviours and fuses their trajectories, the fence guard vets the
+//! command, and the command is adjusted for the actuator. It never knows
+//! whether the robot is simulated or real; time comes in as a value.
+//!
+//! Unlike the thesis, the driving behaviours (attract, wander, camera, the
+//! arm) update only inside the active abstract behaviour, so telemetry
+//! shows an inactive one's last output.
+//!
+//! `tick` is here; the rest of one tick lives beside it: `beliefs`
+//! (preconditions, the CanSat acquired or lost), `giving_up` (the 2007
+//! failures: lost devices, no path, the time budget), `degradation` (a
+//! needed device gone too long), `long_game` and `short_game` (the
+//! abstract behaviours' work), `fence` (never into a no-go cell),
+//! `report` (telemetry) and `outcome` (how a mission ended).
 
 pub mod abstract_behaviors;
 pub mod actuator;
+mod beliefs;
+mod brief;
 pub mod config;
+mod degradation;
 pub mod fence;
 pub mod fusion;
 mod giving_up;
+mod long_game;
 pub mod outcome;
 pub mod preconditions;
+mod report;
 pub mod self_config;
 pub mod short_game;
 pub mod telemetry;
+mod tick_output;
+
+pub use brief::MissionBrief;
+pub use outcome::{verdict_of, EndReason};
+pub use tick_output::{Phase, TickOutput};
 
 use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
@@ -32,7 +54,7 @@ use abstract_behaviors::{AbstractBehavior, Selection};
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
 use config::{ControllerParams, RoverConfig, TaskRequest, Weights};
 use fence::FenceGuard;
-use outcome::{Outcome, Reason, Verdict};
+use outcome::{Reason, Verdict};
 use preconditions::Preconditions;
 use self_config::{Acquisition, Tasks, Verification};
 use serde::Serialize;
@@ -40,91 +62,6 @@ use short_game::ShortGamePhase;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
-
-/// What the team tells the rover about this mission.
-#[derive(Debug, Clone)]
-pub struct Mission {
-    /// The one UTM zone of the mission (the map's).
-    pub zone: UtmZone,
-    pub flag: Option<Point>,
-    /// The field's elevation, metres above sea level.
-    pub ground_alt_m: f64,
-    pub map: Option<Arc<Map>>,
-    /// The map's file name without `.json`: its name in the API.
-    pub map_name: Option<String>,
-    /// The run's seed: behaviours that choose at random draw from it.
-    pub seed: u64,
-    /// Mission time at which the run is stopped, if there is a limit: the
-    /// rover heads home in time (`time_budget`).
-    pub time_limit_s: Option<f64>,
-}
-
-/// Why a mission ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EndReason {
-    Completed,
-    NoBehavior,
-    Timeout,
-    Estop,
-    Aborted,
-    DeviceFailure,
-    /// The flag cannot be reached without crossing a no-go zone.
-    FlagUnreachable,
-}
-
-impl EndReason {
-    pub fn is_success(self) -> bool {
-        self == EndReason::Completed
-    }
-}
-
-/// The outcome of a mission that ended for `end`, by the controller's own
-/// belief: `given_up` is why it gave the CanSat up, if it did.
-pub fn verdict_of(end: EndReason, given_up: Option<Reason>) -> Verdict {
-    let (outcome, reason) = match end {
-        EndReason::Completed => match given_up {
-            Some(r) => (Outcome::ReturnedWithoutCansat, r),
-            None => (Outcome::Success, Reason::Completed),
-        },
-        EndReason::NoBehavior => (Outcome::Stranded, Reason::NoBehavior),
-        EndReason::Timeout => (Outcome::Stranded, Reason::TimeLimit),
-        EndReason::Estop => (Outcome::Estop, Reason::Estop),
-        EndReason::Aborted => (Outcome::Aborted, Reason::Operator),
-        EndReason::DeviceFailure => (Outcome::Stranded, Reason::DeviceFailure),
-        EndReason::FlagUnreachable => (Outcome::Stranded, Reason::FlagUnreachable),
-    };
-    Verdict { outcome, reason }
-}
-
-/// A phase of the mission: an abstract behaviour and when it became active.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Phase {
-    pub behavior: u8,
-    pub start_s: f64,
-}
-
-/// What one tick decided.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TickOutput {
-    pub drive: DriveCommand,
-    /// An arm command to send this tick.
-    pub arm: Option<ArmCommand>,
-    /// Whether camera frames are needed from the next tick on.
-    pub wants_camera: bool,
-    pub end: Option<EndReason>,
-}
-
-impl TickOutput {
-    fn stop(end: Option<EndReason>) -> Self {
-        Self {
-            drive: DriveCommand::STOP,
-            arm: None,
-            wants_camera: false,
-            end,
-        }
-    }
-}
 
 /// What the active abstract behaviour asks of the drive this tick.
 enum BehaviorOutput {
@@ -147,7 +84,7 @@ pub struct Controller {
     actuator: ActuatorConfig,
     weights: Weights,
     tasks: Tasks,
-    mission: Mission,
+    mission: MissionBrief,
     pose_estimator: PoseEstimator,
     waypoint_attract: WaypointAttract,
     waypoint_tracker: WaypointTracker,
@@ -215,7 +152,7 @@ impl std::fmt::Debug for Controller {
 }
 
 impl Controller {
-    pub fn new(cfg: &RoverConfig, tasks: Tasks, mission: Mission) -> Self {
+    pub fn new(cfg: &RoverConfig, tasks: Tasks, mission: MissionBrief) -> Self {
         let planner_map = if tasks.planner {
             mission.map.clone()
         } else {
@@ -529,390 +466,6 @@ impl Controller {
         self.last_cmd = DriveCommand::STOP;
         TickOutput::stop(Some(reason))
     }
-
-    fn update_preconditions(&mut self, sensors: &Sensors, now: f64) {
-        self.check_basket(sensors, now);
-        let estimate = self.waypoint_tracker.goal();
-        let to_cansat = self
-            .pose
-            .zip(estimate)
-            .map(|(p, e)| p.position.distance(e.position));
-        let to_flag = self
-            .pose
-            .zip(self.mission.flag)
-            .map(|(p, f)| p.position.distance(f));
-        let at_cansat = to_cansat.is_some_and(|d| d <= self.params.acquire_radius_m);
-
-        // Acquisition without camera or arm (thesis 3.2.3): stop within range
-        // of the estimate, wait a few seconds, assume it is acquired.
-        if !self.cansat_acquired
-            && !self.holding()
-            && self.tasks.acquisition == Acquisition::DwellAtEstimate
-        {
-            match (at_cansat, self.dwell_since) {
-                (true, None) => {
-                    tracing::info!(target: "controller", distance_m = to_cansat, "at the CanSat estimate: stopping to wait");
-                    self.dwell_since = Some(now);
-                }
-                (true, Some(since)) if now - since >= self.params.acquire_dwell_s => {
-                    tracing::info!(target: "controller", waited_s = now - since, "no camera or arm: assuming the CanSat is acquired");
-                    self.cansat_acquired = true;
-                    self.acquired_at = Some(now);
-                    self.dwell_since = None;
-                }
-                (false, Some(_)) => self.dwell_since = None,
-                _ => {}
-            }
-        }
-
-        let mut pre = Preconditions {
-            cansat_acquired: self.cansat_acquired,
-            beacon_good: self.waypoint_tracker.state() == DataState::Good,
-            // Hysteresis: once near, the rover stays "near" a little farther
-            // out, so behaviours 1 and 2 do not flicker at the boundary.
-            near_cansat: to_cansat.is_some_and(|d| {
-                let range = self.params.short_game_range_m;
-                d <= if self.pre.near_cansat {
-                    range * 1.4
-                } else {
-                    range
-                }
-            }),
-            at_cansat,
-            at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
-            abandoned: self.given_up.is_some(),
-            finished: false,
-        };
-        pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
-        if pre != self.pre {
-            tracing::info!(target: "controller", holding = %pre.holding(), "preconditions changed");
-        }
-        self.pre = pre;
-    }
-
-    /// The belief follows the basket sensor where there is one: empty for
-    /// longer than `lost_after_s` means the CanSat is lost (dropped).
-    fn check_basket(&mut self, sensors: &Sensors, now: f64) {
-        if !self.cansat_acquired
-            || self.tasks.verification != Verification::Basket
-            || !self.tasks.pickup_with_arm
-            || self.tasks.acquisition == Acquisition::DwellAtEstimate
-        {
-            self.basket_empty_since = None;
-            return;
-        }
-        match sensors.basket.as_ref().filter(|r| r.valid).map(|r| r.value) {
-            Some(false) => {
-                let since = *self.basket_empty_since.get_or_insert(now);
-                if now - since >= self.params.lost_after_s {
-                    tracing::warn!(target: "controller", "the basket is empty: the CanSat is lost");
-                    self.cansat_acquired = false;
-                    self.basket_empty_since = None;
-                }
-            }
-            Some(true) => self.basket_empty_since = None,
-            None => {}
-        }
-    }
-
-    /// Ends the mission when a device its remaining task needs has given
-    /// nothing for longer than the configured timeout.
-    fn check_devices(&mut self, health: &[DeviceHealth], now: f64) -> Option<EndReason> {
-        let needs_pose = self.tasks.long_game_out || self.tasks.long_game_home;
-        let mut needed = vec![DeviceKind::Drive];
-        if needs_pose {
-            needed.extend([DeviceKind::Gps, DeviceKind::Compass]);
-        }
-        if self.tasks.long_game_out && !self.cansat_acquired && !self.pre.beacon_good {
-            // The beacon is silent by nature until the CanSat is in range;
-            // only a hard failure counts.
-            needed.push(DeviceKind::Beacon);
-        }
-        let missing: Vec<&str> = health
-            .iter()
-            .filter(|h| needed.contains(&h.kind))
-            .filter(|h| match h.kind {
-                DeviceKind::Beacon | DeviceKind::Drive => h.status == DeviceStatus::Failed,
-                _ => matches!(h.status, DeviceStatus::Failed | DeviceStatus::Stale),
-            })
-            .map(|h| h.name.as_str())
-            .collect();
-        if missing.is_empty() {
-            if self.needed_missing_since.take().is_some() {
-                tracing::info!(target: "controller", "needed devices are back");
-            }
-            return None;
-        }
-        let since = *self.needed_missing_since.get_or_insert_with(|| {
-            tracing::warn!(target: "controller", devices = %missing.join(","), "needed devices failed or silent: holding still");
-            now
-        });
-        (now - since > self.params.device_failure_timeout_s).then(|| {
-            tracing::error!(target: "controller", devices = %missing.join(","), "needed devices gone too long");
-            EndReason::DeviceFailure
-        })
-    }
-
-    /// Behaviours 1 and 3: plan to the goal, attract to the route, hold still
-    /// without a goal or while waiting at the CanSat.
-    fn long_game(
-        &mut self,
-        behavior: AbstractBehavior,
-        goal: Option<Point>,
-        sensors: &Sensors,
-        now: f64,
-    ) -> Vector2 {
-        self.goal = goal;
-        let wander = if self.tasks.sonar_avoidance {
-            self.sonar_wander.update(sensors)
-        } else {
-            Vector2::ZERO
-        };
-        let Some(goal) = goal else {
-            // Behaviour 1 before the beacon is GOOD: hold still.
-            self.waypoint_attract.clear_route();
-            self.set_route_source(RouteSource::None);
-            return Vector2::ZERO;
-        };
-        if self.tasks.planner {
-            tick_budget::time(Stage::Planner, || {
-                self.astar.update(self.pose, Some(goal), now)
-            });
-            if self.astar.failing() {
-                self.waypoint_attract.clear_route();
-                self.hold_for_a_path(behavior, now);
-                return Vector2::ZERO;
-            }
-            if self.no_path_since.take().is_some() {
-                tracing::info!(target: "controller", event = crate::event::Event::PathFound.name(), "the planner found a path again");
-            }
-        }
-        match self.astar.route().filter(|_| self.tasks.planner) {
-            Some(route) => {
-                let route = route.to_vec();
-                self.set_route_source(RouteSource::Planner);
-                self.waypoint_attract.set_route(route);
-            }
-            None => {
-                self.set_route_source(RouteSource::Direct);
-                self.waypoint_attract.set_route(vec![goal]);
-            }
-        }
-        let attract = self.waypoint_attract.update(self.pose);
-        let waiting = behavior == AbstractBehavior::LongGameOut && self.dwell_since.is_some();
-        if waiting {
-            return Vector2::ZERO;
-        }
-        self.out_attract = attract;
-        self.out_wander = wander;
-        let fused = abstract_fuse(
-            &[("waypoint_attract", attract), ("sonar_wander", wander)],
-            self.weights_for(behavior),
-        );
-        // The approach speed limit is data, applied after fusion.
-        Vector2::new(
-            fused.magnitude.min(self.waypoint_attract.speed_limit()),
-            fused.direction,
-        )
-    }
-
-    fn weights_for(&self, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
-        match behavior {
-            AbstractBehavior::LongGameOut => &self.weights.behavior_1,
-            AbstractBehavior::ShortGame => &self.weights.behavior_2,
-            AbstractBehavior::LongGameHome => &self.weights.behavior_3,
-        }
-    }
-
-    fn set_route_source(&mut self, source: RouteSource) {
-        if source == self.route_source {
-            return;
-        }
-        match source {
-            RouteSource::Direct if self.tasks.planner => tracing::warn!(
-                target: "controller",
-                planner = self.astar.status().name(),
-                "planner has no path: goal goes straight to waypoint_attract"
-            ),
-            RouteSource::Direct => {
-                tracing::info!(target: "controller", "no planner: goal goes straight to waypoint_attract")
-            }
-            RouteSource::Planner => {
-                tracing::info!(target: "controller", "following the planner's route")
-            }
-            RouteSource::None => tracing::info!(target: "controller", "no goal: holding still"),
-        }
-        self.route_source = source;
-    }
-
-    /// What each primitive behaviour said this tick, with its weight in the
-    /// active abstract behaviour (thesis 3.2.2.2 compositions).
-    fn behavior_reports(&self, behavior: AbstractBehavior) -> Vec<BehaviorTelemetry> {
-        let weights = self.weights_for(behavior);
-        let in_1_or_3 = behavior != AbstractBehavior::ShortGame;
-        let in_2 = behavior == AbstractBehavior::ShortGame;
-        let report =
-            |name: &'static str, active: bool, v: Vector2, state: &str| BehaviorTelemetry {
-                name,
-                active,
-                magnitude: v.magnitude,
-                direction_deg: v.direction.to_degrees(),
-                weight: if active {
-                    Weights::weight(weights, name)
-                } else {
-                    0.0
-                },
-                state: state.to_string(),
-            };
-        let attract_state = match self.waypoint_attract.state() {
-            AttractState::None => "NONE",
-            AttractState::Tracking => "TRACKING",
-            AttractState::Arrived => "ARRIVED",
-        };
-        let wander_state = match self.sonar_wander.state() {
-            WanderState::NoData => "NO_DATA",
-            WanderState::Error => "ERROR",
-            WanderState::Clear => "CLEAR",
-            WanderState::Blocked => "BLOCKED",
-            WanderState::Avoiding => "AVOIDING",
-        };
-        let camera_state = if in_2 {
-            format!(
-                "{} {}",
-                self.camera_attract.state().name(),
-                if self.camera_attract.searching() {
-                    "SEARCHING"
-                } else {
-                    self.short_phase.name()
-                }
-            )
-        } else {
-            self.camera_attract.state().name().to_string()
-        };
-        vec![
-            report("waypoint_attract", true, self.out_attract, attract_state),
-            report(
-                "sonar_wander",
-                in_1_or_3 && self.tasks.sonar_avoidance,
-                self.out_wander,
-                wander_state,
-            ),
-            report("camera_attract", in_2, self.out_camera, &camera_state),
-            report(
-                "arm_pickup",
-                in_2 && self.tasks.pickup_with_arm,
-                Vector2::ZERO,
-                self.arm_pickup.state().name(),
-            ),
-            report(
-                "waypoint_tracker",
-                true,
-                Vector2::ZERO,
-                self.waypoint_tracker.state().name(),
-            ),
-            report(
-                "astar_search_map",
-                in_1_or_3 && self.tasks.planner,
-                Vector2::ZERO,
-                self.astar.status().name(),
-            ),
-        ]
-    }
-
-    /// The snapshot of this tick.
-    pub fn telemetry(&self, devices: Vec<DeviceHealth>) -> Telemetry {
-        let zone = self.mission.zone;
-        let latlon = |p: Point| zone.to_lat_lon(p).ok().map(|ll| [ll.lat, ll.lon]);
-        let rover = self.pose.map(|p| {
-            let ll = zone.to_lat_lon(p.position).ok();
-            RoverTelemetry {
-                lat: ll.map_or(f64::NAN, |l| l.lat),
-                lon: ll.map_or(f64::NAN, |l| l.lon),
-                easting: p.position.x,
-                northing: p.position.y,
-                bearing_deg: heading_to_bearing_deg(p.heading),
-                speed_mps: p.speed_mps,
-            }
-        });
-        let last = self.waypoint_tracker.last_known();
-        let beacon_ll = last.and_then(|e| latlon(e.position));
-        let estimate = self.waypoint_tracker.goal();
-        Telemetry {
-            t: self.now,
-            mission_state: match self.end {
-                None => "running".into(),
-                Some(EndReason::Completed) => "completed".into(),
-                Some(r) => format!(
-                    "ended:{}",
-                    serde_json::to_value(r)
-                        .ok()
-                        .and_then(|v| v.as_str().map(String::from))
-                        .unwrap_or_default()
-                ),
-            },
-            active_behavior: self.active.map(|b| b.number()),
-            preconditions: self.pre.named().into_iter().collect(),
-            rover,
-            beacon: BeaconTelemetry {
-                state: self.waypoint_tracker.state().name().into(),
-                lat: beacon_ll.map(|l| l[0]),
-                lon: beacon_ll.map(|l| l[1]),
-                alt_m: last.map(|e| e.alt_agl_m + self.mission.ground_alt_m),
-                age_s: last.map(|e| self.now - e.stamp),
-            },
-            planner: PlannerTelemetry {
-                path: self
-                    .waypoint_attract
-                    .route()
-                    .iter()
-                    .filter_map(|p| latlon(*p))
-                    .collect(),
-                waypoint: self.waypoint_attract.current_waypoint().and_then(latlon),
-                status: self.astar.status().name().into(),
-                age_s: self.astar.planned_at().map(|t| self.now - t),
-            },
-            behaviors: self.reports.clone(),
-            fused: FusedTelemetry {
-                magnitude: self.fused.magnitude,
-                direction_deg: self.fused.direction.to_degrees(),
-            },
-            actuator: self.last_cmd,
-            devices,
-            distances: Distances {
-                to_cansat_m: self
-                    .pose
-                    .zip(estimate)
-                    .map(|(p, e)| p.position.distance(e.position)),
-                to_flag_m: self
-                    .pose
-                    .zip(self.mission.flag)
-                    .map(|(p, f)| p.position.distance(f)),
-            },
-            estop: self.estop,
-            outcome: self.verdict(),
-            given_up: self.given_up(),
-            heading: HeadingTelemetry {
-                source: self.pose_estimator.heading_source().name(),
-                compass_offset_deg: self.pose_estimator.compass_offset_deg(),
-            },
-            fence: self.fence.state().name(),
-            tick_overruns: 0,
-            last_tick_ms: 0.0,
-            published_unix_ms: 0.0,
-            sim: None,
-            vision: None,
-            flag: self.mission.flag.and_then(latlon),
-            map: self.mission.map.as_ref().map(|m| MapTelemetry {
-                name: self
-                    .mission
-                    .map_name
-                    .clone()
-                    .unwrap_or_else(|| m.name.clone()),
-                title: m.name.clone(),
-                version: m.version,
-            }),
-        }
-    }
 }
 
 /// A random stream for one component, derived from the run's seed so that
@@ -924,21 +477,10 @@ fn rng_for(seed: u64, component: &str) -> rand_chacha::ChaCha8Rng {
     });
     rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ salt)
 }
-
-/// Fuses named trajectories with an abstract behaviour's weights.
-fn abstract_fuse(outputs: &[(&str, Vector2)], weights: &BTreeMap<String, f64>) -> Vector2 {
-    tick_budget::time(Stage::Fusion, || {
-        let weighted: Vec<(Vector2, f64)> = outputs
-            .iter()
-            .map(|(name, v)| (*v, Weights::weight(weights, name)))
-            .collect();
-        fusion::fuse(&weighted)
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::config::RoverConfig;
+    use super::outcome::Outcome;
     use super::self_config::{infer, Resources};
     use super::*;
     use crate::devices::{BeaconReport, CompassReading, GpsFix, Reading};
@@ -972,7 +514,7 @@ mod tests {
             flag_known: true,
         });
         let zone = map.as_ref().map_or(ZONE, |m| m.zone);
-        let mission = Mission {
+        let mission = MissionBrief {
             zone,
             flag: Some(flag),
             ground_alt_m: GROUND,
@@ -1227,7 +769,7 @@ mod tests {
         let mut c = Controller::new(
             &cfg,
             tasks,
-            Mission {
+            MissionBrief {
                 zone: ZONE,
                 flag: Some(flag),
                 ground_alt_m: GROUND,

@@ -104,6 +104,44 @@ impl std::fmt::Display for Verdict {
     }
 }
 
+/// Why a mission ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Completed,
+    NoBehavior,
+    Timeout,
+    Estop,
+    Aborted,
+    DeviceFailure,
+    /// The flag cannot be reached without crossing a no-go zone.
+    FlagUnreachable,
+}
+
+impl EndReason {
+    pub fn is_success(self) -> bool {
+        self == EndReason::Completed
+    }
+}
+
+/// The outcome of a mission that ended for `end`, by the controller's own
+/// belief: `given_up` is why it gave the CanSat up, if it did.
+pub fn verdict_of(end: EndReason, given_up: Option<Reason>) -> Verdict {
+    let (outcome, reason) = match end {
+        EndReason::Completed => match given_up {
+            Some(r) => (Outcome::ReturnedWithoutCansat, r),
+            None => (Outcome::Success, Reason::Completed),
+        },
+        EndReason::NoBehavior => (Outcome::Stranded, Reason::NoBehavior),
+        EndReason::Timeout => (Outcome::Stranded, Reason::TimeLimit),
+        EndReason::Estop => (Outcome::Estop, Reason::Estop),
+        EndReason::Aborted => (Outcome::Aborted, Reason::Operator),
+        EndReason::DeviceFailure => (Outcome::Stranded, Reason::DeviceFailure),
+        EndReason::FlagUnreachable => (Outcome::Stranded, Reason::FlagUnreachable),
+    };
+    Verdict { outcome, reason }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

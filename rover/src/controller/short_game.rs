@@ -5,8 +5,9 @@
 //! (thesis 4.2). Without an arm the rover stops at the blob, waits and
 //! assumes it acquired; without a drive it tracks in place.
 
+use super::long_game::abstract_fuse;
 use super::self_config::{Acquisition, Verification};
-use super::{abstract_fuse, BehaviorOutput, Controller};
+use super::{BehaviorOutput, Controller};
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
 use crate::controller::abstract_behaviors::AbstractBehavior;
@@ -140,11 +141,11 @@ impl Controller {
                     Verification::TrustArm => Some(true),
                 };
                 match decided {
-                    Some(true) => self.believe_acquired(now, "pickup confirmed"),
+                    Some(true) => self.believe_picked_up(now, "pickup confirmed"),
                     Some(false) if self.tasks.acquisition == Acquisition::TrackInPlace => {
                         // A rover that cannot move has nothing else to try.
                         tracing::warn!(target: "controller", "pickup not confirmed; a rover without a drive cannot try again");
-                        self.believe_acquired(now, "tracking in place is all this rover can do");
+                        self.believe_picked_up(now, "tracking in place is all this rover can do");
                     }
                     Some(false) => {
                         tracing::warn!(target: "controller", verification = self.tasks.verification.name(), attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
@@ -174,7 +175,7 @@ impl Controller {
             }
             ShortGamePhase::Dwelling { since } => {
                 if now - since >= c.acquire_dwell_s {
-                    self.believe_acquired(now, "no arm: assuming the CanSat is acquired");
+                    self.believe_picked_up(now, "no arm: assuming the CanSat is acquired");
                 }
                 hold
             }
@@ -193,11 +194,10 @@ impl Controller {
         self.short_phase = ShortGamePhase::BackingOff { since: now };
     }
 
-    fn believe_acquired(&mut self, now: f64, why: &str) {
-        tracing::info!(target: "controller", event = crate::event::Event::CansatAcquired.name(), reason = why, t = now, "CanSat acquired");
-        self.cansat_acquired = true;
-        self.acquired_at = Some(now);
-        self.basket_empty_since = None;
+    /// The pickup is believed done: the belief, and the short game ready
+    /// for a CanSat that is lost again.
+    fn believe_picked_up(&mut self, now: f64, why: &str) {
+        self.believe_acquired(now, why);
         self.start_short_game(now);
     }
 }

@@ -28,7 +28,7 @@ pub mod zone_check;
 pub use astar::{astar, path_cost, GridPath, PlanError, SearchWorkspace};
 pub use grid::{Cell, Grid, GridError};
 pub use map_file::{Bounds, Map, MapError, MapFile, Origin, Zone, ZoneShape};
-pub use movingai::{MovingAiError, Scenario};
+pub use movingai::{MovingAiError, MovingAiScenario};
 pub use rasterize::rasterize_zone;
 pub use route::{plan, plan_with, Route, RouteError};
 pub use smooth::{segment_clear, smooth_path, CellPoint};

@@ -21,7 +21,7 @@ pub struct MovingAiError {
 
 /// One scenario: a start/goal pair and its published optimal cost.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Scenario {
+pub struct MovingAiScenario {
     pub bucket: u32,
     pub map: String,
     pub map_width: u32,
@@ -104,14 +104,14 @@ pub fn parse_map(text: &str, file: &str) -> Result<Grid, MovingAiError> {
 }
 
 /// Reads a `.scen` file.
-pub fn load_scenarios(path: impl AsRef<Path>) -> Result<Vec<Scenario>, MovingAiError> {
+pub fn load_scenarios(path: impl AsRef<Path>) -> Result<Vec<MovingAiScenario>, MovingAiError> {
     let (name, text) = read(path.as_ref())?;
     parse_scenarios(&text, &name)
 }
 
 /// Parses `.scen` text (`version 1` header, then tab-separated
 /// `bucket map width height start_x start_y goal_x goal_y optimal_length`).
-pub fn parse_scenarios(text: &str, file: &str) -> Result<Vec<Scenario>, MovingAiError> {
+pub fn parse_scenarios(text: &str, file: &str) -> Result<Vec<MovingAiScenario>, MovingAiError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
@@ -145,7 +145,7 @@ pub fn parse_scenarios(text: &str, file: &str) -> Result<Vec<Scenario>, MovingAi
                 format!("optimal_length {:?} is not a number", f[8]),
             )
         })?;
-        out.push(Scenario {
+        out.push(MovingAiScenario {
             bucket: num(0, "bucket")?,
             map: f[1].to_string(),
             map_width: num(2, "width")?,

@@ -10,7 +10,7 @@ use super::reader::RunRecord;
 use super::{Control, TickDecision, TickInput};
 use crate::controller::config::RoverConfig;
 use crate::controller::self_config::{self, Resources};
-use crate::controller::{Controller, Mission};
+use crate::controller::{Controller, MissionBrief};
 use crate::devices::{
     Arm, ArmCommand, ArmPosition, Basket, Beacon, BeaconReport, BlobFrame, Blobfinder, Compass,
     CompassReading, DeviceError, DeviceHealth, DeviceKind, Drive, DriveCommand, Gps, GpsFix,
@@ -257,7 +257,7 @@ pub fn replay(
     let mut controller = Controller::new(
         config,
         tasks,
-        Mission {
+        MissionBrief {
             zone: mission.zone,
             flag: mission.flag,
             ground_alt_m: mission.ground_alt_m,

@@ -1,0 +1,101 @@
+//! The mission's beliefs, updated each tick from the behaviours' outputs:
+//! the CanSat acquired (by dwelling at the estimate without camera or arm),
+//! lost again (the basket sensor empty), and the preconditions (thesis
+//! 3.2.4) that choose the abstract behaviour.
+
+use super::*;
+
+impl Controller {
+    pub(super) fn update_preconditions(&mut self, sensors: &Sensors, now: f64) {
+        self.check_basket(sensors, now);
+        let estimate = self.waypoint_tracker.goal();
+        let to_cansat = self
+            .pose
+            .zip(estimate)
+            .map(|(p, e)| p.position.distance(e.position));
+        let to_flag = self
+            .pose
+            .zip(self.mission.flag)
+            .map(|(p, f)| p.position.distance(f));
+        let at_cansat = to_cansat.is_some_and(|d| d <= self.params.acquire_radius_m);
+
+        // Acquisition without camera or arm (thesis 3.2.3): stop within range
+        // of the estimate, wait a few seconds, assume it is acquired.
+        if !self.cansat_acquired
+            && !self.holding()
+            && self.tasks.acquisition == Acquisition::DwellAtEstimate
+        {
+            match (at_cansat, self.dwell_since) {
+                (true, None) => {
+                    tracing::info!(target: "controller", distance_m = to_cansat, "at the CanSat estimate: stopping to wait");
+                    self.dwell_since = Some(now);
+                }
+                (true, Some(since)) if now - since >= self.params.acquire_dwell_s => {
+                    tracing::info!(target: "controller", waited_s = now - since, "no camera or arm: assuming the CanSat is acquired");
+                    self.believe_acquired(now, "dwelled at the estimate");
+                    self.dwell_since = None;
+                }
+                (false, Some(_)) => self.dwell_since = None,
+                _ => {}
+            }
+        }
+
+        let mut pre = Preconditions {
+            cansat_acquired: self.cansat_acquired,
+            beacon_good: self.waypoint_tracker.state() == DataState::Good,
+            // Hysteresis: once near, the rover stays "near" a little farther
+            // out, so behaviours 1 and 2 do not flicker at the boundary.
+            near_cansat: to_cansat.is_some_and(|d| {
+                let range = self.params.short_game_range_m;
+                d <= if self.pre.near_cansat {
+                    range * 1.4
+                } else {
+                    range
+                }
+            }),
+            at_cansat,
+            at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
+            abandoned: self.given_up.is_some(),
+            finished: false,
+        };
+        pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
+        if pre != self.pre {
+            tracing::info!(target: "controller", holding = %pre.holding(), "preconditions changed");
+        }
+        self.pre = pre;
+    }
+
+    /// The belief follows the basket sensor where there is one: empty for
+    /// longer than `lost_after_s` means the CanSat is lost (dropped).
+    pub(super) fn check_basket(&mut self, sensors: &Sensors, now: f64) {
+        if !self.cansat_acquired
+            || self.tasks.verification != Verification::Basket
+            || !self.tasks.pickup_with_arm
+            || self.tasks.acquisition == Acquisition::DwellAtEstimate
+        {
+            self.basket_empty_since = None;
+            return;
+        }
+        match sensors.basket.as_ref().filter(|r| r.valid).map(|r| r.value) {
+            Some(false) => {
+                let since = *self.basket_empty_since.get_or_insert(now);
+                if now - since >= self.params.lost_after_s {
+                    tracing::warn!(target: "controller", "the basket is empty: the CanSat is lost");
+                    self.cansat_acquired = false;
+                    self.basket_empty_since = None;
+                }
+            }
+            Some(true) => self.basket_empty_since = None,
+            None => {}
+        }
+    }
+
+    /// The one way the belief "the CanSat is aboard" becomes true; every
+    /// acquisition announces itself as the `cansat_acquired` event.
+    pub(super) fn believe_acquired(&mut self, now: f64, why: &str) {
+        tracing::info!(target: "controller", event = Event::CansatAcquired.name(), reason = why, t = now, "CanSat acquired");
+        self.cansat_acquired = true;
+        self.acquired_at = Some(now);
+        self.basket_empty_since = None;
+    }
+}
