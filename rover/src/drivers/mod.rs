@@ -11,9 +11,11 @@
 //!   a `Camera` behind the vision pipeline's `CameraBlobfinder`)
 //! - `opencv_camera`: a V4L2 camera through OpenCV (`opencv`, cargo feature)
 //!
-//! Shared pieces: [`serial`] (settings and opening), [`line_reader`]
-//! (framing with resync), [`nmea`] (sentences, also for `gps-decode` via
-//! [`nmea_decode`]), [`link_stats`] (what each link carried) and
+//! Shared pieces: [`registry`] (the one list of driver names and
+//! `DeviceEntry`), [`serial`] (settings and opening), [`line_port`] (a
+//! line-framed serial exchange), [`line_reader`] (framing with resync),
+//! [`nmea`] (sentences, also for `gps-decode` via [`nmea_decode`]),
+//! [`link_stats`] (what each link carried, from `devices`) and
 //! [`device_thread`] (the I/O thread behind every device, with reopening).
 //!
 //! Every protocol core is generic over its transport (`Read + Write`), so

@@ -2,8 +2,7 @@
 //! order, a final report line, report.json and report.html; the lines
 //! depend on the seeds only, not on how many jobs ran them.
 
-mod common;
-use common::{repo, scratch};
+use crate::common::{repo, scratch};
 
 use serde_json::Value;
 use std::path::Path;

@@ -5,8 +5,7 @@
 //! names the commit; and a copy of the shipped tree that is never written
 //! to, with only the data folder writable, still records a full mission.
 
-mod common;
-use common::{repo, scratch};
+use crate::common::{repo, scratch};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,7 +1,6 @@
-//! What every backend test binary needs: paths into the checkout, a fresh
+//! What the backend's test modules share: paths into the checkout, a fresh
 //! scratch folder per test, and one request through the router with the
-//! whole answer read. Each binary uses the part it needs.
-#![allow(dead_code)]
+//! whole answer read.
 
 use axum::body::Body;
 use axum::http::{HeaderMap, Request, StatusCode};

@@ -4,8 +4,7 @@
 //! their reason, and a map that does not hold the rover or the flag
 //! refused before the controller plans on it.
 
-mod common;
-use common::{call, repo, scratch};
+use crate::common::{call, repo, scratch};
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};

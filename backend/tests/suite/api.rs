@@ -1,8 +1,7 @@
 //! The API through `app(state)` without a socket (tower's `oneshot`), and
 //! the WebSocket and a live simulated mission over a real loopback socket.
 
-mod common;
-use common::{call, repo, scratch};
+use crate::common::{call, repo, scratch};
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};

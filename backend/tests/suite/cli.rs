@@ -1,8 +1,7 @@
 //! The `comeback` command line as a script uses it: stdout carries one JSON
 //! line, exit codes say success (0), mission failure (1), bad input (2).
 
-mod common;
-use common::{repo, scratch};
+use crate::common::{repo, scratch};
 
 use std::process::{Command, Output};
 

@@ -2,8 +2,7 @@
 //! overwrite), delete, plan, activate, import/export, and the validation
 //! that refuses bad zones one by one without writing anything.
 
-mod common;
-use common::{repo, scratch};
+use crate::common::{repo, scratch};
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};

@@ -5,8 +5,7 @@
 //! camera. Requests go through `app(state)` with tower's `oneshot`, streams
 //! over a loopback socket.
 
-mod common;
-use common::{call, repo, scratch};
+use crate::common::{call, repo, scratch};
 
 use axum::body::{Body, Bytes};
 use axum::http::{header, HeaderMap, Request, StatusCode};
