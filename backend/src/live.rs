@@ -128,7 +128,7 @@ impl Live {
 
 fn initial_telemetry() -> Telemetry {
     Telemetry {
-        mission_state: "starting".into(),
+        mission_state: rover::controller::telemetry::MissionState::Starting,
         ..Telemetry::default()
     }
 }

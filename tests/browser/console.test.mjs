@@ -155,8 +155,9 @@ describe("mission console, default long-game mission", () => {
       { timeoutMs: mission(1500), everyMs: 250, what: "behaviour 3 (long game home)" });
     // The flag is shown once the home route is known.
     assert.ok(await page.$('[data-testid="flag"]'), "flag marker");
-    await until(async () => (await page.textContent("#mission-state")) === "completed",
-      { timeoutMs: mission(1500), everyMs: 250, what: "mission completed" });
+    await until(async () => (await page.$eval("#mission-state", (e) => e.dataset.state)) === "ended",
+      { timeoutMs: mission(1500), everyMs: 250, what: "mission ended" });
+    assert.equal(await page.textContent("#mission-state"), "ended: success (completed)");
     const seen = await page.evaluate(() => window.__behaviors.filter((b) => b !== ""));
     const i1 = seen.indexOf("1");
     const i3 = seen.indexOf("3");

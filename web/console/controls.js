@@ -8,7 +8,7 @@
 import { post } from "./api.js";
 
 const $ = (id) => document.getElementById(id);
-const ENDED = (s) => s === "completed" || s.startsWith("ended");
+const ENDED = (s) => s === "ended";
 
 function status(text, bad = false) {
   const el = $("control-status");

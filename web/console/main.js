@@ -18,7 +18,7 @@ import { applyRole } from "./role.js";
 const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];
 
 const $ = (id) => document.getElementById(id);
-const ENDED = (s) => s === "completed" || s.startsWith("ended");
+const ENDED = (s) => s === "ended";
 const RENDER_MS = 200;
 const QUIET_MS = 2000;
 

@@ -53,8 +53,11 @@ function setBar(b, value, scale) {
 
 export function renderPanel(t) {
   const state = $("mission-state");
-  setText(state, t.mission_state);
+  // An ended mission says how: "ended: success (completed)".
+  const how = t.outcome ? `: ${t.outcome.outcome} (${t.outcome.reason})` : "";
+  setText(state, t.mission_state === "ended" ? `ended${how}` : t.mission_state);
   state.dataset.state = t.mission_state;
+  state.dataset.outcome = t.outcome?.outcome ?? "";
   const ab = $("active-behavior");
   setText(ab, BEHAVIOR_NAMES[t.active_behavior] ?? "none");
   ab.dataset.behavior = t.active_behavior ?? "";

@@ -7,6 +7,7 @@ use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use backend::live::{self, Live, LiveEnds};
 use backend::{app, AppState};
+use rover::controller::telemetry::MissionState;
 use rover::mission::{MissionCommand, MissionHooks, RunOptions};
 use rover::stepper::Stepper;
 use serde_json::{json, Value};
@@ -225,19 +226,19 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("spawn");
     let router = app(state(live.clone(), scratch("api", "commands")));
     step(&stepper, 1).await;
-    assert_eq!(live.telemetry.borrow().mission_state, "ready");
+    assert_eq!(live.telemetry.borrow().mission_state, MissionState::Ready);
     // Each command, posted between two ticks, shows in the telemetry of
     // the very next tick.
     type Check = fn(&rover::controller::telemetry::Telemetry) -> bool;
     let steps: [(&str, &str, Check); 5] = [
         ("/api/mission/start", "running", |t| {
-            t.mission_state == "running"
+            t.mission_state == MissionState::Running
         }),
         ("/api/mission/pause", "paused", |t| {
-            t.mission_state == "paused"
+            t.mission_state == MissionState::Paused
         }),
         ("/api/mission/resume", "running again", |t| {
-            t.mission_state == "running"
+            t.mission_state == MissionState::Running
         }),
         ("/api/estop", "E-STOP latched", |t| {
             t.estop && t.actuator.speed == 0.0
@@ -580,17 +581,21 @@ async fn estop_latches_in_telemetry_until_cleared() {
     let t = live.telemetry.borrow().clone();
     assert!(!t.estop, "cleared on the next tick");
     // Clearing never restarts motion: paused, still told to stop, until Resume.
-    assert_eq!(t.mission_state, "paused");
+    assert_eq!(t.mission_state, MissionState::Paused);
     step(&stepper, 30).await;
     let t = live.telemetry.borrow().clone();
     assert_eq!(
-        (t.mission_state.as_str(), t.actuator.speed),
+        (t.mission_state.name(), t.actuator.speed),
         ("paused", 0.0),
         "three seconds after the clear, still paused and stopped"
     );
     assert!(live.command(MissionCommand::Resume));
     step(&stepper, 1).await;
-    assert_ne!(live.telemetry.borrow().mission_state, "paused", "resumed");
+    assert_ne!(
+        live.telemetry.borrow().mission_state,
+        MissionState::Paused,
+        "resumed"
+    );
     live.command(MissionCommand::Abort);
     stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;

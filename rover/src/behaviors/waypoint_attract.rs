@@ -79,7 +79,7 @@ impl WaypointAttract {
     /// Replaces the route. The last point is the final goal.
     pub fn set_route(&mut self, route: Vec<Point>) {
         if route != self.route {
-            tracing::debug!(target: "waypoint_attract", waypoints = route.len(), goal = ?route.last(), "new route");
+            tracing::debug!(target: "waypoint_attract", waypoints = route.len(), goal_x = route.last().map(|p| p.x), goal_y = route.last().map(|p| p.y), "new route");
             self.route = route;
             self.index = 0;
         }

@@ -98,16 +98,10 @@ impl Controller {
         let estimate = self.waypoint_tracker.goal();
         Telemetry {
             t: self.now,
-            mission_state: match self.end {
-                None => "running".into(),
-                Some(EndReason::Completed) => "completed".into(),
-                Some(r) => format!(
-                    "ended:{}",
-                    serde_json::to_value(r)
-                        .ok()
-                        .and_then(|v| v.as_str().map(String::from))
-                        .unwrap_or_default()
-                ),
+            mission_state: if self.end.is_some() {
+                MissionState::Ended
+            } else {
+                MissionState::Running
             },
             active_behavior: self.active.map(|b| b.number()),
             preconditions: self.pre.named().into_iter().collect(),

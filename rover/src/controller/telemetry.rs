@@ -11,11 +11,37 @@ pub use crate::vision::telemetry::{PatchTelemetry, VisionTelemetry};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+/// Where a mission stands. An ended one says how in `Telemetry::outcome`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionState {
+    /// Before the first tick.
+    #[default]
+    Starting,
+    /// Waiting for the ground station's start.
+    Ready,
+    Running,
+    Paused,
+    Ended,
+}
+
+impl MissionState {
+    pub fn name(self) -> &'static str {
+        match self {
+            MissionState::Starting => "starting",
+            MissionState::Ready => "ready",
+            MissionState::Running => "running",
+            MissionState::Paused => "paused",
+            MissionState::Ended => "ended",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Telemetry {
     /// Mission clock, seconds.
     pub t: f64,
-    pub mission_state: String,
+    pub mission_state: MissionState,
     /// 1, 2, 3 or null.
     pub active_behavior: Option<u8>,
     pub preconditions: BTreeMap<&'static str, bool>,

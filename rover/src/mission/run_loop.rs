@@ -7,7 +7,7 @@ use super::summary::{estimated_end, sim_end};
 use super::*;
 use crate::controller::config::RoverConfig;
 use crate::controller::outcome::{Outcome, Reason};
-use crate::controller::telemetry::{SimTelemetry, Telemetry};
+use crate::controller::telemetry::{MissionState, SimTelemetry, Telemetry};
 use crate::controller::EndReason;
 use crate::devices::DeviceKind;
 use crate::event::Event;
@@ -178,8 +178,8 @@ pub(super) fn run_loop(
             let mut t = s.controller.telemetry(health.clone());
             t.mission_state = match (state, out.end) {
                 (_, Some(_)) => t.mission_state,
-                (LoopState::WaitingForStart, _) => "ready".into(),
-                (LoopState::Paused, _) => "paused".into(),
+                (LoopState::WaitingForStart, _) => MissionState::Ready,
+                (LoopState::Paused, _) => MissionState::Paused,
                 (LoopState::Running, _) => t.mission_state,
             };
             t.tick_overruns = overruns;

@@ -89,11 +89,11 @@ pub fn apply(source: &mut dyn FrameSource, controls: &CameraControls) -> Result<
     }
     tracing::info!(
         target: "camera",
-        gain = ?controls.gain,
-        exposure_ms = ?controls.exposure_ms,
-        white_balance_lock = ?controls.white_balance_lock,
-        gain_raw = ?source.get(CAP_PROP_GAIN),
-        exposure_raw = ?source.get(CAP_PROP_EXPOSURE),
+        gain = controls.gain,
+        exposure_ms = controls.exposure_ms,
+        white_balance_lock = controls.white_balance_lock,
+        gain_raw = source.get(CAP_PROP_GAIN),
+        exposure_raw = source.get(CAP_PROP_EXPOSURE),
         "camera controls applied"
     );
     Ok(())

@@ -413,8 +413,8 @@ impl Map {
 
 #[cfg(test)]
 mod tests {
-    use serde_json::json;
     use super::*;
+    use serde_json::json;
 
     fn sample() -> Map {
         let bounds = Bounds {
