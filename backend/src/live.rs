@@ -11,7 +11,7 @@ use crate::camera::{FrameDemand, PublishedView};
 use crate::command_gate::CommandGate;
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
-use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, SimOptions, Summary};
+use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, RunOptions, Summary};
 use rover::runlog::LogTap;
 use rover::sim::Scenario;
 use rover::vision::{CalibrationState, VisionView};
@@ -90,7 +90,8 @@ impl Live {
         *self.gate.lock().unwrap_or_else(|e| e.into_inner()) = CommandGate::new(wait);
     }
 
-    /// A handle with no mission behind it (router tests, `--no-mission`).
+    /// A handle with no mission behind it yet: `spawn_loop` starts from one
+    /// and hands its ends to the loop; router tests and benchmarks use it bare.
     pub fn idle() -> (Self, LiveEnds) {
         let (telemetry_tx, telemetry) = watch::channel(Arc::new(initial_telemetry()));
         let (logs, _) = broadcast::channel(LOG_BUFFER);
@@ -127,7 +128,7 @@ impl Live {
 
 fn initial_telemetry() -> Telemetry {
     Telemetry {
-        mission_state: "starting".into(),
+        mission_state: rover::controller::telemetry::MissionState::Starting,
         ..Telemetry::default()
     }
 }
@@ -212,21 +213,14 @@ impl MissionHooks for LiveEnds {
 }
 
 /// Records every viewer should hear about, subscribed or not: warnings,
-/// errors and the mission's turning points.
+/// errors and the mission's turning points (`rover::event::Event`, named
+/// in the record's `event` field; the message's wording does not matter).
 pub fn is_event(record: &Value) -> bool {
-    let msg = record["msg"].as_str().unwrap_or("");
     let level = record["level"].as_str().unwrap_or("");
     matches!(level, "warn" | "error")
-        || matches!(
-            msg,
-            "abstract behaviour change"
-                | "mission ends"
-                | "E-STOP latched"
-                | "E-STOP cleared"
-                | "cansat_acquired"
-                | "run starts"
-                | "run ends"
-        )
+        || record["event"]
+            .as_str()
+            .is_some_and(|e| rover::event::Event::from_name(e).is_some())
 }
 
 /// Serialises each new snapshot once, for every viewer to share: a
@@ -281,7 +275,7 @@ fn raise_priority() {
 pub fn spawn_hardware(
     mission: mission::HardwareMission,
     config: RoverConfig,
-    opts: SimOptions,
+    opts: RunOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     spawn_loop(true, opts.wait_for_start, move |ends| {
         mission::run_hardware_with(&mission, &config, &opts, ends).map(|_| ())
@@ -317,7 +311,7 @@ fn spawn_loop(
 pub fn spawn_sim(
     scenario: Scenario,
     config: RoverConfig,
-    opts: SimOptions,
+    opts: RunOptions,
 ) -> std::io::Result<(Live, std::thread::JoinHandle<()>)> {
     spawn_loop(
         opts.pace.is_some() && opts.stepper.is_none(),

@@ -4,12 +4,12 @@
 //! station is served beside it. Prints `console: http://HOST:PORT/?token=TOKEN`
 //! once listening; keeps serving after the mission ends, until Ctrl-C.
 
-use crate::sim_cmd::{print_summary, SimArgs};
+use crate::run_summary::print_summary;
 use crate::Exit;
 use backend::live;
 use backend::{app, AppState};
 use rover::controller::config::RoverConfig;
-use rover::mission::{HardwareMission, MissionCommand, SimOptions};
+use rover::mission::{HardwareMission, MissionCommand, RunOptions};
 use rover::sim::Scenario;
 use std::io::Write;
 use std::path::PathBuf;
@@ -102,32 +102,6 @@ pub struct ServeOptions {
     pub wait_for_start: bool,
 }
 
-impl ServeOptions {
-    pub fn from_sim(args: &SimArgs) -> Self {
-        let folders = args.data.folders();
-        Self {
-            server: args.server.clone(),
-            runs_dir: folders.runs,
-            maps_dir: folders.maps,
-            calibration_dir: folders.calibration,
-            imagery_dir: folders.data.imagery(),
-            json: args.json,
-            speed: args.speed.unwrap_or(1.0),
-            seed: args.seed,
-            log_level: args.log_level,
-            wait_for_start: args.wait_for_start,
-        }
-    }
-}
-
-pub fn serve_sim(scenario: Scenario, config: RoverConfig, args: SimArgs) -> Exit {
-    serve_blocking(
-        Served::Sim(Box::new(scenario)),
-        config,
-        ServeOptions::from_sim(&args),
-    )
-}
-
 pub fn serve_blocking(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -212,7 +186,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),
     };
-    let opts = SimOptions {
+    let opts = RunOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
         log_level: args.log_level,

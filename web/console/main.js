@@ -20,7 +20,7 @@ import { applyRole } from "./role.js";
 const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];
 
 const $ = (id) => document.getElementById(id);
-const ENDED = (s) => s === "completed" || s.startsWith("ended");
+const ENDED = (s) => s === "ended";
 const RENDER_MS = 200;
 const QUIET_MS = 2000;
 
@@ -162,7 +162,7 @@ async function start() {
       const text = `${ev.component ? `${ev.component}: ` : ""}${ev.msg}`;
       $("last-event").textContent = text;
       $("last-event").dataset.level = ev.level ?? "info";
-      if (ev.msg === "run ends" || ev.msg === "run starts" || ev.msg === "mission ends") refreshRuns();
+      if (["run_started", "run_ended", "mission_ended"].includes(ev.event)) refreshRuns();
     },
     onState: showConn,
     onAuthCheck: () => get("telemetry").catch(() => {}),

@@ -35,7 +35,7 @@ export function renderProgress(t) {
       list.append(li);
     }
     const end = i + 1 < phases.length ? phases[i + 1].start_s : t.t;
-    const current = i === phases.length - 1 && !String(t.mission_state).startsWith("ended") && t.mission_state !== "completed";
+    const current = i === phases.length - 1 && t.mission_state !== "ended";
     li.dataset.behavior = String(p.behavior);
     li.classList.toggle("current", current);
     setText(li, `${BEHAVIOR_NAMES[p.behavior] ?? p.behavior} from ${p.start_s.toFixed(0)} s, ${formatDuration(end - p.start_s)}${current ? " so far" : ""}`);

@@ -7,7 +7,7 @@
 
 use super::error::ApiError;
 use crate::imagery::{Problem, MAX_UPLOAD};
-use crate::server::AppState;
+use super::state::AppState;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, Query, State};

@@ -8,7 +8,7 @@
 
 use super::{Check, Status};
 use rover::controller::config::{DeviceEntry, RoverConfig};
-use rover::devices::{DeviceKind, DriveCommand};
+use rover::devices::{Blobfinder, DeviceKind, DriveCommand};
 use rover::drivers::{open_device, Opened, OpenedDevice};
 use std::time::{Duration, Instant};
 
@@ -40,7 +40,7 @@ pub fn probe_all(config: &RoverConfig, listen: Duration) -> Vec<Check> {
 fn probe(kind: DeviceKind, entry: &DeviceEntry, config: &RoverConfig, listen: Duration) -> Check {
     let name = kind.name();
     let port = entry.port.clone().unwrap_or_default();
-    if entry.driver == "sim" {
+    if entry.is_sim() {
         return Check::new(
             name,
             Status::Info,

@@ -9,6 +9,8 @@
 //! - [`map_file`]: the map file format v1 and the validated [`Map`]
 //! - [`rasterize`]: zones -> blocked cells, [`Map::build`]
 //! - [`limits`]: what a map built from client input may cost
+//! - [`zone_check`]: every problem of every zone against the map's bounds
+//! - [`interchange`]: zones in and out of GeoJSON and QGroundControl `.plan`
 //! - [`route`]: planning on a map in UTM metres
 //! - [`movingai`]: the Moving AI benchmark reader (conformance tests)
 
@@ -26,7 +28,7 @@ pub mod zone_check;
 pub use astar::{astar, path_cost, GridPath, PlanError, SearchWorkspace};
 pub use grid::{Cell, Grid, GridError};
 pub use map_file::{Bounds, Map, MapError, MapFile, Origin, Zone, ZoneShape};
-pub use movingai::{MovingAiError, Scenario};
+pub use movingai::{MovingAiError, MovingAiScenario};
 pub use rasterize::rasterize_zone;
 pub use route::{plan, plan_with, Route, RouteError};
 pub use smooth::{segment_clear, smooth_path, CellPoint};

@@ -1,14 +1,14 @@
 //! The API through `app(state)` without a socket (tower's `oneshot`), and
 //! the WebSocket and a live simulated mission over a real loopback socket.
 
-mod common;
-use common::{call, repo, scratch};
+use crate::common::{call, repo, scratch};
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use backend::live::{self, Live, LiveEnds};
 use backend::{app, AppState};
-use rover::mission::{MissionCommand, MissionHooks, SimOptions};
+use rover::controller::telemetry::MissionState;
+use rover::mission::{MissionCommand, MissionHooks, RunOptions};
 use rover::stepper::Stepper;
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -218,26 +218,27 @@ async fn telemetry_has_every_documented_key() {
 async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let (scenario, config) = white_lake();
     let stepper = Stepper::new();
-    let opts = SimOptions {
+    let runs = scratch("api", "commands-runs");
+    let opts = RunOptions {
         wait_for_start: true,
-        ..stepped_options(scratch("api", "commands-runs"), &stepper)
+        ..stepped_options(runs.clone(), &stepper)
     };
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("spawn");
     let router = app(state(live.clone(), scratch("api", "commands")));
     step(&stepper, 1).await;
-    assert_eq!(live.telemetry.borrow().mission_state, "ready");
+    assert_eq!(live.telemetry.borrow().mission_state, MissionState::Ready);
     // Each command, posted between two ticks, shows in the telemetry of
     // the very next tick.
     type Check = fn(&rover::controller::telemetry::Telemetry) -> bool;
     let steps: [(&str, &str, Check); 5] = [
         ("/api/mission/start", "running", |t| {
-            t.mission_state == "running"
+            t.mission_state == MissionState::Running
         }),
         ("/api/mission/pause", "paused", |t| {
-            t.mission_state == "paused"
+            t.mission_state == MissionState::Paused
         }),
         ("/api/mission/resume", "running again", |t| {
-            t.mission_state == "running"
+            t.mission_state == MissionState::Running
         }),
         ("/api/estop", "E-STOP latched", |t| {
             t.estop && t.actuator.speed == 0.0
@@ -263,8 +264,34 @@ async fn mission_commands_reach_the_loop_and_unknown_ones_are_404() {
     let tick = step(&stepper, 1).await;
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
     let summary = live.run.borrow().summary.clone().expect("finished");
-    assert_eq!(format!("{:?}", summary.reason), "Aborted");
+    assert_eq!(
+        (summary.outcome, summary.reason),
+        (
+            rover::controller::outcome::Outcome::Aborted,
+            rover::controller::outcome::Reason::Operator
+        )
+    );
     assert_eq!(summary.ticks, tick, "aborted on the tick after the POST");
+    // The run log names each turning point in its `event` field.
+    let log =
+        std::fs::read_to_string(runs.join(&summary.run_id).join("log.jsonl")).expect("run log");
+    let events: Vec<String> = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|r| r["event"].as_str().map(String::from))
+        .collect();
+    for event in [
+        "run_started",
+        "estop_latched",
+        "estop_cleared",
+        "mission_ended",
+        "run_ended",
+    ] {
+        assert!(
+            events.iter().any(|e| e == event),
+            "no {event} in {events:?}"
+        );
+    }
 
     let req = Request::post("/api/mission/launch")
         .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
@@ -391,11 +418,11 @@ where
 
 /// A mission on the stepped clock: it runs a tick only when `stepper`
 /// grants one.
-fn stepped_options(runs: PathBuf, stepper: &Stepper) -> SimOptions {
-    SimOptions {
+fn stepped_options(runs: PathBuf, stepper: &Stepper) -> RunOptions {
+    RunOptions {
         runs_dir: runs,
         stepper: Some(stepper.clone()),
-        ..SimOptions::default()
+        ..RunOptions::default()
     }
 }
 
@@ -554,17 +581,21 @@ async fn estop_latches_in_telemetry_until_cleared() {
     let t = live.telemetry.borrow().clone();
     assert!(!t.estop, "cleared on the next tick");
     // Clearing never restarts motion: paused, still told to stop, until Resume.
-    assert_eq!(t.mission_state, "paused");
+    assert_eq!(t.mission_state, MissionState::Paused);
     step(&stepper, 30).await;
     let t = live.telemetry.borrow().clone();
     assert_eq!(
-        (t.mission_state.as_str(), t.actuator.speed),
+        (t.mission_state.name(), t.actuator.speed),
         ("paused", 0.0),
         "three seconds after the clear, still paused and stopped"
     );
     assert!(live.command(MissionCommand::Resume));
     step(&stepper, 1).await;
-    assert_ne!(live.telemetry.borrow().mission_state, "paused", "resumed");
+    assert_ne!(
+        live.telemetry.borrow().mission_state,
+        MissionState::Paused,
+        "resumed"
+    );
     live.command(MissionCommand::Abort);
     stepper.release();
     let _ = tokio::task::spawn_blocking(move || handle.join()).await;
@@ -655,9 +686,9 @@ fn finished_summary() -> rover::mission::Summary {
             .expect("config");
     let mut cfg = config.clone();
     cfg.tasks.behaviors = Some(vec![3]);
-    let opts = SimOptions {
+    let opts = RunOptions {
         runs_dir: scratch("api", "summary-runs"),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     rover::mission::run_sim(&scenario, &cfg, &opts).expect("runs")
 }

@@ -5,8 +5,7 @@
 //! camera. Requests go through `app(state)` with tower's `oneshot`, streams
 //! over a loopback socket.
 
-mod common;
-use common::{call, repo, scratch};
+use crate::common::{call, repo, scratch};
 
 use axum::body::{Body, Bytes};
 use axum::http::{header, HeaderMap, Request, StatusCode};
@@ -15,7 +14,7 @@ use backend::live::{self, Live};
 use backend::{app, AppState};
 use http_body_util::BodyExt;
 use rover::controller::config::RoverConfig;
-use rover::mission::{MissionCommand, SimOptions};
+use rover::mission::{MissionCommand, RunOptions};
 use rover::sim::Scenario;
 use rover::stepper::Stepper;
 use serde_json::{json, Value};
@@ -70,12 +69,12 @@ async fn bench_on(
     let dir = scratch("camera", label);
     let runs = dir.join("runs");
     let profiles = dir.join("calibration");
-    let opts = SimOptions {
+    let opts = RunOptions {
         runs_dir: runs.clone(),
         pace,
         wait_for_start: true,
         stepper: stepper.clone(),
-        ..SimOptions::default()
+        ..RunOptions::default()
     };
     let (live, handle) = live::spawn_sim(scenario, config, opts).expect("mission thread");
     let state = AppState::new(TOKEN, live.clone(), runs.clone(), repo("maps"), None)
@@ -735,14 +734,14 @@ async fn a_camera_that_disappears_fails_the_blobfinder_until_it_returns() {
     })
     .await;
     let _watching = b.live.frame_demand.stream();
+    // Telemetry published before the first tick lists no devices yet, so a
+    // missing blobfinder means "not yet", not a failure.
     let blobfinder = |t: &Value| {
         t["devices"]
             .as_array()
-            .expect("devices")
-            .iter()
-            .find(|d| d["kind"] == "blobfinder")
-            .expect("blobfinder")
-            .clone()
+            .and_then(|devices| devices.iter().find(|d| d["kind"] == "blobfinder"))
+            .cloned()
+            .unwrap_or(Value::Null)
     };
     let t = telemetry_until(&b.live, "the blobfinder failed", |t| {
         blobfinder(t)["status"] == "failed"
