@@ -6,8 +6,8 @@
 //! carry telemetry and the E-STOP.
 
 use super::error::ApiError;
-use crate::imagery::{Problem, MAX_UPLOAD};
 use super::state::AppState;
+use crate::imagery::{Problem, MAX_UPLOAD};
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, Query, State};

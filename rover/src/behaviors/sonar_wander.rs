@@ -44,6 +44,18 @@ pub enum WanderState {
     Avoiding,
 }
 
+impl WanderState {
+    pub fn name(self) -> &'static str {
+        match self {
+            WanderState::NoData => "NO_DATA",
+            WanderState::Error => "ERROR",
+            WanderState::Clear => "CLEAR",
+            WanderState::Blocked => "BLOCKED",
+            WanderState::Avoiding => "AVOIDING",
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct SonarWander {
     cfg: SonarWanderConfig,

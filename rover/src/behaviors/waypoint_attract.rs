@@ -46,6 +46,16 @@ pub enum AttractState {
     Arrived,
 }
 
+impl AttractState {
+    pub fn name(self) -> &'static str {
+        match self {
+            AttractState::None => "NONE",
+            AttractState::Tracking => "TRACKING",
+            AttractState::Arrived => "ARRIVED",
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct WaypointAttract {
     cfg: WaypointAttractConfig,

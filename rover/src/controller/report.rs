@@ -23,18 +23,8 @@ impl Controller {
                 },
                 state: state.to_string(),
             };
-        let attract_state = match self.waypoint_attract.state() {
-            AttractState::None => "NONE",
-            AttractState::Tracking => "TRACKING",
-            AttractState::Arrived => "ARRIVED",
-        };
-        let wander_state = match self.sonar_wander.state() {
-            WanderState::NoData => "NO_DATA",
-            WanderState::Error => "ERROR",
-            WanderState::Clear => "CLEAR",
-            WanderState::Blocked => "BLOCKED",
-            WanderState::Avoiding => "AVOIDING",
-        };
+        let attract_state = self.waypoint_attract.state().name();
+        let wander_state = self.sonar_wander.state().name();
         let camera_state = if in_2 {
             format!(
                 "{} {}",
