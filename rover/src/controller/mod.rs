@@ -14,7 +14,8 @@
 //! failures: lost devices, no path, the time budget), `degradation` (a
 //! needed device gone too long), `long_game` and `short_game` (the
 //! abstract behaviours' work), `fence` (never into a no-go cell),
-//! `report` (telemetry) and `outcome` (how a mission ended).
+//! `report` (telemetry), `status` (the status line: what the rover is
+//! doing and why, in words) and `outcome` (how a mission ended).
 
 pub mod abstract_behaviors;
 pub mod actuator;
