@@ -93,10 +93,21 @@ describe("field console: status, positions, measuring, progress", () => {
   test("the measure tool: two known points within 0.5 %, centre on the flag", async () => {
     const map = await page.$("#map");
     await map.scrollIntoViewIfNeeded();
-    await page.evaluate(([a, b]) => window.comeback.map.map.fitBounds([a, b], { padding: [40, 40], animate: false }), [A, B]);
+    // A is the south-west corner: keep it clear of the bottom-left
+    // controls (the measure box itself), where a click never reaches the map.
+    await page.evaluate(([a, b]) => window.comeback.map.map.fitBounds([a, b],
+      { paddingBottomLeft: [300, 200], paddingTopRight: [80, 80], animate: false }), [A, B]);
     const box = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return { x: r.x, y: r.y }; });
     const pts = await page.evaluate((ll) => ll.map((p) => window.comeback.map.map.latLngToContainerPoint(p)), [A, B]);
+    for (const p of pts) {
+      const onMap = await page.evaluate(([x, y]) => {
+        const hit = document.elementFromPoint(x, y);
+        return !!hit && !!hit.closest("#map") && !hit.closest(".leaflet-control");
+      }, [box.x + Math.round(p.x), box.y + Math.round(p.y)]);
+      assert.ok(onMap, `the point at ${Math.round(p.x)},${Math.round(p.y)} of the map is under a control`);
+    }
     await page.click("#measure-two");
+    // In this view A lies on a drawn zone: its click must count as well.
     for (const p of pts) await page.mouse.click(box.x + Math.round(p.x), box.y + Math.round(p.y));
     const d = await until(() => page.$eval("#measure-result", (e) => (e.dataset.distanceM ? Number(e.dataset.distanceM) : null)),
       { what: "a measured distance" });

@@ -16,7 +16,15 @@ export class MeasureTool {
     this.marks = L.layerGroup().addTo(map);
     this.addControl();
     map.on("mousemove", (ev) => this.showCursor(ev.latlng));
-    map.on("click", (ev) => this.click(ev.latlng));
+    // Heard on the container, before any layer: a click on a zone or the
+    // path is Leaflet's event for that layer only, never the map's, and a
+    // point to measure to is often exactly there. Clicks on the map's
+    // controls and the end of a drag are not points.
+    map.getContainer().addEventListener("click", (ev) => {
+      if (!this.mode || ev.target.closest(".leaflet-control")) return;
+      if (map.dragging && map.dragging.moved()) return;
+      this.click(map.mouseEventToLatLng(ev));
+    }, true);
   }
 
   addControl() {
