@@ -15,5 +15,6 @@ pub mod live;
 pub mod profiles;
 pub mod server;
 pub mod shipped;
+pub mod tls;
 
 pub use server::{app, AppState};

@@ -10,6 +10,9 @@
 //! - the listener never dies: `EMFILE`/`ENFILE` (out of descriptors) and
 //!   per-connection errors are logged and the loop goes on after a pause.
 //!
+//! - TLS when asked ([`serve_tls`], `crate::tls`): the handshake must end
+//!   within the header timeout too.
+//!
 //! WebSocket and MJPEG connections count against the caps while open; the
 //! timeouts stop applying once a request is being answered (a stream is
 //! one long answer, an upgraded WebSocket leaves hyper).
@@ -23,6 +26,7 @@ use std::net::IpAddr;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::net::TcpListener;
+use tokio_rustls::TlsAcceptor;
 
 /// What one server allows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,12 +129,36 @@ pub async fn serve(
     serve_counted(listener, app, limits, count, shutdown).await;
 }
 
+/// [`serve`] over TLS: each connection's handshake must finish within the
+/// header timeout, or the connection is closed.
+pub async fn serve_tls(
+    listener: TcpListener,
+    app: Router,
+    limits: Limits,
+    tls: TlsAcceptor,
+    shutdown: impl Future<Output = ()>,
+) {
+    let count = Arc::new(ConnectionCount::default());
+    accept_loop(listener, app, limits, count, Some(tls), shutdown).await;
+}
+
 /// [`serve`] with the connection count given (tests read it).
 pub async fn serve_counted(
     listener: TcpListener,
     app: Router,
     limits: Limits,
     count: Arc<ConnectionCount>,
+    shutdown: impl Future<Output = ()>,
+) {
+    accept_loop(listener, app, limits, count, None, shutdown).await;
+}
+
+async fn accept_loop(
+    listener: TcpListener,
+    app: Router,
+    limits: Limits,
+    count: Arc<ConnectionCount>,
+    tls: Option<TlsAcceptor>,
     shutdown: impl Future<Output = ()>,
 ) {
     tokio::pin!(shutdown);
@@ -163,18 +191,40 @@ pub async fn serve_counted(
         };
         let _ = tcp.set_nodelay(true);
         let service = TowerToHyperService::new(app.clone());
+        let tls = tls.clone();
         tokio::spawn(async move {
-            let mut http = hyper::server::conn::http1::Builder::new();
-            http.timer(TokioTimer::new())
-                .header_read_timeout(limits.header_timeout);
-            let conn = http
-                .serve_connection(TokioIo::new(tcp), service)
-                .with_upgrades();
-            if let Err(e) = conn.await {
-                tracing::debug!(target: "server", error = %e, "connection ended");
+            match tls {
+                None => serve_connection(tcp, service, limits).await,
+                Some(tls) => {
+                    match tokio::time::timeout(limits.header_timeout, tls.accept(tcp)).await {
+                        Ok(Ok(stream)) => serve_connection(stream, service, limits).await,
+                        Ok(Err(e)) => {
+                            tracing::debug!(target: "server", peer = %peer.ip(), error = %e, "TLS handshake failed")
+                        }
+                        Err(_) => {
+                            tracing::debug!(target: "server", peer = %peer.ip(), "TLS handshake timed out")
+                        }
+                    }
+                }
             }
             drop(admitted);
         });
+    }
+}
+
+/// One connection's HTTP/1.1, plain or inside TLS.
+async fn serve_connection<I>(io: I, service: TowerToHyperService<Router>, limits: Limits)
+where
+    I: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static,
+{
+    let mut http = hyper::server::conn::http1::Builder::new();
+    http.timer(TokioTimer::new())
+        .header_read_timeout(limits.header_timeout);
+    let conn = http
+        .serve_connection(TokioIo::new(io), service)
+        .with_upgrades();
+    if let Err(e) = conn.await {
+        tracing::debug!(target: "server", error = %e, "connection ended");
     }
 }
 

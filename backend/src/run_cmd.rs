@@ -92,6 +92,7 @@ pub fn run(args: RunArgs) -> Exit {
         maps_dir: folders.maps,
         calibration_dir: folders.calibration,
         imagery_dir: folders.data.imagery(),
+        tls_dir: folders.data.tls(),
         json: args.json,
         speed: 1.0,
         seed: None,

@@ -64,6 +64,23 @@ pub struct ServerArgs {
     /// (while editing web/).
     #[arg(long, value_name = "DIR")]
     pub web_dir: Option<PathBuf>,
+    /// Serve the console over TLS with this certificate chain (PEM), with
+    /// --tls-key.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "tls_key",
+        conflicts_with = "tls_self_signed"
+    )]
+    pub tls_cert: Option<PathBuf>,
+    /// The private key (PEM) of --tls-cert.
+    #[arg(long, value_name = "FILE", requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+    /// Serve the console over TLS with this rover's own certificate, made
+    /// on first use and kept in <data-dir>/tls/ (the browser asks once to
+    /// trust it: compare the fingerprint printed at start).
+    #[arg(long)]
+    pub tls_self_signed: bool,
     /// Camera frames kept in the run record (run.mcap) per mission second,
     /// 0 to 30 (0: none).
     #[arg(long, default_value_t = 2.0, value_name = "FPS")]
@@ -95,6 +112,8 @@ pub struct ServeOptions {
     pub calibration_dir: PathBuf,
     /// Uploaded imagery (`<data-dir>/imagery`).
     pub imagery_dir: PathBuf,
+    /// The self-signed certificate's home (`<data-dir>/tls`).
+    pub tls_dir: PathBuf,
     pub json: bool,
     pub speed: f64,
     pub seed: Option<u64>,
@@ -164,6 +183,28 @@ pub fn tokens(args: &ServerArgs) -> Result<(String, Option<String>), String> {
     Ok((operator, viewer))
 }
 
+/// The server's TLS, when asked for: the team's certificate or the rover's
+/// own. The names a self-signed certificate is made for: the bound
+/// address, the allowed host names.
+fn server_tls(
+    args: &ServeOptions,
+    bound: std::net::SocketAddr,
+) -> Result<Option<backend::tls::Tls>, String> {
+    let s = &args.server;
+    match (&s.tls_cert, &s.tls_key, s.tls_self_signed) {
+        (Some(cert), Some(key), false) => backend::tls::load(cert, key).map(Some),
+        (None, None, true) => {
+            let mut names = s.allow_host.clone();
+            if !bound.ip().is_unspecified() {
+                names.push(bound.ip().to_string());
+            }
+            backend::tls::self_signed(&args.tls_dir, &names).map(Some)
+        }
+        (None, None, false) => Ok(None),
+        _ => Err("TLS: give --tls-cert with --tls-key, or --tls-self-signed".into()),
+    }
+}
+
 async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit {
     match backend::listen::raise_nofile_limit() {
         Ok(n) => tracing::debug!(target: "server", limit = n, "open-file limit"),
@@ -176,6 +217,10 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     let addr = match listener.local_addr() {
         Ok(a) => a,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
+    };
+    let tls = match server_tls(&args, addr) {
+        Ok(t) => t,
+        Err(e) => return Exit::BadInput(e),
     };
     let (token, viewer_token) = match tokens(&args.server) {
         Ok(v) => v,
@@ -223,10 +268,19 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     .with_calibration_dir(args.calibration_dir.clone())
     .with_imagery_dir(args.imagery_dir.clone())
     .with_viewer_token(viewer_token.as_deref())
-    .with_allowed_hosts(args.server.allow_host.clone());
-    println!("console: http://{addr}/?token={token}");
+    .with_allowed_hosts(args.server.allow_host.clone())
+    .with_tls(tls.is_some());
+    let scheme = if tls.is_some() { "https" } else { "http" };
+    println!("console: {scheme}://{addr}/?token={token}");
     if let Some(v) = &viewer_token {
-        println!("viewer console: http://{addr}/?token={v}");
+        println!("viewer console: {scheme}://{addr}/?token={v}");
+    }
+    if let Some(t) = &tls {
+        eprintln!(
+            "comeback: TLS certificate {} (SHA-256 {})",
+            t.cert_path.display(),
+            t.fingerprint
+        );
     }
     let _ = std::io::stdout().flush();
     eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");
@@ -244,15 +298,14 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
             }
         }
     });
-    backend::listen::serve(
-        listener,
-        app(state),
-        backend::listen::Limits::default(),
-        async {
-            let _ = tokio::signal::ctrl_c().await;
-        },
-    )
-    .await;
+    let stop = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    let limits = backend::listen::Limits::default();
+    match tls {
+        Some(t) => backend::listen::serve_tls(listener, app(state), limits, t.acceptor, stop).await,
+        None => backend::listen::serve(listener, app(state), limits, stop).await,
+    }
     // Stop the mission and let it flush its log.
     let _ = live.command(MissionCommand::Abort);
     for _ in 0..50 {

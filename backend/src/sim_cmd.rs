@@ -137,6 +137,7 @@ fn serve_options(args: &SimArgs) -> ServeOptions {
         maps_dir: folders.maps,
         calibration_dir: folders.calibration,
         imagery_dir: folders.data.imagery(),
+        tls_dir: folders.data.tls(),
         json: args.json,
         speed: args.speed.unwrap_or(1.0),
         seed: args.seed,

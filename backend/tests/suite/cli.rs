@@ -491,3 +491,28 @@ fn gps_decode_reads_stdin_and_prints_rfc3339_once_the_date_is_known() {
     let o = comeback(&["gps-decode", "nope.log"]);
     assert_bad_input(&o, &["nope.log"]);
 }
+
+#[test]
+fn tls_flags_that_do_not_fit_are_refused_naming_the_file() {
+    // A certificate without its key is refused by the parser.
+    let out = comeback(&["sim", "--bind", "127.0.0.1:0", "--tls-cert", "cert.pem"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tls-key"));
+    // Files that are not there: the error names the flag and the file,
+    // before any mission starts.
+    let out = comeback(&[
+        "sim",
+        "--bind",
+        "127.0.0.1:0",
+        "--tls-cert",
+        "/nonexistent/cert.pem",
+        "--tls-key",
+        "/nonexistent/key.pem",
+    ]);
+    assert_bad_input(&out, &["--tls-cert", "/nonexistent/cert.pem"]);
+}

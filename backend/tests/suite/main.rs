@@ -9,3 +9,4 @@ mod common;
 mod deploy;
 mod hardening;
 mod map_tool;
+mod tls;
