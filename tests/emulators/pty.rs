@@ -87,6 +87,7 @@ impl PluggablePort {
             .ok_or_else(|| io::Error::other("the pty's slave side has no name"))?;
         drop(slave);
         master.set_timeout(POLL).map_err(io::Error::from)?;
+        set_nonblocking(&master)?;
         let tmp = self.link.with_file_name(format!(
             ".{}.plugging",
             self.link
@@ -159,6 +160,22 @@ pub enum ReadOutcome {
     Unplugged,
 }
 
+/// Puts the master side in non-blocking mode. The port's timeout only
+/// bounds the wait for the fd to become writable; the `write` after it
+/// blocks until all of its bytes fit, and once the driver has closed its
+/// side nothing drains the pty, so an emulator writing a flood would wait
+/// forever (seen: a test's emulator thread stuck in `write`, the test
+/// stuck in the join). Non-blocking, a full pty says `WouldBlock` and the
+/// loop tries again on its next turn.
+fn set_nonblocking(master: &TTYPort) -> io::Result<()> {
+    use nix::fcntl::{fcntl, FcntlArg, OFlag};
+    use std::os::fd::AsRawFd;
+    let fd = master.as_raw_fd();
+    let flags = OFlag::from_bits_truncate(fcntl(fd, FcntlArg::F_GETFL)?);
+    fcntl(fd, FcntlArg::F_SETFL(flags | OFlag::O_NONBLOCK))?;
+    Ok(())
+}
+
 /// Reads what the driver sent, waiting at most `POLL`.
 pub fn read_some(port: &mut PluggablePort, buf: &mut [u8]) -> ReadOutcome {
     let Some(master) = port.master() else {
@@ -168,6 +185,7 @@ pub fn read_some(port: &mut PluggablePort, buf: &mut [u8]) -> ReadOutcome {
         Ok(0) => ReadOutcome::NoPeer,
         Ok(n) => ReadOutcome::Data(n),
         Err(e) if e.kind() == io::ErrorKind::TimedOut => ReadOutcome::Nothing,
+        Err(e) if e.kind() == io::ErrorKind::WouldBlock => ReadOutcome::Nothing,
         Err(e) if e.kind() == io::ErrorKind::Interrupted => ReadOutcome::Nothing,
         // BrokenPipe (POLLHUP) or EIO: the slave side is closed.
         Err(_) => ReadOutcome::NoPeer,

@@ -397,6 +397,7 @@ impl<D: SerialDevice> Loop<D> {
             }
             // The driver is not reading fast enough: try again next loop.
             Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
             Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
             // Hung up: nobody listens (the next read sees it too).
             Err(_) => self.drop_queue(),
