@@ -16,5 +16,6 @@ pub mod profiles;
 pub mod server;
 pub mod shipped;
 pub mod tls;
+pub mod untrusted;
 
 pub use server::{app, AppState};

@@ -202,6 +202,20 @@ pub async fn get_profile(
     Ok(Json(json!({ "name": name, "calibration": cal })))
 }
 
+/// Reads and checks a profile body for a camera of `base`'s frame size,
+/// any controls allowed: what `PUT /api/calibration/profiles/{name}` runs
+/// (and the fuzzers, through `crate::untrusted`).
+pub(crate) fn parse_profile(bytes: &[u8], base: &VisionConfig) -> Result<Calibration, ApiError> {
+    let cal: Calibration = parse_json(bytes)?;
+    let any_controls = CameraControlSupport {
+        gain: true,
+        exposure: true,
+        white_balance_lock: true,
+    };
+    cal.validate(base, any_controls).map_err(invalid)?;
+    Ok(cal)
+}
+
 /// Saves a profile: the body's calibration, or the active one when the
 /// body is empty. 201 new, 200 replaced (`?overwrite=true`), 409 exists.
 pub async fn put_profile(
@@ -213,22 +227,16 @@ pub async fn put_profile(
     check_name("profile", &name)?;
     let bytes = body_bytes(body)?;
     let running = state.live.calibration.borrow().clone();
-    let cal: Calibration = if bytes.iter().all(u8::is_ascii_whitespace) {
-        active(&state)?.calibration.clone()
-    } else {
-        parse_json(&bytes)?
-    };
     // Checked against the running camera's frame size when there is one;
     // controls are checked on activation (a profile may be for another camera).
     let base = running
         .as_ref()
         .map_or_else(VisionConfig::default, |s| s.base_config());
-    let any_controls = CameraControlSupport {
-        gain: true,
-        exposure: true,
-        white_balance_lock: true,
+    let cal: Calibration = if bytes.iter().all(u8::is_ascii_whitespace) {
+        active(&state)?.calibration.clone()
+    } else {
+        parse_profile(&bytes, &base)?
     };
-    cal.validate(&base, any_controls).map_err(invalid)?;
     let existed = profiles::exists(&state.calibration_dir, &name);
     if existed && q.get("overwrite").is_none_or(|v| v != "true") {
         return Err(ApiError::conflict(format!(

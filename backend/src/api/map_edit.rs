@@ -47,6 +47,13 @@ fn zone_errors(problems: Vec<planner::ZoneProblem>, field: &str) -> Response {
     (StatusCode::UNPROCESSABLE_ENTITY, Json(body)).into_response()
 }
 
+/// Parses a Map Tool body, validates and rasterises it: what preview and
+/// save run (and the fuzzers, through `crate::untrusted`).
+pub(crate) fn build_body(name: &str, bytes: &[u8]) -> Result<(Map, Vec<String>), Response> {
+    let body: MapBody = parse_json(bytes).map_err(IntoResponse::into_response)?;
+    build(name, &body)
+}
+
 /// Validates and rasterises: every zone checked, all problems reported.
 fn build(name: &str, body: &MapBody) -> Result<(Map, Vec<String>), Response> {
     let features = body
@@ -143,10 +150,9 @@ pub async fn preview(
         Ok(b) => b,
         Err(e) => return e.into_response(),
     };
-    let work = state.heavy.run(move || {
-        let body: MapBody = parse_json(&bytes).map_err(IntoResponse::into_response)?;
-        build("preview", &body).map(|(map, warnings)| summary(&map, &warnings))
-    });
+    let work = state
+        .heavy
+        .run(move || build_body("preview", &bytes).map(|(map, warnings)| summary(&map, &warnings)));
     match work.await {
         Ok(Ok(v)) => Json(v).into_response(),
         Ok(Err(r)) => r,
@@ -181,11 +187,7 @@ pub async fn put(
 
 /// Parses, checks, rasterises and writes one map (on the map-work pool).
 fn save(dir: &std::path::Path, name: &str, bytes: &[u8], overwrite: bool) -> Response {
-    let body: MapBody = match parse_json(bytes) {
-        Ok(b) => b,
-        Err(e) => return e.into_response(),
-    };
-    let (mut map, warnings) = match build(name, &body) {
+    let (mut map, warnings) = match build_body(name, bytes) {
         Ok(v) => v,
         Err(r) => return r,
     };
@@ -406,7 +408,7 @@ pub async fn import(
 }
 
 /// Reads an imported file into the Map Tool's zones (on the map-work pool).
-fn import_file(format: Option<&str>, bytes: &[u8]) -> Result<Value, ApiError> {
+pub(crate) fn import_file(format: Option<&str>, bytes: &[u8]) -> Result<Value, ApiError> {
     let text = std::str::from_utf8(bytes)
         .map_err(|_| ApiError::bad_request("the file is not UTF-8 text"))?;
     let format = format.unwrap_or_else(|| {

@@ -24,19 +24,30 @@ use tokio::sync::broadcast::error::RecvError;
 /// At most 20 snapshots a second per viewer.
 const TELEMETRY_EVERY: Duration = Duration::from_millis(50);
 
+/// The largest message a viewer may send: a subscription is a few dozen
+/// bytes, and the default (64 MiB) would let one client make the server
+/// buffer and parse that much.
+pub const MAX_CLIENT_MESSAGE: usize = 4096;
+
+/// Components a subscription may name (each log record is checked
+/// against every one of them).
+pub const MAX_COMPONENTS: usize = 32;
+
 pub async fn ws(ws: WebSocketUpgrade, State(state): State<AppState>) -> Response {
-    ws.on_upgrade(move |socket| client(socket, state))
+    ws.max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        .on_upgrade(move |socket| client(socket, state))
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-enum ClientMessage {
+pub(crate) enum ClientMessage {
     Subscribe { logs: LogFilter },
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct LogFilter {
+pub(crate) struct LogFilter {
     #[serde(default)]
     components: Vec<String>,
     #[serde(default = "default_level")]
@@ -55,6 +66,25 @@ fn level_rank(level: &str) -> u8 {
         "debug" => 2,
         _ => 1,
     }
+}
+
+/// Reads one message from a viewer; the error says what is wrong with it.
+pub(crate) fn parse_client_message(text: &str) -> Result<ClientMessage, String> {
+    let message: ClientMessage = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let ClientMessage::Subscribe { logs } = &message;
+    if logs.components.len() > MAX_COMPONENTS {
+        return Err(format!(
+            "logs.components: {} names is more than the {MAX_COMPONENTS} allowed",
+            logs.components.len()
+        ));
+    }
+    if level_rank(&logs.level) == 1 && logs.level != "trace" {
+        return Err(format!(
+            "logs.level: {:?} is not one of error, warn, info, debug, trace",
+            logs.level
+        ));
+    }
+    Ok(message)
 }
 
 impl LogFilter {
@@ -112,12 +142,12 @@ async fn client(socket: WebSocket, state: AppState) {
                 }
             },
             incoming = rx.next() => match incoming {
-                Some(Ok(Message::Text(text))) => match serde_json::from_str::<ClientMessage>(&text) {
+                Some(Ok(Message::Text(text))) => match parse_client_message(&text) {
                     Ok(ClientMessage::Subscribe { logs: filter }) => {
                         logs = Some((state.live.logs.subscribe(), filter));
                         vec![json!({ "type": "event", "data": { "msg": "subscribed" } }).to_string()]
                     }
-                    Err(e) => vec![json!({ "type": "event", "data": { "msg": "message not understood", "error": e.to_string() } }).to_string()],
+                    Err(e) => vec![json!({ "type": "event", "data": { "msg": "message not understood", "error": e } }).to_string()],
                 },
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(_)) => continue,

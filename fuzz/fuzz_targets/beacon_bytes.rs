@@ -1,0 +1,7 @@
+//! Fuzz target `beacon_bytes`: arbitrary bytes through `backend::untrusted::beacon_bytes`,
+//! exactly what the server runs on that input (see that function).
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    let _ = backend::untrusted::beacon_bytes(data);
+});
