@@ -335,20 +335,22 @@ impl Controller {
         self.now = now;
         let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
         self.last_tick = Some(now);
+
+        // Primitive behaviours that filter data. The pose is followed after
+        // the end too, so the console shows where the rover stands and that
+        // it has stopped (its speed comes from the command in force).
+        self.pose_estimator.update(sensors, self.last_cmd);
+        self.pose = self.pose_estimator.pose(now);
         if let Some(end) = self.end {
             return TickOutput::stop(Some(end));
+        }
+        if let Some(p) = self.pose {
+            self.last_position = Some(p.position);
         }
         self.pending_arm = None;
         self.out_attract = Vector2::ZERO;
         self.out_wander = Vector2::ZERO;
         self.out_camera = Vector2::ZERO;
-
-        // Primitive behaviours that filter data.
-        self.pose_estimator.update(sensors, self.last_cmd);
-        self.pose = self.pose_estimator.pose(now);
-        if let Some(p) = self.pose {
-            self.last_position = Some(p.position);
-        }
         self.waypoint_tracker.update(sensors);
         if !self.holding() && self.end.is_none() {
             self.check_lost_devices(health, now);
@@ -798,6 +800,38 @@ mod tests {
             Some(3),
             "heading home: {out:?}"
         );
+    }
+
+    #[test]
+    fn the_reported_speed_is_zero_once_stopped() {
+        let o = origin();
+        let mut c = controller(o);
+        let cansat = Point::new(o.x + 300.0, o.y);
+        c.tick(&sensors(0.0, o, 90.0, Some((cansat, 10.0))), &[]);
+        let mut t = 0.0;
+        let mut tick = |c: &mut Controller| {
+            t += 0.1;
+            c.tick(&sensors(t, o, 90.0, None), &[]);
+            c.telemetry(Vec::new()).rover.expect("a pose").speed_mps
+        };
+        for _ in 0..50 {
+            tick(&mut c);
+        }
+        assert!(tick(&mut c) > 0.5, "driving toward the CanSat");
+        c.set_estop(true);
+        // The first tick still accounts for the motion before the stop.
+        tick(&mut c);
+        assert_eq!(tick(&mut c), 0.0, "latched");
+        c.set_estop(false);
+        for _ in 0..30 {
+            tick(&mut c);
+        }
+        assert!(tick(&mut c) > 0.0, "driving again");
+        c.abort();
+        tick(&mut c);
+        assert!(c.end.is_some(), "aborted");
+        assert_eq!(tick(&mut c), 0.0, "ended");
+        assert_eq!(tick(&mut c), 0.0, "and stays so");
     }
 
     #[test]
