@@ -84,7 +84,22 @@ pub enum Exit {
     BadInput(String),
 }
 
+/// Log records from outside the control loop (the server's accept loop and
+/// connections, device threads) go to stderr, `warn` and up unless
+/// `COMEBACK_LOG` says otherwise (an `EnvFilter`, e.g. `server=debug`).
+/// The control loop's own records go to its run log, which it installs on
+/// its thread.
+fn init_stderr_log() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("COMEBACK_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(filter)
+        .try_init();
+}
+
 fn main() -> ExitCode {
+    init_stderr_log();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

@@ -284,11 +284,19 @@ fn http_get(base: &str, token: &str, path: &str) -> String {
     out
 }
 
-#[test]
-fn run_serves_the_console_and_reports_devices_it_could_not_open() {
+/// A `comeback run` on the white_lake map with no devices to open, its
+/// console on a free port; `wrapper` (e.g. `prlimit ...`) runs it when
+/// given. Its stderr goes to `runs/stderr.log`. Returns the child, the
+/// base URL and the token.
+fn start_run(wrapper: &[&str], runs: &std::path::Path) -> (std::process::Child, String, String) {
     use std::io::BufRead;
-    let runs = scratch("cli", "run");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_comeback"))
+    let bin = env!("CARGO_BIN_EXE_comeback");
+    let (program, pre): (&str, Vec<&str>) = match wrapper.split_first() {
+        Some((first, rest)) => (first, rest.iter().copied().chain([bin]).collect()),
+        None => (bin, Vec::new()),
+    };
+    let mut child = Command::new(program)
+        .args(pre)
         .env("COMEBACK_DATA_DIR", data_dir())
         .args([
             "run",
@@ -307,7 +315,7 @@ fn run_serves_the_console_and_reports_devices_it_could_not_open() {
         ])
         .current_dir(repo(""))
         .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
+        .stderr(std::fs::File::create(runs.join("stderr.log")).expect("stderr file"))
         .spawn()
         .expect("starts");
     let mut stdout = std::io::BufReader::new(child.stdout.take().expect("stdout"));
@@ -319,14 +327,27 @@ fn run_serves_the_console_and_reports_devices_it_could_not_open() {
         .unwrap_or_else(|| panic!("console line: {line:?}"))
         .to_string();
     let (base, token) = url.split_once("/?token=").expect("token in the link");
-    let mut config = String::new();
+    (child, base.to_string(), token.to_string())
+}
+
+/// Polls `path` for up to 5 s until it answers 200; the last answer.
+fn get_until_ok(base: &str, token: &str, path: &str) -> String {
+    let mut answer = String::new();
     for _ in 0..50 {
-        config = http_get(base, token, "/api/config");
-        if config.starts_with("HTTP/1.1 200") {
+        answer = http_get(base, token, path);
+        if answer.starts_with("HTTP/1.1 200") {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
+    answer
+}
+
+#[test]
+fn run_serves_the_console_and_reports_devices_it_could_not_open() {
+    let runs = scratch("cli", "run");
+    let (mut child, base, token) = start_run(&[], &runs);
+    let config = get_until_ok(&base, &token, "/api/config");
     let _ = child.kill();
     let _ = child.wait();
     assert!(config.starts_with("HTTP/1.1 200"), "{config}");
@@ -335,6 +356,42 @@ fn run_serves_the_console_and_reports_devices_it_could_not_open() {
         "{config}"
     );
     assert!(config.contains("nothing_to_do"), "{config}");
+    let _ = std::fs::remove_dir_all(&runs);
+}
+
+#[test]
+fn the_listener_outlives_running_out_of_file_descriptors() {
+    // A hard limit of 128 descriptors, so the server cannot raise it, and
+    // more connections than that held open: accept() fails with EMFILE
+    // until they close. The listener must wait and go on, not die.
+    let runs = scratch("cli", "emfile");
+    let (mut child, base, token) = start_run(&["prlimit", "--nofile=128:128", "--"], &runs);
+    let first = get_until_ok(&base, &token, "/api/health");
+    let addr = base.trim_start_matches("http://").to_string();
+    let held: Vec<std::net::TcpStream> = (0..200)
+        .filter_map(|_| std::net::TcpStream::connect(&addr).ok())
+        .collect();
+    // Give the server time to accept what it can and hit the limit.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let held_count = held.len();
+    drop(held);
+    let after = get_until_ok(&base, &token, "/api/health");
+    let alive = child.try_wait().expect("status").is_none();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(first.starts_with("HTTP/1.1 200"), "before: {first}");
+    assert!(
+        held_count > 128,
+        "only {held_count} connections were opened"
+    );
+    assert!(alive, "the server exited when it ran out of descriptors");
+    assert!(after.starts_with("HTTP/1.1 200"), "after: {after}");
+    // The accept loop says so on stderr.
+    let log = std::fs::read_to_string(runs.join("stderr.log")).expect("stderr");
+    assert!(
+        log.contains("out of file descriptors"),
+        "the limit was never reached: {log}"
+    );
     let _ = std::fs::remove_dir_all(&runs);
 }
 
