@@ -108,6 +108,9 @@ fn list_runs(runs_dir: PathBuf, current: Option<String>) -> Result<Value, ApiErr
             json!({
                 "id": id,
                 "live": current.as_deref() == Some(id.as_str()) && summary.is_none(),
+                // This server's own run, going on or just ended: what a
+                // console reloaded after the end catches up with.
+                "current": current.as_deref() == Some(id.as_str()),
                 "outcome": field("outcome"),
                 "reason": field("reason"),
                 "started": started,
@@ -119,6 +122,10 @@ fn list_runs(runs_dir: PathBuf, current: Option<String>) -> Result<Value, ApiErr
                 "scenario": mission.as_ref().map(|m| m.label.clone()),
                 "kind": mission.as_ref().map(|m| m.kind.clone()),
                 "seed": mission.as_ref().map(|m| m.seed).or_else(|| s.and_then(|s| s["seed"].as_u64())),
+                // Ticks a mission second: with it a client asks the
+                // telemetry window for a bounded number of snapshots
+                // (`every`) before the run has a summary.
+                "tick_hz": mission.as_ref().map(|m| m.tick_hz),
                 "size_bytes": folder_size(&dir),
                 "has_record": dir.join("run.mcap").is_file(),
                 "log_bytes": meta.map(|m| m.len()),

@@ -355,6 +355,62 @@ async fn run_logs_download_whole_or_by_range_and_bad_names_are_refused() {
     }
 }
 
+/// A console catching up with a run asks its telemetry window for a bounded
+/// `every`: the runs list gives the record's tick rate, and which run is
+/// this server's own (going on or just ended).
+#[tokio::test]
+async fn runs_list_gives_the_tick_rate_and_the_current_run() {
+    let runs = scratch("api", "runs-tick");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_comeback"))
+        .args(["sim", "--headless", "--json", "--scenario"])
+        .arg(repo("scenarios/short_game.toml"))
+        .arg("--runs-dir")
+        .arg(&runs)
+        .current_dir(repo(""))
+        .env("COMEBACK_DATA_DIR", scratch("api", "runs-tick-data"))
+        .output()
+        .expect("comeback runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let summary: Value = serde_json::from_str(stdout.trim())
+        .unwrap_or_else(|e| panic!("{e}: {stdout} / {}", String::from_utf8_lossy(&out.stderr)));
+    let id = summary["run_id"].as_str().expect("run_id").to_string();
+    // A run from before records: no tick rate.
+    std::fs::create_dir_all(runs.join("old")).expect("run dir");
+    std::fs::write(runs.join("old/log.jsonl"), "{\"t\":0,\"msg\":\"x\"}\n").expect("log");
+
+    let (live, ends) = Live::idle();
+    ends.run.send_modify(|r| r.id = Some(id.clone()));
+    let router = app(state(live, runs));
+    let (s, _, body) = call(&router, get("/api/runs")).await;
+    assert_eq!(s, StatusCode::OK);
+    let list = json(&body)["runs"].as_array().expect("runs").clone();
+    let run = list
+        .iter()
+        .find(|r| r["id"] == id.as_str())
+        .expect("the run");
+    assert_eq!(run["tick_hz"], 10.0, "{run}");
+    assert_eq!(run["current"], true, "{run}");
+    assert_eq!(run["live"], false, "ended: it has its summary");
+    let old = list.iter().find(|r| r["id"] == "old").expect("the old run");
+    assert_eq!(old["tick_hz"], Value::Null);
+    assert_eq!(old["current"], false);
+
+    // every = tick_hz / 2: two snapshots a mission second.
+    let (s, _, body) = call(&router, get(&format!("/api/runs/{id}/telemetry?every=5"))).await;
+    assert_eq!(s, StatusCode::OK);
+    let w = json(&body);
+    let t: Vec<f64> = w["telemetry"]
+        .as_array()
+        .expect("telemetry")
+        .iter()
+        .map(|v| v["t"].as_f64().expect("t"))
+        .collect();
+    assert!(t.len() > 10, "{} snapshots", t.len());
+    for pair in t.windows(2) {
+        assert!((pair[1] - pair[0] - 0.5).abs() < 1e-6, "{pair:?}");
+    }
+}
+
 #[tokio::test]
 async fn maps_are_listed_and_served() {
     let (live, _ends) = Live::idle();
