@@ -28,6 +28,8 @@ function fieldsOf(r) {
 export class LogView {
   constructor(live) {
     this.live = live;
+    /** Called after the level or the components change (a replay re-reads its log). */
+    this.onFilter = null;
     this.paused = false;
     this.held = [];
     this.components = new Set();
@@ -35,7 +37,7 @@ export class LogView {
     for (const c of KNOWN) this.addComponent(c);
     $("log-level").addEventListener("change", () => this.subscribe());
     $("log-pause").addEventListener("click", () => this.setPaused(!this.paused));
-    $("log-clear").addEventListener("click", () => { this.view.textContent = ""; this.held = []; this.info(); });
+    $("log-clear").addEventListener("click", () => this.clear());
     this.subscribe();
   }
 
@@ -62,6 +64,25 @@ export class LogView {
     this.filter = { min: LEVELS.indexOf(level), components };
     // Hide lines already shown that the new filter would not have sent.
     for (const line of this.view.children) line.hidden = this.filtered(line);
+    this.onFilter?.();
+  }
+
+  /**
+   * Whether the filter wants record `r`: records read from a run's
+   * log.jsonl (a reload catching up, a replay) come unfiltered, and most
+   * are debug lines that would push the wanted ones out of MAX_LINES.
+   */
+  wants(r) {
+    const f = this.filter;
+    return !f || (LEVELS.indexOf(r.level) >= f.min
+      && (f.components.length === 0 || f.components.includes(r.component)));
+  }
+
+  /** Empties the view (a replay scrubbing, or back to the live run). */
+  clear() {
+    this.view.textContent = "";
+    this.held = [];
+    this.info();
   }
 
   /** Whether the current filter leaves `line` out: lines sent under the

@@ -1,20 +1,23 @@
 // main.js: wires the console together. Checks the token (the server's
-// cookie) first: without one, shows how to get in. Then the WebSocket feeds
-// telemetry to the map, the panel, the controls and the plots (rendered once
-// per animation frame with the newest snapshot), logs to the log view and
-// events to the top bar.
+// cookie) first: without one, shows how to get in. Then the view (view.js:
+// map, panel, plots, log) catches up with the live run so far (catchup.js)
+// and the WebSocket feeds it; the mission buttons and the E-STOP state
+// always follow the live telemetry. A run chosen in the runs list replays
+// in the same view (replay.js) while the live feed stays out of it, until
+// "back to live" catches up with the live run again.
 
 import { get, setUnauthorizedHandler } from "./api.js";
 import { Live } from "./live.js";
 import { MissionMap } from "./map.js";
-import { renderPanel } from "./panel.js";
 import { setupControls, renderControls } from "./controls.js";
 import { LogView } from "./log.js";
 import { Plots } from "./plots.js";
 import { setupRuns, refreshRuns } from "./runs.js";
 import { Positions } from "./positions.js";
-import { renderProgress } from "./progress.js";
 import { applyRole } from "./role.js";
+import { MissionView } from "./view.js";
+import { CatchUp } from "./catchup.js";
+import { Replay } from "./replay.js";
 
 /** What a viewer's token cannot do (the E-STOP stays for everyone). */
 const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];
@@ -37,31 +40,6 @@ function setupTokenForm() {
     const token = $("token-input").value.trim();
     if (token) location.href = new URL(`./?token=${encodeURIComponent(token)}`, document.baseURI).href;
   });
-}
-
-/**
- * The map file telemetry names. telemetry.map.name is the map's own name
- * ("White Lake, NV") while /api/maps/{name} takes the file's stem
- * ("white_lake"), so look through the list for the file whose name and
- * version match; a plain stem is tried first.
- */
-async function findMapFile(m) {
-  if (/^[A-Za-z0-9_-]{1,64}$/.test(m.name)) {
-    try {
-      return await get(`maps/${m.name}`);
-    } catch {
-      // Fall through to the search below.
-    }
-  }
-  const { maps } = await get("maps");
-  let fallback = null;
-  for (const entry of maps.filter((e) => e.valid)) {
-    const file = await get(`maps/${encodeURIComponent(entry.name)}`);
-    if (file.name === m.name && file.version === m.version) return file;
-    if (file.name === m.name) fallback = file;
-  }
-  if (fallback) return fallback;
-  throw new Error(`no map file named ${JSON.stringify(m.name)} in /api/maps`);
 }
 
 function showConn(state) {
@@ -90,47 +68,38 @@ async function start() {
   const plots = new Plots($("plots"));
   const positions = new Positions(map);
   setupControls();
-  setupRuns();
   let latest = first;
-  let pending = false;
-  let mapKey = null;
 
-  async function loadMap(m) {
-    const key = `${m.name}@${m.version}`;
-    if (key === mapKey) return;
-    mapKey = key;
-    try {
-      map.showMapFile(await findMapFile(m));
-    } catch (e) {
-      mapKey = null;
-      $("control-status").textContent = `map ${m.name}: ${e.message}`;
-    }
+  // The mission buttons and the E-STOP's state always follow the live
+  // rover, whatever the view shows.
+  function drawControls() {
+    renderControls(latest);
+    live.setExpectTraffic(!ENDED(latest.mission_state));
   }
-
-  function render() {
-    pending = false;
-    const t = latest;
-    renderPanel(t);
-    renderControls(t);
-    map.update(t);
-    positions.update(t);
-    renderProgress(t);
-    if (t.map) loadMap(t.map);
-    live.setExpectTraffic(!ENDED(t.mission_state));
-  }
-
-  // At most RENDER_MS apart: telemetry comes at up to 20 Hz, but a field
-  // laptop (and the rover's own CPU, when the console runs beside it) has
-  // better things to do than repaint the map that often.
-  let lastRender = 0;
-  function schedule() {
-    if (pending) return;
-    pending = true;
-    const wait = Math.max(0, lastRender + RENDER_MS - performance.now());
+  let controlsPending = false;
+  function scheduleControls() {
+    if (controlsPending) return;
+    controlsPending = true;
     setTimeout(() => {
-      lastRender = performance.now();
-      render();
-    }, wait);
+      controlsPending = false;
+      drawControls();
+    }, RENDER_MS);
+  }
+
+  // What the live feed brings goes to the view unless a replay has it, or
+  // is held while the view catches up with the run so far.
+  function fromLive(kind, data) {
+    if (replay.active) return;
+    if (catchUp.holding) catchUp.hold(kind, data);
+    else if (kind === "telemetry") view.telemetry(data);
+    else if (kind === "log") view.log(data);
+    else view.event(data);
+  }
+  function onTelemetry(t) {
+    lastTelemetry = Date.now();
+    latest = t;
+    scheduleControls();
+    fromLive("telemetry", t);
   }
 
   // The WebSocket sends nothing once the mission thread has ended (and
@@ -140,38 +109,59 @@ async function start() {
     if (Date.now() - lastTelemetry < QUIET_MS) return;
     try {
       const t = await get("telemetry");
-      if (t.t !== latest.t || t.mission_state !== latest.mission_state) {
-        latest = t;
-        plots.push(t);
-        schedule();
-      }
+      if (t.t !== latest.t || t.mission_state !== latest.mission_state) onTelemetry(t);
     } catch {
       // The connection badge already tells the story.
     }
   }, QUIET_MS);
 
   const live = new Live({
-    onTelemetry: (t) => {
-      lastTelemetry = Date.now();
-      latest = t;
-      plots.push(t);
-      schedule();
-    },
-    onLog: (r) => logView.add(r),
+    onTelemetry,
+    onLog: (r) => fromLive("log", r),
     onEvent: (ev) => {
-      const text = `${ev.component ? `${ev.component}: ` : ""}${ev.msg}`;
-      $("last-event").textContent = text;
-      $("last-event").dataset.level = ev.level ?? "info";
+      fromLive("event", ev);
       if (["run_started", "run_ended", "mission_ended"].includes(ev.event)) refreshRuns();
     },
     onState: showConn,
     onAuthCheck: () => get("telemetry").catch(() => {}),
   });
   const logView = new LogView(live);
-  plots.push(first);
-  render();
+  const view = new MissionView({ map, plots, positions, logView });
+  const catchUp = new CatchUp(view);
+
+  /** The live run in the view: its history first (a reload keeps the trail). */
+  async function showLive() {
+    const pending = catchUp.run(latest.t);
+    catchUp.hold("telemetry", latest);
+    try {
+      const n = await pending;
+      $("map").dataset.history = String(n);
+    } catch (e) {
+      $("control-status").textContent = `the run so far: ${e.message}`;
+    }
+  }
+
+  const replay = new Replay({
+    view,
+    onBack: () => {
+      replay.close();
+      document.body.classList.remove("replaying");
+      showLive();
+    },
+  });
+  setupRuns({
+    replay: (run) => {
+      catchUp.cancel();
+      document.body.classList.add("replaying");
+      replay.open(run);
+      window.scrollTo(0, 0);
+    },
+  });
+
+  drawControls();
   live.connect();
-  window.comeback = { map, live, plots, get latest() { return latest; } };
+  window.comeback = { map, live, plots, view, replay, get latest() { return latest; } };
+  await showLive();
 }
 
 start();

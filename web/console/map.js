@@ -3,7 +3,9 @@
 // zones and blocked cells, and the live picture — rover (arrow rotated to
 // its compass bearing) and trail, planned path and current waypoint, beacon
 // estimate and its history, the flag, and in simulation the true CanSat.
-// The rover's position is mirrored on #map as data-rover-lat/-lon for tests.
+// The rover's position is mirrored on #map as data-rover-lat/-lon for tests,
+// the trail's size and first point as data-trail-points/-first. The live
+// feed and a replay draw through the same track() and update().
 
 import { addGraticule } from "./graticule.js";
 import { mapFileLayers } from "./mapfile.js";
@@ -85,6 +87,8 @@ export class MissionMap {
     this.addToggles();
     this.measure = new MeasureTool(this.map, () => (this.haveRover ? [this.rover.getLatLng().lat, this.rover.getLatLng().lng] : null));
 
+    this.trailPts = [];
+    this.trailDirty = false;
     this.lastTrail = null;
     this.lastBeacon = null;
     this.flagPos = null;
@@ -172,7 +176,71 @@ export class MissionMap {
     }
   }
 
+  /**
+   * Adds a snapshot to the trail and the beacon history. Called for every
+   * snapshot (live, caught up after a reload, or replayed), while update()
+   * draws only the newest: the trail does not depend on how often the
+   * page repaints.
+   */
+  track(t) {
+    const r = t.rover;
+    if (r && Number.isFinite(r.lat) && Number.isFinite(r.lon)) {
+      const pos = L.latLng(r.lat, r.lon);
+      if (!this.lastTrail || this.lastTrail.distanceTo(pos) >= TRAIL_MIN_STEP_M) {
+        this.trailPts.push(pos);
+        this.lastTrail = pos;
+        if (this.trailPts.length > TRAIL_MAX) this.trailPts = this.trailPts.filter((_, i) => i % 2 === 0);
+        this.trailDirty = true;
+      }
+    }
+    const b = t.beacon;
+    if (b && b.lat != null && b.lon != null) {
+      const pos = L.latLng(b.lat, b.lon);
+      if (!this.lastBeacon || this.lastBeacon.distanceTo(pos) >= BEACON_MIN_STEP_M) {
+        this.beaconHistory.addLayer(L.circleMarker(pos, { renderer: this.canvas, radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
+        const layers = this.beaconHistory.getLayers();
+        if (layers.length > BEACON_HISTORY_MAX) this.beaconHistory.removeLayer(layers[0]);
+        this.lastBeacon = pos;
+      }
+    }
+  }
+
+  /**
+   * Hands the trail's points to Leaflet (which redraws the whole line), so
+   * once per repaint rather than once per snapshot; its size and first
+   * point go on #map for tests.
+   */
+  drawTrail() {
+    this.trailDirty = false;
+    this.trail.setLatLngs(this.trailPts);
+    const pts = this.trailPts;
+    this.el.dataset.trailPoints = String(pts.length);
+    this.el.dataset.trailFirst = pts.length ? `${pts[0].lat.toFixed(7)},${pts[0].lng.toFixed(7)}` : "";
+  }
+
+  /**
+   * Forgets everything drawn from telemetry (trail, beacon history, flag,
+   * markers), keeping the map file: a replay scrubbing back, or the view
+   * going from a replay back to the live run, redraws from a clean slate.
+   */
+  reset() {
+    this.trailPts = [];
+    this.lastTrail = null;
+    this.beaconHistory.clearLayers();
+    this.lastBeacon = null;
+    this.flagPos = null;
+    this.flag.remove();
+    this.beacon.remove();
+    this.cansatTruth.remove();
+    this.roverTruth.remove();
+    this.pathKey = null;
+    this.path.setLatLngs([]);
+    this.waypoint.remove();
+    this.drawTrail();
+  }
+
   update(t) {
+    if (this.trailDirty) this.drawTrail();
     const r = t.rover;
     if (r && Number.isFinite(r.lat) && Number.isFinite(r.lon)) {
       const pos = L.latLng(r.lat, r.lon);
@@ -187,12 +255,6 @@ export class MissionMap {
       this.el.dataset.roverLat = r.lat.toFixed(7);
       this.el.dataset.roverLon = r.lon.toFixed(7);
       this.el.dataset.roverBearing = r.bearing_deg.toFixed(1);
-      if (!this.lastTrail || this.lastTrail.distanceTo(pos) >= TRAIL_MIN_STEP_M) {
-        this.trail.addLatLng(pos);
-        this.lastTrail = pos;
-        const pts = this.trail.getLatLngs();
-        if (pts.length > TRAIL_MAX) this.trail.setLatLngs(pts.filter((_, i) => i % 2 === 0));
-      }
       if (this.follow && !this.map.getBounds().pad(-0.2).contains(pos)) this.map.panTo(pos);
     }
 
@@ -222,12 +284,6 @@ export class MissionMap {
       const pos = L.latLng(b.lat, b.lon);
       this.beacon.setLatLng(pos).addTo(this.overlays.beacon.layer);
       this.beacon.setTooltipContent(textSpan(`beacon estimate ${b.state}, alt ${b.alt_m?.toFixed(0) ?? "?"} m, age ${b.age_s?.toFixed(1) ?? "?"} s`));
-      if (!this.lastBeacon || this.lastBeacon.distanceTo(pos) >= BEACON_MIN_STEP_M) {
-        this.beaconHistory.addLayer(L.circleMarker(pos, { renderer: this.canvas, radius: 2, color: "#e65100", weight: 1, fillOpacity: 0.5, interactive: false }));
-        const layers = this.beaconHistory.getLayers();
-        if (layers.length > BEACON_HISTORY_MAX) this.beaconHistory.removeLayer(layers[0]);
-        this.lastBeacon = pos;
-      }
       this.beacon.setStyle({ color: b.state === "GOOD" ? "#e65100" : "#999" });
     }
 

@@ -2,7 +2,8 @@
 // direction waypoint_attract asks for, relative to the heading) and distance
 // to the current goal (the CanSat in behaviours 1 and 2, the flag in 3).
 // Samples are kept at most every MIN_DT_S of mission time; charts redraw at
-// most REDRAW_MS apart so a 20 Hz feed costs little.
+// most REDRAW_MS apart so a 20 Hz feed costs little. #plots carries
+// data-points, data-last-t and data-last-speed (the newest point) for tests.
 
 const MIN_DT_S = 0.5;
 const MAX_POINTS = 20000;
@@ -49,6 +50,13 @@ export class Plots {
     return Math.max(300, Math.floor((this.box.clientWidth || 900) / 3) - 12);
   }
 
+  /** Empties every chart: a replay scrubbing back, or back to the live run. */
+  reset() {
+    for (const k of Object.keys(this.data)) this.data[k].length = 0;
+    this.dirty = true;
+    this.redraw();
+  }
+
   push(t) {
     const d = this.data;
     const last = d.t[d.t.length - 1];
@@ -74,6 +82,10 @@ export class Plots {
     if (!this.dirty) return;
     this.dirty = false;
     for (const { chart, key } of this.charts) chart.setData([this.data.t, this.data[key]]);
-    this.box.dataset.points = String(this.data.t.length);
+    const n = this.data.t.length;
+    this.box.dataset.points = String(n);
+    // The newest point, for tests: what the charts end with.
+    this.box.dataset.lastT = n ? String(this.data.t[n - 1]) : "";
+    this.box.dataset.lastSpeed = n && this.data.speed[n - 1] != null ? this.data.speed[n - 1].toFixed(3) : "";
   }
 }
