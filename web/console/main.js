@@ -24,7 +24,6 @@ const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "ended";
-const RENDER_MS = 200;
 const QUIET_MS = 2000;
 
 function needsToken(detail) {
@@ -71,19 +70,11 @@ async function start() {
   let latest = first;
 
   // The mission buttons and the E-STOP's state always follow the live
-  // rover, whatever the view shows.
+  // rover, whatever the view shows. Drawn with every snapshot (a few
+  // properties), so they are never behind the panel the view draws.
   function drawControls() {
     renderControls(latest);
     live.setExpectTraffic(!ENDED(latest.mission_state));
-  }
-  let controlsPending = false;
-  function scheduleControls() {
-    if (controlsPending) return;
-    controlsPending = true;
-    setTimeout(() => {
-      controlsPending = false;
-      drawControls();
-    }, RENDER_MS);
   }
 
   // What the live feed brings goes to the view unless a replay has it, or
@@ -98,7 +89,7 @@ async function start() {
   function onTelemetry(t) {
     lastTelemetry = Date.now();
     latest = t;
-    scheduleControls();
+    drawControls();
     fromLive("telemetry", t);
   }
 
