@@ -170,13 +170,19 @@ async fn serve_file(
     // nonsense) gets the whole file with 200 rather than a 416.
     let mut req = req;
     let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-    let keep = req
+    let range = req
         .headers()
         .get(header::RANGE)
         .and_then(|v| v.to_str().ok())
-        .map(|v| single_satisfiable_range(v, len));
-    if keep == Some(false) || (keep.is_none() && req.headers().contains_key(header::RANGE)) {
-        req.headers_mut().remove(header::RANGE);
+        .and_then(|v| single_satisfiable_range(v, len))
+        .and_then(|r| header::HeaderValue::from_str(&r).ok());
+    match range {
+        Some(r) => {
+            req.headers_mut().insert(header::RANGE, r);
+        }
+        None => {
+            req.headers_mut().remove(header::RANGE);
+        }
     }
     let mut response = ServeFile::new_with_mime(
         &path,
@@ -347,43 +353,55 @@ pub async fn delete(
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-/// Whether `value` is one byte range (`bytes=a-b`, `bytes=a-`, `bytes=-n`)
-/// that a file of `len` bytes can satisfy.
-pub fn single_satisfiable_range(value: &str, len: u64) -> bool {
-    let Some(spec) = value.trim().strip_prefix("bytes=") else {
-        return false;
-    };
-    if spec.contains(',') {
-        return false;
+/// The one satisfiable byte range of a `Range` value for a file of `len`
+/// bytes, written out in full (`bytes=FIRST-LAST`, LAST within the file);
+/// `None` for several ranges, none satisfiable or nonsense. Written out
+/// because RFC 9110 14.1.2 clamps a last byte past the end and a suffix
+/// longer than the file to the file, where the file server answers 416.
+pub fn single_satisfiable_range(value: &str, len: u64) -> Option<String> {
+    let spec = value.trim().strip_prefix("bytes=")?;
+    if spec.contains(',') || len == 0 {
+        return None;
     }
-    let Some((a, b)) = spec.trim().split_once('-') else {
-        return false;
-    };
+    let (a, b) = spec.trim().split_once('-')?;
     let (a, b) = (a.trim(), b.trim());
     let num = |s: &str| s.parse::<u64>().ok();
-    match (a.is_empty(), b.is_empty()) {
-        // The last n bytes: satisfiable when n > 0 and the file is not empty.
-        (true, false) => num(b).is_some_and(|n| n > 0 && len > 0),
-        (false, true) => num(a).is_some_and(|first| first < len),
-        (false, false) => match (num(a), num(b)) {
-            (Some(first), Some(last)) => first <= last && first < len,
-            _ => false,
-        },
-        (true, true) => false,
-    }
+    let (first, last) = match (a.is_empty(), b.is_empty()) {
+        // The last n bytes.
+        (true, false) => {
+            let n = num(b).filter(|&n| n > 0)?;
+            (len.saturating_sub(n), len - 1)
+        }
+        (false, true) => (num(a)?, len - 1),
+        (false, false) => {
+            let (first, last) = (num(a)?, num(b)?);
+            (first <= last).then_some((first, last.min(len - 1)))?
+        }
+        (true, true) => return None,
+    };
+    (first < len).then(|| format!("bytes={first}-{last}"))
 }
 
 #[cfg(test)]
 mod tests {
-    use super::single_satisfiable_range as ok;
+    use super::single_satisfiable_range;
+
+    fn ok(value: &str, len: u64) -> bool {
+        single_satisfiable_range(value, len).is_some()
+    }
 
     #[test]
     fn only_one_satisfiable_range_is_kept() {
         assert!(ok("bytes=0-99", 100) && ok("bytes=50-", 100) && ok("bytes=-10", 100));
-        assert!(
-            ok("bytes=90-500", 100),
-            "a last byte past the end is clamped"
+        let full = |v: &str, len| single_satisfiable_range(v, len).expect(v);
+        assert_eq!(full("bytes=90-500", 100), "bytes=90-99", "clamped");
+        assert_eq!(
+            full("bytes=-500", 100),
+            "bytes=0-99",
+            "a suffix longer than the file"
         );
+        assert_eq!(full("bytes=-10", 100), "bytes=90-99");
+        assert_eq!(full("bytes=50-", 100), "bytes=50-99");
         assert!(!ok("bytes=100-", 100), "starts past the end");
         assert!(!ok("bytes=0-1,5-6", 100), "several ranges");
         assert!(!ok("bytes=5-1", 100) && !ok("items=0-1", 100) && !ok("bytes=-0", 100));

@@ -338,6 +338,27 @@ async fn run_logs_download_whole_or_by_range_and_bad_names_are_refused() {
         .to_str()
         .expect("ascii")
         .starts_with("bytes 100-"));
+    // RFC 9110: a suffix longer than the file, or a last byte past its end,
+    // is the whole file (the console's log catch-up asks for the last 2 MiB).
+    let len = text.len();
+    for (range, from) in [
+        ("bytes=-5000000".to_string(), 0),
+        (format!("bytes=10-{}", len * 2), 10),
+    ] {
+        let req = Request::get("/api/runs/r1/log.jsonl")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .header(header::RANGE, &range)
+            .body(Body::empty())
+            .expect("req");
+        let (s, headers, body) = call(&router, req).await;
+        assert_eq!(s, StatusCode::PARTIAL_CONTENT, "{range}");
+        assert_eq!(body, &text.as_bytes()[from..], "{range}");
+        assert_eq!(
+            headers[header::CONTENT_RANGE],
+            format!("bytes {from}-{}/{len}", len - 1),
+            "{range}"
+        );
+    }
     let (s, _, body) = call(&router, get("/api/runs/nope/log.jsonl")).await;
     assert_eq!(
         (s, error_code(&body)),
