@@ -23,6 +23,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rover::devices::GpsFix;
 use rover::geo::LatLon;
+use rover::record::reader::RunRecord;
+use rover::record::replay::replay;
+use rover::record::topics;
 use rover::sim::Scenario;
 use serde_json::Value;
 use std::path::PathBuf;
@@ -258,6 +261,39 @@ fn assert_completed(run: &HilRun, summary: &Value) {
     assert_eq!(truth.collisions, 0);
 }
 
+/// The run's record (run.mcap), replayed through a fresh controller with
+/// the config it recorded (`comeback replay`'s core), gives the recorded
+/// commands tick for tick: what the drivers read off the emulated devices
+/// is all the controller needs to decide again.
+fn assert_replays_exactly(run: &HilRun, run_id: &str) {
+    let path = run.dir.join("runs").join(run_id).join("run.mcap");
+    let record = RunRecord::open(&path, None).expect("the hardware run's record reads");
+    assert!(record.stopped.is_none(), "{:?}", record.stopped);
+    assert_eq!(
+        record.mission.as_ref().map(|m| m.kind.as_str()),
+        Some("hardware")
+    );
+    assert!(
+        record.counts.get(topics::CAMERA).copied().unwrap_or(0) > 0,
+        "camera frames recorded: {:?}",
+        record.counts
+    );
+    let config = record.config().expect("the recorded config");
+    let report = replay(&record, &config, "recorded", 0.0).expect("replays");
+    assert!(
+        report.recorded_ticks > 500,
+        "{} ticks",
+        report.recorded_ticks
+    );
+    assert!(
+        report.identical(),
+        "{} of {} ticks differ, first: {:?}",
+        report.differing_ticks,
+        report.recorded_ticks,
+        report.first_difference
+    );
+}
+
 /// The log records with `component` and `msg`, in order.
 fn records<'a>(log: &'a [Value], component: &str, msg: &str) -> Vec<&'a Value> {
     log.iter()
@@ -330,6 +366,7 @@ fn a_complete_mission_through_the_real_drivers_on_emulated_devices() {
         .collect();
     assert_eq!(phases, [1, 2, 3], "out, pick up, home");
     assert_eq!(run.stop().code(), Some(0), "a successful mission exits 0");
+    assert_replays_exactly(&run, summary["run_id"].as_str().expect("run id"));
 }
 
 #[test]
@@ -428,6 +465,8 @@ fn the_compass_unplugged_mid_run_and_plugged_back_degrades_recovers_and_complete
         "the compass's failure is logged: {compass_records:#?}"
     );
     assert_eq!(run.stop().code(), Some(0), "a successful mission exits 0");
+    // The compass's failure and recovery replay too (its health is recorded).
+    assert_replays_exactly(&run, summary["run_id"].as_str().expect("run id"));
 }
 
 /// A line the device could send, to be cut short or bit-flipped (never
