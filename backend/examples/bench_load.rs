@@ -350,14 +350,22 @@ fn plan_body(map: &Value) -> Bytes {
     )
 }
 
-/// What a preview of `margin_m` got: status, message, cells, time.
+/// What a preview of `margin_m` got: status, answer, time. Asked again
+/// when it ran out of its time budget (the map-work threads run at the
+/// lowest priority: on a busy machine they may wait).
 async fn probe(addr: SocketAddr, margin_m: f64) -> Result<(u16, Value, f64), String> {
     let body = Bytes::from(map_value(margin_m).to_string());
-    let t0 = Instant::now();
-    let (status, bytes) = once(addr, "POST", "/api/maps/preview", body).await?;
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    let v: Value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
-    Ok((status, v, ms))
+    let mut tries = 0;
+    loop {
+        let t0 = Instant::now();
+        let (status, bytes) = once(addr, "POST", "/api/maps/preview", body.clone()).await?;
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let v: Value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+        tries += 1;
+        if v["error"]["code"] != "time_budget" || tries == 5 {
+            return Ok((status, v, ms));
+        }
+    }
 }
 
 /// The largest whole-metre margin the rasterising-work cap accepts: the
