@@ -5,28 +5,42 @@
 //!   has not sent a whole request head within it is closed. hyper starts
 //!   the same timer again whenever a kept-alive connection goes idle after
 //!   a response, so it is also the idle keep-alive timeout;
-//! - a cap on open connections, in total and per peer address: one more is
-//!   closed at once, before any byte is read;
+//! - a cap on open connections, in total and per peer address. At a cap, a
+//!   new connection takes the place of the oldest one that is not being
+//!   answered (one that has sent nothing, is still sending its request
+//!   head, or sits idle between requests), which is closed; only when every
+//!   counted connection is being answered is the new one closed at once,
+//!   unread. So a crowd of idle or slow connections cannot hold the cap
+//!   against a client with a request to make (the E-STOP on a fresh
+//!   connection): each newcomer pushes out the oldest idler, and the
+//!   E-STOP's head arrives long before it is the oldest;
 //! - the listener never dies: `EMFILE`/`ENFILE` (out of descriptors) and
 //!   per-connection errors are logged and the loop goes on after a pause.
 //!
 //! - TLS when asked ([`serve_tls`], `crate::tls`): the handshake must end
 //!   within the header timeout too.
 //!
-//! WebSocket and MJPEG connections count against the caps while open; the
-//! timeouts stop applying once a request is being answered (a stream is
-//! one long answer, an upgraded WebSocket leaves hyper).
+//! An MJPEG stream counts against the caps, as being answered, while open
+//! (a stream is one long answer); a WebSocket counts until its upgrade,
+//! when its socket leaves hyper and this loop. The timeouts stop applying
+//! once a request is being answered.
 
 use axum::Router;
+use hyper::body::{Bytes, Frame, Incoming, SizeHint};
 use hyper_util::rt::{TokioIo, TokioTimer};
-use hyper_util::service::TowerToHyperService;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
+use std::convert::Infallible;
 use std::future::Future;
 use std::net::IpAddr;
+use std::pin::Pin;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
+use std::task::{Context, Poll};
 use std::time::Duration;
 use tokio::net::TcpListener;
+use tokio::sync::Notify;
 use tokio_rustls::TlsAcceptor;
+use tower::ServiceExt;
 
 /// What one server allows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,52 +64,162 @@ impl Default for Limits {
     }
 }
 
-/// The open connections, counted in total and per peer.
+/// The open connections, counted in total and per peer, oldest first.
 #[derive(Debug, Default)]
 pub struct ConnectionCount {
-    inner: Mutex<(usize, HashMap<IpAddr, usize>)>,
+    inner: Mutex<Table>,
+}
+
+#[derive(Debug, Default)]
+struct Table {
+    per_peer: HashMap<IpAddr, usize>,
+    /// In order of admission: the first idle one is the oldest.
+    open: BTreeMap<u64, Arc<Slot>>,
+    next_id: u64,
+}
+
+impl Table {
+    fn remove(&mut self, id: u64) -> Option<Arc<Slot>> {
+        let slot = self.open.remove(&id)?;
+        if let Some(n) = self.per_peer.get_mut(&slot.peer) {
+            *n -= 1;
+            if *n == 0 {
+                self.per_peer.remove(&slot.peer);
+            }
+        }
+        Some(slot)
+    }
+
+    fn full(&self, peer: IpAddr, limits: &Limits) -> (bool, bool) {
+        let from_peer = self.per_peer.get(&peer).copied().unwrap_or(0);
+        (
+            self.open.len() >= limits.max_connections,
+            from_peer >= limits.max_per_peer,
+        )
+    }
+}
+
+/// One connection's place.
+#[derive(Debug)]
+struct Slot {
+    peer: IpAddr,
+    /// Requests being answered: from the head read to the end of the
+    /// response body. A place with none may be given to a newer connection.
+    answering: AtomicUsize,
+    evicted: Notify,
 }
 
 /// One admitted connection; dropping it gives its place back.
 #[derive(Debug)]
 pub struct Admitted {
     count: Arc<ConnectionCount>,
-    peer: IpAddr,
+    id: u64,
+    slot: Arc<Slot>,
+    /// Whether an older idle connection was closed to make room for this one.
+    pub took_idle_place: bool,
 }
 
 impl Drop for Admitted {
     fn drop(&mut self) {
+        // An evicted connection's place was handed on already.
         let mut g = self.count.inner.lock().unwrap_or_else(|e| e.into_inner());
-        g.0 = g.0.saturating_sub(1);
-        if let Some(n) = g.1.get_mut(&self.peer) {
-            *n -= 1;
-            if *n == 0 {
-                g.1.remove(&self.peer);
-            }
-        }
+        g.remove(self.id);
+    }
+}
+
+impl Admitted {
+    /// Marks a request being answered on this connection until the guard
+    /// is dropped: meanwhile its place is not given away.
+    pub fn answering(&self) -> Answering {
+        Answering::new(&self.slot)
+    }
+
+    /// Completes once a newer connection has taken this one's place.
+    pub async fn evicted(&self) {
+        self.slot.evicted.notified().await;
+    }
+
+    fn is_answering(&self) -> bool {
+        self.slot.answering.load(Ordering::Acquire) > 0
+    }
+}
+
+/// A request being answered (see [`Admitted::answering`]).
+#[derive(Debug)]
+pub struct Answering(Arc<Slot>);
+
+impl Answering {
+    fn new(slot: &Arc<Slot>) -> Self {
+        slot.answering.fetch_add(1, Ordering::AcqRel);
+        Self(slot.clone())
+    }
+}
+
+impl Drop for Answering {
+    fn drop(&mut self) {
+        self.0.answering.fetch_sub(1, Ordering::AcqRel);
     }
 }
 
 impl ConnectionCount {
-    /// A place for one more connection from `peer`, or `None` when either
-    /// cap is reached.
+    /// A place for one more connection from `peer`. At a cap, the oldest
+    /// connection not being answered (from `peer` itself when it is the
+    /// per-peer cap that is reached) is told to close and its place given
+    /// to this one; `None` when there is no such connection.
     pub fn admit(self: &Arc<Self>, peer: IpAddr, limits: &Limits) -> Option<Admitted> {
         let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        let from_peer = g.1.get(&peer).copied().unwrap_or(0);
-        if g.0 >= limits.max_connections || from_peer >= limits.max_per_peer {
-            return None;
+        let (total_full, peer_full) = g.full(peer, limits);
+        let mut took_idle_place = false;
+        if total_full || peer_full {
+            let victim = g
+                .open
+                .iter()
+                .find(|(_, s)| {
+                    s.answering.load(Ordering::Acquire) == 0 && (!peer_full || s.peer == peer)
+                })
+                .map(|(id, _)| *id)?;
+            if let Some(slot) = g.remove(victim) {
+                slot.evicted.notify_one();
+            }
+            let (total_full, peer_full) = g.full(peer, limits);
+            if total_full || peer_full {
+                return None;
+            }
+            took_idle_place = true;
         }
-        g.0 += 1;
-        *g.1.entry(peer).or_insert(0) += 1;
+        let id = g.next_id;
+        g.next_id += 1;
+        let slot = Arc::new(Slot {
+            peer,
+            answering: AtomicUsize::new(0),
+            evicted: Notify::new(),
+        });
+        g.open.insert(id, slot.clone());
+        *g.per_peer.entry(peer).or_insert(0) += 1;
         Some(Admitted {
             count: self.clone(),
-            peer,
+            id,
+            slot,
+            took_idle_place,
         })
     }
 
     /// Open connections now.
     pub fn open(&self) -> usize {
-        self.inner.lock().unwrap_or_else(|e| e.into_inner()).0
+        self.inner
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .open
+            .len()
+    }
+
+    /// Open connections with a request being answered now.
+    pub fn answering(&self) -> usize {
+        let g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        g.open
+            .values()
+            .filter(|s| s.answering.load(Ordering::Acquire) > 0)
+            .count()
     }
 }
 
@@ -162,7 +286,7 @@ async fn accept_loop(
     shutdown: impl Future<Output = ()>,
 ) {
     tokio::pin!(shutdown);
-    let mut refused: u64 = 0;
+    let (mut refused, mut evicted): (u64, u64) = (0, 0);
     loop {
         let accepted = tokio::select! {
             a = listener.accept() => a,
@@ -184,27 +308,51 @@ async fn accept_loop(
         let Some(admitted) = count.admit(peer.ip(), &limits) else {
             refused += 1;
             if refused.is_power_of_two() {
-                tracing::warn!(target: "server", peer = %peer.ip(), refused, "connection cap reached; closing new connections");
+                tracing::warn!(target: "server", peer = %peer.ip(), refused, "connection cap reached and every connection is being answered; closing new connections");
             }
             drop(tcp);
             continue;
         };
+        if admitted.took_idle_place {
+            evicted += 1;
+            if evicted.is_power_of_two() {
+                tracing::warn!(target: "server", peer = %peer.ip(), evicted, "connection cap reached; closing the oldest idle connections for new ones");
+            }
+        }
         let _ = tcp.set_nodelay(true);
-        let service = TowerToHyperService::new(app.clone());
+        let service = Counted {
+            app: app.clone(),
+            slot: admitted.slot.clone(),
+        };
         let tls = tls.clone();
         tokio::spawn(async move {
-            match tls {
-                None => serve_connection(tcp, service, limits).await,
-                Some(tls) => {
-                    match tokio::time::timeout(limits.header_timeout, tls.accept(tcp)).await {
-                        Ok(Ok(stream)) => serve_connection(stream, service, limits).await,
-                        Ok(Err(e)) => {
-                            tracing::debug!(target: "server", peer = %peer.ip(), error = %e, "TLS handshake failed")
-                        }
-                        Err(_) => {
-                            tracing::debug!(target: "server", peer = %peer.ip(), "TLS handshake timed out")
+            let served = async {
+                match tls {
+                    None => serve_connection(tcp, service, limits).await,
+                    Some(tls) => {
+                        match tokio::time::timeout(limits.header_timeout, tls.accept(tcp)).await {
+                            Ok(Ok(stream)) => serve_connection(stream, service, limits).await,
+                            Ok(Err(e)) => {
+                                tracing::debug!(target: "server", peer = %peer.ip(), error = %e, "TLS handshake failed")
+                            }
+                            Err(_) => {
+                                tracing::debug!(target: "server", peer = %peer.ip(), "TLS handshake timed out")
+                            }
                         }
                     }
+                }
+            };
+            tokio::pin!(served);
+            tokio::select! {
+                () = &mut served => {}
+                () = admitted.evicted() => {
+                    // Chosen while idle; a request that came in just then
+                    // may finish, within the header timeout. Dropping the
+                    // connection closes it.
+                    if admitted.is_answering() {
+                        let _ = tokio::time::timeout(limits.header_timeout, served).await;
+                    }
+                    tracing::debug!(target: "server", peer = %peer.ip(), "idle connection closed for a newer one");
                 }
             }
             drop(admitted);
@@ -212,8 +360,64 @@ async fn accept_loop(
     }
 }
 
+/// The router, marking its connection's place as answering from each
+/// request's head to the end of its response body.
+#[derive(Debug, Clone)]
+struct Counted {
+    app: Router,
+    slot: Arc<Slot>,
+}
+
+type Answered = Result<hyper::Response<AnswerBody>, Infallible>;
+
+impl hyper::service::Service<hyper::Request<Incoming>> for Counted {
+    type Response = hyper::Response<AnswerBody>;
+    type Error = Infallible;
+    type Future = Pin<Box<dyn Future<Output = Answered> + Send>>;
+
+    fn call(&self, req: hyper::Request<Incoming>) -> Self::Future {
+        let answering = Answering::new(&self.slot);
+        let app = self.app.clone();
+        Box::pin(async move {
+            let resp = app.oneshot(req).await?;
+            Ok(resp.map(|body| AnswerBody {
+                body,
+                _answering: answering,
+            }))
+        })
+    }
+}
+
+/// A response body that holds its connection's place as answering until
+/// it has been sent (or dropped).
+#[derive(Debug)]
+struct AnswerBody {
+    body: axum::body::Body,
+    _answering: Answering,
+}
+
+impl hyper::body::Body for AnswerBody {
+    type Data = Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        mut self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+    ) -> Poll<Option<Result<Frame<Bytes>, axum::Error>>> {
+        Pin::new(&mut self.body).poll_frame(cx)
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.body.is_end_stream()
+    }
+
+    fn size_hint(&self) -> SizeHint {
+        self.body.size_hint()
+    }
+}
+
 /// One connection's HTTP/1.1, plain or inside TLS.
-async fn serve_connection<I>(io: I, service: TowerToHyperService<Router>, limits: Limits)
+async fn serve_connection<I>(io: I, service: Counted, limits: Limits)
 where
     I: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static,
 {
@@ -232,25 +436,74 @@ where
 mod tests {
     use super::*;
 
-    #[test]
-    fn caps_count_in_total_and_per_peer_and_places_come_back() {
-        let limits = Limits {
+    fn limits(total: usize, per_peer: usize) -> Limits {
+        Limits {
             header_timeout: Duration::from_secs(1),
-            max_connections: 3,
-            max_per_peer: 2,
-        };
-        let count = Arc::new(ConnectionCount::default());
-        let (a, b): (IpAddr, IpAddr) = (
+            max_connections: total,
+            max_per_peer: per_peer,
+        }
+    }
+
+    fn ips() -> (IpAddr, IpAddr) {
+        (
             "127.0.0.1".parse().expect("ip"),
             "127.0.0.2".parse().expect("ip"),
-        );
+        )
+    }
+
+    fn evicted(a: &Admitted) -> bool {
+        futures_util::FutureExt::now_or_never(a.evicted()).is_some()
+    }
+
+    #[test]
+    fn caps_count_in_total_and_per_peer_and_places_come_back() {
+        let limits = limits(3, 2);
+        let count = Arc::new(ConnectionCount::default());
+        let (a, b) = ips();
+        // Every connection is being answered: nobody's place can be taken.
         let a1 = count.admit(a, &limits).expect("a1");
-        let _a2 = count.admit(a, &limits).expect("a2");
+        let _a1_busy = a1.answering();
+        let a2 = count.admit(a, &limits).expect("a2");
+        let _a2_busy = a2.answering();
         assert!(count.admit(a, &limits).is_none(), "per peer");
-        let _b1 = count.admit(b, &limits).expect("b1");
+        let b1 = count.admit(b, &limits).expect("b1");
+        let _b1_busy = b1.answering();
         assert!(count.admit(b, &limits).is_none(), "total");
+        assert_eq!(count.answering(), 3);
         drop(a1);
         assert_eq!(count.open(), 2);
         assert!(count.admit(b, &limits).is_some(), "a place came back");
+    }
+
+    #[test]
+    fn at_a_cap_the_oldest_idle_connection_gives_its_place_to_a_new_one() {
+        let limits = limits(10, 2);
+        let count = Arc::new(ConnectionCount::default());
+        let (a, b) = ips();
+        let b1 = count.admit(b, &limits).expect("b1");
+        let a1 = count.admit(a, &limits).expect("a1");
+        let a2 = count.admit(a, &limits).expect("a2");
+        let a2_busy = a2.answering();
+        // a's cap: its oldest idle connection (a1) goes, not b's, not the busy a2.
+        let a3 = count.admit(a, &limits).expect("a3 takes a1's place");
+        assert!(a3.took_idle_place);
+        assert!(evicted(&a1) && !evicted(&a2) && !evicted(&b1));
+        assert_eq!(count.open(), 3);
+        drop(a1);
+        assert_eq!(count.open(), 3, "an evicted place is not given back twice");
+        // Answered, a2 may go in its turn; a3 is busy now.
+        let _a3_busy = a3.answering();
+        drop(a2_busy);
+        let a4 = count.admit(a, &limits).expect("a4 takes a2's place");
+        assert!(evicted(&a2) && !evicted(&a3));
+        // The total cap takes the oldest idle connection of any peer.
+        let limits = Limits {
+            max_connections: 3,
+            ..limits
+        };
+        let c = "127.0.0.3".parse().expect("ip");
+        let _c1 = count.admit(c, &limits).expect("c1 takes b1's place");
+        assert!(evicted(&b1) && !evicted(&a4));
+        assert_eq!(count.open(), 3);
     }
 }

@@ -397,8 +397,25 @@ async fn slow_headers_and_idle_keep_alive_are_closed_on_paused_time() {
     assert_eq!(count.open(), 0, "both places given back");
 }
 
+/// A request that is being answered and stays so: its head is read and
+/// its handler waits for a body that never comes.
+async fn hold_busy(addr: std::net::SocketAddr) -> tokio::net::TcpStream {
+    use tokio::io::AsyncWriteExt;
+    let mut tcp = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    tcp.write_all(
+        format!(
+            "POST /api/estop HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {TOKEN}\r\n\
+             Content-Type: application/json\r\nContent-Length: 2\r\n\r\n"
+        )
+        .as_bytes(),
+    )
+    .await
+    .expect("write");
+    tcp
+}
+
 #[tokio::test]
-async fn connections_past_the_caps_are_closed_and_the_others_served() {
+async fn at_the_caps_a_new_request_takes_an_idle_place_and_busy_ones_are_kept() {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
     let (router, _ends, _) = router("caps");
     let limits = backend::listen::Limits {
@@ -407,31 +424,48 @@ async fn connections_past_the_caps_are_closed_and_the_others_served() {
         ..Default::default()
     };
     let (addr, count) = listen(router, limits).await;
-    let mut held = Vec::new();
-    for _ in 0..2 {
-        held.push(tokio::net::TcpStream::connect(addr).await.expect("connect"));
+    let mut busy = hold_busy(addr).await;
+    while count.answering() < 1 {
+        tokio::task::yield_now().await;
     }
+    let mut idle = tokio::net::TcpStream::connect(addr).await.expect("connect");
     while count.open() < 2 {
         tokio::task::yield_now().await;
     }
+    // The per-peer cap is reached: the newcomer (an E-STOP, say) is served
+    // in the place of the connection that had sent nothing.
     let mut third = tokio::net::TcpStream::connect(addr).await.expect("connect");
-    let _ = third
-        .write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
-        .await;
-    let got = read_to_close(&mut third).await;
-    assert!(
-        got.is_empty(),
-        "over the per-peer cap: closed unanswered, got {got}"
-    );
-    // The admitted ones are served.
-    let first = &mut held[0];
-    first
+    third
         .write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
         .await
         .expect("write");
-    let mut out = String::new();
-    first.read_to_string(&mut out).await.expect("read");
-    assert!(out.starts_with("HTTP/1.1 200 OK"), "{out}");
+    let got = read_to_close(&mut third).await;
+    assert!(got.starts_with("HTTP/1.1 200 OK"), "{got}");
+    assert_eq!(read_to_close(&mut idle).await, "", "the idle one is closed");
+    // With every place being answered, one more is closed unanswered.
+    while count.open() > 1 {
+        tokio::task::yield_now().await;
+    }
+    let mut busy2 = hold_busy(addr).await;
+    while count.answering() < 2 {
+        tokio::task::yield_now().await;
+    }
+    let mut fourth = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    let _ = fourth
+        .write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+        .await;
+    let got = read_to_close(&mut fourth).await;
+    assert!(
+        got.is_empty(),
+        "every place busy: closed unanswered, got {got}"
+    );
+    // The busy ones were kept and are answered.
+    for tcp in [&mut busy, &mut busy2] {
+        tcp.write_all(b"{}").await.expect("body");
+        let mut out = vec![0u8; 12];
+        tcp.read_exact(&mut out).await.expect("read");
+        assert_eq!(out, b"HTTP/1.1 202", "{}", String::from_utf8_lossy(&out));
+    }
 }
 
 const VIEWER: &str = "viewer-token-98765";
