@@ -74,9 +74,9 @@ const VIEWERS: usize = 100;
 const MJPEG: usize = 20;
 const ESTOPS: usize = 20;
 /// A crowd connection closed sooner than this after it was opened was
-/// refused by the server's connection caps (closed unread); later, by its
-/// header timeout.
-const REFUSED_WITHIN: Duration = Duration::from_millis(500);
+/// refused at a connection cap or soon pushed out by newer ones; later, it
+/// ran out of its header timeout (or was pushed out late).
+const SOON: Duration = Duration::from_millis(500);
 
 fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -472,16 +472,16 @@ async fn heavy(addr: SocketAddr, path: &'static str, body: Bytes, counts: Arc<Co
 struct Crowd {
     opened: AtomicU64,
     connect_failed: AtomicU64,
-    refused: AtomicU64,
-    timed_out: AtomicU64,
+    closed_soon: AtomicU64,
+    closed_later: AtomicU64,
 }
 
 /// Records how a crowd connection ended, then waits before the next.
 async fn crowd_closed(crowd: &Crowd, opened_at: Instant) {
-    if opened_at.elapsed() < REFUSED_WITHIN {
-        crowd.refused.fetch_add(1, Ordering::Relaxed);
+    if opened_at.elapsed() < SOON {
+        crowd.closed_soon.fetch_add(1, Ordering::Relaxed);
     } else {
-        crowd.timed_out.fetch_add(1, Ordering::Relaxed);
+        crowd.closed_later.fetch_add(1, Ordering::Relaxed);
     }
     tokio::time::sleep(Duration::from_secs(1)).await;
 }
@@ -855,8 +855,8 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         "server_fds_max": fds_max,
         "crowd": {
             "opened": crowd.opened.load(Ordering::Relaxed),
-            "refused_at_once": crowd.refused.load(Ordering::Relaxed),
-            "closed_later": crowd.timed_out.load(Ordering::Relaxed),
+            "closed_within_500ms": crowd.closed_soon.load(Ordering::Relaxed),
+            "closed_later": crowd.closed_later.load(Ordering::Relaxed),
             "connect_failed": crowd.connect_failed.load(Ordering::Relaxed),
         },
         "previews": previews.json(),
