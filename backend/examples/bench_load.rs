@@ -26,14 +26,19 @@
 //! The viewers and MJPEG streams connect first, the map-work clients half a
 //! second before the crowd (as a console open before it would), and the
 //! E-STOPs come while the crowd is there. Prints one JSON line: `estop_p50_ms`, `estop_max_ms`
-//! (over the accepted ones), `estop_accepted` (of 20), `estop_seen_max_ms`
+//! (over the accepted ones), `estop_accepted` (of 20), `estop_connect_max_ms`
+//! (the TCP connect alone: a SYN dropped by a full accept queue costs the
+//! client 1 s before it sends again), `estop_seen_max_ms`
 //! (E-STOP sent to the first telemetry showing it latched),
 //! `telemetry_gap_max_ms`, `tick_overruns` (the telemetry's count, during
 //! the load), `rss_mb_before`/`rss_mb_after` (the server's VmRSS before the
-//! load, after the untimed probes of the map, and 2 s after the load) and
+//! load, after the untimed probes of the map, and after it, once the
+//! map-work threads have finished what they were doing and 2 s more) and
 //! `rss_mb_peak` (VmHWM), the answers the heavy
 //! clients got, what became of the crowd's connections, the server's open
-//! descriptors at most, and `meets_goal`.
+//! descriptors at most, `listen_overflows` (the kernel's count of
+//! connections dropped at a full listen queue during the load, all sockets
+//! of this network namespace) and `meets_goal`.
 //!
 //! Goals: all 20 E-STOPs accepted, `estop_max_ms` < 100,
 //! `telemetry_gap_max_ms` < 500, 0 tick overruns, RSS growth < 64 MB.
@@ -206,6 +211,34 @@ fn proc_mb(pid: u32, field: &str) -> f64 {
                 .and_then(|kb| kb.parse::<f64>().ok())
         })
         .map_or(f64::NAN, |kb| (kb / 1024.0 * 10.0).round() / 10.0)
+}
+
+/// Whether every `map-work-N` thread of the server is asleep (waiting for
+/// a job), from /proc/PID/task/*/stat.
+fn map_work_idle(pid: u32) -> bool {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return false;
+    };
+    tasks.filter_map(Result::ok).all(|t| {
+        let stat = std::fs::read_to_string(t.path().join("stat")).unwrap_or_default();
+        // "TID (comm) STATE ...": comm may hold spaces, so split at the last ')'.
+        match stat.rsplit_once(')') {
+            Some((head, tail)) if head.contains("(map-work-") => tail.trim_start().starts_with('S'),
+            _ => true,
+        }
+    })
+}
+
+/// The kernel's count of connections dropped because a listen queue was
+/// full (`TcpExt: ListenOverflows`, this network namespace, every socket).
+fn listen_overflows() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/net/netstat").ok()?;
+    let mut lines = text.lines().filter(|l| l.starts_with("TcpExt:"));
+    let (names, values) = (lines.next()?, lines.next()?);
+    let i = names
+        .split_whitespace()
+        .position(|n| n == "ListenOverflows")?;
+    values.split_whitespace().nth(i)?.parse().ok()
 }
 
 fn open_fds(pid: u32) -> usize {
@@ -630,6 +663,8 @@ async fn mjpeg_unread(addr: SocketAddr) -> Result<TcpStream, String> {
 #[derive(Debug, Default)]
 struct Estops {
     accepted_ms: Vec<f64>,
+    /// The TCP connect alone (a SYN the kernel dropped costs 1 s).
+    connect_ms: Vec<f64>,
     /// E-STOP sent to the first telemetry showing it latched.
     seen_ms: Vec<f64>,
     /// Why the others failed, counted.
@@ -652,7 +687,14 @@ async fn estops(
         let mut snaps = snaps.clone();
         snaps.borrow_and_update();
         let t0 = Instant::now();
-        match once(addr, "POST", "/api/estop", Bytes::new()).await {
+        let sent = match Conn::open(addr).await {
+            Ok(mut c) => {
+                out.connect_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                c.send(addr, "POST", "/api/estop", Bytes::new()).await
+            }
+            Err(e) => Err(e),
+        };
+        match sent {
             Ok((202, _)) => {
                 out.accepted_ms.push(t0.elapsed().as_secs_f64() * 1e3);
                 if tokio::time::timeout(Duration::from_secs(1), snaps.wait_for(|s| s.estop))
@@ -759,6 +801,7 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
     // busy, as the Map Tool's would), then the crowd.
     measuring.store(true, Ordering::Relaxed);
     let load_start = Instant::now();
+    let overflows_before = listen_overflows();
     let mut load = JoinSet::new();
     let (previews, plans) = (Arc::new(Counts::default()), Arc::new(Counts::default()));
     for i in 0..HEAVY_CLIENTS {
@@ -795,6 +838,9 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
     let load_s = load_start.elapsed().as_secs_f64();
     measuring.store(false, Ordering::Relaxed);
     let load_end = Instant::now();
+    let overflows = listen_overflows()
+        .zip(overflows_before)
+        .map(|(a, b)| a.saturating_sub(b));
     let after = *snaps.borrow();
     let estops = if estop_task.is_finished() {
         estop_task.await.map_err(|e| format!("E-STOP task: {e}"))?
@@ -816,6 +862,15 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
     }
     viewers.shutdown().await;
     drop(streams);
+    // Map work already running goes on after its client has gone: wait for
+    // the map-work threads to be idle, then 2 s more.
+    let settle = Instant::now();
+    let mut quiet = 0;
+    while quiet < 5 && settle.elapsed() < Duration::from_secs(30) {
+        quiet = if map_work_idle(pid) { quiet + 1 } else { 0 };
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let settle_ms = settle.elapsed().as_millis();
     tokio::time::sleep(Duration::from_secs(2)).await;
     let rss_after = proc_mb(pid, "VmRSS:");
     let rss_peak = proc_mb(pid, "VmHWM:");
@@ -838,6 +893,7 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         "estop_max_ms": ms1(estop_max),
         "estop_accepted": accepted,
         "estop_not_accepted": estops.not_accepted,
+        "estop_connect_max_ms": ms1(estops.connect_ms.iter().copied().fold(f64::NAN, f64::max)),
         "estop_seen_max_ms": ms1(seen_max),
         "estop_seen": estops.seen_ms.len(),
         "estop_clear_attempts": estops.clear_attempts,
@@ -852,7 +908,9 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         "rss_mb_before": rss_before,
         "rss_mb_after": rss_after,
         "rss_mb_peak": rss_peak,
+        "settle_ms": settle_ms,
         "server_fds_max": fds_max,
+        "listen_overflows": overflows,
         "crowd": {
             "opened": crowd.opened.load(Ordering::Relaxed),
             "closed_within_500ms": crowd.closed_soon.load(Ordering::Relaxed),
