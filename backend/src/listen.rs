@@ -223,6 +223,38 @@ impl ConnectionCount {
     }
 }
 
+/// The listen queue asked of the kernel (which caps it at
+/// `net.core.somaxconn`, 4096 on current Linux). tokio's `bind` asks 1024:
+/// under a flood of connections the queue fills whenever the accept loop
+/// falls behind, and the kernel then drops the SYN of every newcomer,
+/// E-STOP included, whose client sends it again only after a second.
+pub const BACKLOG: u32 = 4096;
+
+/// Binds `addr` (HOST:PORT, the first of its addresses that binds) with a
+/// listen queue of [`BACKLOG`].
+pub async fn bind(addr: &str) -> std::io::Result<TcpListener> {
+    let mut last = None;
+    for a in tokio::net::lookup_host(addr).await? {
+        let socket = if a.is_ipv4() {
+            tokio::net::TcpSocket::new_v4()?
+        } else {
+            tokio::net::TcpSocket::new_v6()?
+        };
+        // As tokio's own bind: a restarted server gets its port back at once.
+        socket.set_reuseaddr(true)?;
+        match socket.bind(a).and_then(|()| socket.listen(BACKLOG)) {
+            Ok(l) => return Ok(l),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the address resolves to nothing",
+        )
+    }))
+}
+
 /// Raises the open-file limit to its hard limit, so the caps above (not
 /// the descriptor table) decide who is refused. Returns the limit now in
 /// force.
@@ -435,6 +467,18 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[tokio::test]
+    async fn bind_takes_a_host_and_port_and_refuses_a_bad_one() {
+        let l = bind("127.0.0.1:0").await.expect("binds");
+        let addr = l.local_addr().expect("addr");
+        assert!(addr.ip().is_loopback() && addr.port() != 0, "{addr}");
+        // Accepts like any listener.
+        let (client, accepted) = tokio::join!(tokio::net::TcpStream::connect(addr), l.accept());
+        assert!(client.is_ok() && accepted.is_ok());
+        assert!(bind("127.0.0.1").await.is_err(), "no port");
+        assert!(bind("127.0.0.1:99999").await.is_err(), "bad port");
+    }
 
     fn limits(total: usize, per_peer: usize) -> Limits {
         Limits {

@@ -210,7 +210,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(n) => tracing::debug!(target: "server", limit = n, "open-file limit"),
         Err(e) => eprintln!("comeback: could not raise the open-file limit: {e}"),
     }
-    let listener = match tokio::net::TcpListener::bind(&args.server.bind).await {
+    let listener = match backend::listen::bind(&args.server.bind).await {
         Ok(l) => l,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
     };
