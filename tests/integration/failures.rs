@@ -148,3 +148,37 @@ fn a_cansat_dropped_without_a_basket_sensor_is_noticed_and_fetched_again() {
     cfg.devices.remove(&DeviceKind::Basket);
     expect("failure_drop_no_basket", &cfg, success);
 }
+
+/// The fence guard alone (issue 13): the planner switched off, so the
+/// behaviours drive straight at the CanSat across the no-go line, pushed
+/// further by a wrong compass or the wind. The guard must hold the rover
+/// out, and a minute held back means the CanSat is unreachable.
+fn without_the_planner() -> RoverConfig {
+    let mut c = config("all");
+    c.tasks.astar = false;
+    c
+}
+
+fn held_back_and_given_up(s: &Summary) -> Option<String> {
+    outcome_is(Outcome::ReturnedWithoutCansat, Reason::CansatUnreachable)(s)
+        .or_else(|| (s.fence_interventions == 0).then(|| "the fence guard never acted".to_string()))
+}
+
+#[test]
+fn without_a_planner_the_fence_alone_keeps_the_rover_out_of_the_zone() {
+    expect("white_lake", &without_the_planner(), held_back_and_given_up);
+}
+
+#[test]
+fn without_a_planner_a_wrong_compass_or_the_wind_cannot_push_it_in() {
+    expect(
+        "failure_compass_bias_45",
+        &without_the_planner(),
+        held_back_and_given_up,
+    );
+    expect(
+        "failure_strong_wind",
+        &without_the_planner(),
+        held_back_and_given_up,
+    );
+}

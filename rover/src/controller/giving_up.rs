@@ -9,7 +9,8 @@
 //!   `camera_lost`); without the arm it goes home (`arm_lost`);
 //! - the time left is what the drive home needs: home (`time_budget`);
 //! - the CanSat lies in a no-go cell, or no path reaches it within the
-//!   bounded re-planning: home (`cansat_unreachable`);
+//!   bounded re-planning, or the fence guard has held the rover back from
+//!   it for a minute: home (`cansat_unreachable`);
 //! - a carried CanSat whose beacon stays far from the rover fell out: the
 //!   belief is dropped and the rover goes back for it.
 
@@ -201,5 +202,22 @@ impl Controller {
             }
         }
         self.no_path_since = None;
+    }
+
+    /// The fence guard has held the rover back without a break for its
+    /// `give_up_after_s`: whatever drives it (no planner, a goal behind a
+    /// zone) will not get past, so the goal is unreachable, as when no path
+    /// is found.
+    pub(super) fn check_fence_pressure(&mut self, behavior: AbstractBehavior, now: f64) {
+        if !self.fence.pressed_too_long(now) {
+            return;
+        }
+        match behavior {
+            AbstractBehavior::LongGameHome => {
+                tracing::error!(target: "controller", event = crate::event::Event::FlagUnreachable.name(), "the fence guard has held the rover back from the flag for a minute: the rover cannot get home");
+                self.home_unreachable = true;
+            }
+            _ => self.give_up(Reason::CansatUnreachable, now),
+        }
     }
 }

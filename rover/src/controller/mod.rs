@@ -437,11 +437,12 @@ impl Controller {
             }
             // Whatever was asked, never into a no-go cell.
             let map = self.mission.map.clone();
-            let wanted = self.fence.guard(map.as_deref(), self.pose, wanted);
+            let wanted = self.fence.guard(map.as_deref(), self.pose, wanted, now);
             let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
             (trajectory, cmd)
         });
         self.fused = trajectory;
+        self.check_fence_pressure(behavior, now);
         tracing::debug!(
             target: "controller",
             behavior = behavior.number(),
