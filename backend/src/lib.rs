@@ -9,6 +9,7 @@ pub mod campaign;
 pub mod command_gate;
 pub mod data_dir;
 pub mod doctor;
+pub mod foxglove_live;
 pub mod imagery;
 pub mod listen;
 pub mod live;

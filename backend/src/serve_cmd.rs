@@ -81,6 +81,15 @@ pub struct ServerArgs {
     /// trust it: compare the fingerprint printed at start).
     #[arg(long)]
     pub tls_self_signed: bool,
+    /// Also serve the mission live on the Foxglove WebSocket protocol here,
+    /// HOST:PORT (port 0 picks a free one): telemetry, positions and the run
+    /// log, read-only. Loopback only unless --foxglove-allow-remote.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub foxglove_bind: Option<String>,
+    /// Let --foxglove-bind take a non-loopback address: the protocol has no
+    /// token, so anyone on the network who reaches it sees the telemetry.
+    #[arg(long, requires = "foxglove_bind")]
+    pub foxglove_allow_remote: bool,
     /// Camera frames kept in the run record (run.mcap) per mission second,
     /// 0 to 30 (0: none).
     #[arg(long, default_value_t = 2.0, value_name = "FPS")]
@@ -210,6 +219,16 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(n) => tracing::debug!(target: "server", limit = n, "open-file limit"),
         Err(e) => eprintln!("comeback: could not raise the open-file limit: {e}"),
     }
+    // Checked before anything listens: a remote Foxglove bind is refused.
+    let foxglove_addr = match &args.server.foxglove_bind {
+        Some(bind) => {
+            match backend::foxglove_live::check_bind(bind, args.server.foxglove_allow_remote) {
+                Ok(a) => Some(a),
+                Err(e) => return Exit::BadInput(e),
+            }
+        }
+        None => None,
+    };
     let listener = match tokio::net::TcpListener::bind(&args.server.bind).await {
         Ok(l) => l,
         Err(e) => return Exit::BadInput(format!("--bind {}: {e}", args.server.bind)),
@@ -240,6 +259,13 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         stepper: None,
         record,
     };
+    let foxglove = match foxglove_addr {
+        Some(a) => match backend::foxglove_live::FoxgloveServer::start(a).await {
+            Ok(f) => Some(f),
+            Err(e) => return Exit::BadInput(e),
+        },
+        None => None,
+    };
     if let Served::Sim(scenario) = &served {
         // The simulator's picture of its world, for the console's imagery:
         // drawn on its own thread, the server does not wait for it.
@@ -258,6 +284,8 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(v) => v,
         Err(e) => return Exit::BadInput(format!("cannot start the control loop: {e}")),
     };
+    // Fed from the console's own channels, on a task of its own.
+    let _foxglove_task = foxglove.as_ref().map(|f| f.publish(&live));
     let state = AppState::new(
         &token,
         live.clone(),
@@ -283,6 +311,15 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         );
     }
     let _ = std::io::stdout().flush();
+    if let Some(f) = &foxglove {
+        eprintln!(
+            "foxglove: {} (open in Foxglove: Open connection → Foxglove WebSocket)",
+            f.url()
+        );
+        if !f.addr().ip().to_canonical().is_loopback() {
+            eprintln!("comeback: the Foxglove server is open to the network: anyone who reaches it sees the telemetry and the run log (read-only; the protocol has no token)");
+        }
+    }
     eprintln!("comeback: the mission runs at {speed}x real time; Ctrl-C stops the server");
     let mut run = live.run.clone();
     let json = args.json;
@@ -305,6 +342,9 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     match tls {
         Some(t) => backend::listen::serve_tls(listener, app(state), limits, t.acceptor, stop).await,
         None => backend::listen::serve(listener, app(state), limits, stop).await,
+    }
+    if let Some(f) = foxglove {
+        f.stop();
     }
     // Stop the mission and let it flush its log.
     let _ = live.command(MissionCommand::Abort);

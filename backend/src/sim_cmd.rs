@@ -107,6 +107,11 @@ pub fn run(args: SimArgs) -> Exit {
     if !args.headless {
         return serve_sim(scenario, config, args);
     }
+    if args.server.foxglove_bind.is_some() {
+        return Exit::BadInput(
+            "--foxglove-bind: serves a mission with its console, not with --headless".into(),
+        );
+    }
     let record = match args.server.record_options() {
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),

@@ -7,6 +7,7 @@ mod campaign;
 mod cli;
 mod common;
 mod deploy;
+mod foxglove_live;
 mod fuzz_corpus;
 mod hardening;
 mod map_tool;

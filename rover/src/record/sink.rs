@@ -161,50 +161,18 @@ impl McapSink {
     }
 
     fn stamp(&self, t: f64) -> Value {
-        let ns = log_time_ns(self.start_unix_ns, t);
-        json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+        stamp(log_time_ns(self.start_unix_ns, t))
     }
 
     fn fix(&mut self, channel: u16, t: f64, frame: &str, lat: f64, lon: f64, alt: f64) {
-        let msg = json!({
-            "timestamp": self.stamp(t),
-            "frame_id": frame,
-            "latitude": lat,
-            "longitude": lon,
-            "altitude": alt,
-            "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            "position_covariance_type": 0
-        });
+        let msg = location_fix(log_time_ns(self.start_unix_ns, t), frame, lat, lon, alt);
         self.put_json(channel, t, &msg);
     }
 
     /// One run-log record (as written to log.jsonl) as a `foxglove.Log`.
     pub fn log(&mut self, record: &Value) {
         let t = record["t"].as_f64().unwrap_or(0.0);
-        let level = match record["level"].as_str() {
-            Some("trace" | "debug") => 1,
-            Some("info") => 2,
-            Some("warn") => 3,
-            Some("error") => 4,
-            _ => 0,
-        };
-        // The message with the record's own fields, as log.jsonl has them.
-        let mut text = record["msg"].as_str().unwrap_or_default().to_string();
-        if let Some(map) = record.as_object() {
-            for (k, v) in map {
-                if !matches!(k.as_str(), "t" | "wall" | "level" | "component" | "msg") {
-                    text.push_str(&format!(" {k}={v}"));
-                }
-            }
-        }
-        let msg = json!({
-            "timestamp": self.stamp(t),
-            "level": level,
-            "message": text,
-            "name": record["component"].as_str().unwrap_or_default(),
-            "file": "",
-            "line": 0
-        });
+        let msg = log_message(record, log_time_ns(self.start_unix_ns, t));
         self.put_json(self.ch.log, t, &msg);
     }
 
@@ -333,6 +301,52 @@ impl McapSink {
         self.note(r);
         self.error
     }
+}
+
+/// A Foxglove `time` (`{sec, nsec}`) from ns since the Unix epoch.
+pub fn stamp(unix_ns: u64) -> Value {
+    json!({"sec": unix_ns / 1_000_000_000, "nsec": unix_ns % 1_000_000_000})
+}
+
+/// A `foxglove.LocationFix` message (covariance unknown), stamped `unix_ns`.
+pub fn location_fix(unix_ns: u64, frame: &str, lat: f64, lon: f64, alt: f64) -> Value {
+    json!({
+        "timestamp": stamp(unix_ns),
+        "frame_id": frame,
+        "latitude": lat,
+        "longitude": lon,
+        "altitude": alt,
+        "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        "position_covariance_type": 0
+    })
+}
+
+/// One run-log record (as written to log.jsonl) as a `foxglove.Log`
+/// message, stamped `unix_ns`: the record's own fields follow its message.
+pub fn log_message(record: &Value, unix_ns: u64) -> Value {
+    let level = match record["level"].as_str() {
+        Some("trace" | "debug") => 1,
+        Some("info") => 2,
+        Some("warn") => 3,
+        Some("error") => 4,
+        _ => 0,
+    };
+    let mut text = record["msg"].as_str().unwrap_or_default().to_string();
+    if let Some(map) = record.as_object() {
+        for (k, v) in map {
+            if !matches!(k.as_str(), "t" | "wall" | "level" | "component" | "msg") {
+                text.push_str(&format!(" {k}={v}"));
+            }
+        }
+    }
+    json!({
+        "timestamp": stamp(unix_ns),
+        "level": level,
+        "message": text,
+        "name": record["component"].as_str().unwrap_or_default(),
+        "file": "",
+        "line": 0
+    })
 }
 
 /// The record is the run log's side file: written on the run-log thread.
