@@ -62,8 +62,31 @@ async function clearEstop() {
   }
 }
 
-export function trigger() {
-  return send("estop", "E-STOP");
+/** A page's open live link (the console's WebSocket): returns whether it sent. */
+let liveLink = null;
+
+/** The console hands its WebSocket's E-STOP sender here (see trigger). */
+export function useLiveLink(sendEstop) {
+  liveLink = sendEstop;
+}
+
+// The E-STOP goes both ways at once: over the page's open WebSocket, which
+// is past the server's connection caps (no crowd of connections can keep a
+// new one out), and by POST, which every page has. The latch is the same.
+export async function trigger() {
+  const overLink = liveLink?.() === true;
+  try {
+    await post("estop");
+    say(overLink ? "E-STOP: sent (live link and HTTP)" : "E-STOP: sent");
+    return true;
+  } catch (e) {
+    if (overLink) {
+      say(`E-STOP sent over the live link; HTTP failed: ${e.message}`, true);
+      return true;
+    }
+    say(`E-STOP failed: ${e.message}`, true);
+    return false;
+  }
 }
 
 /** Shows the latched state from a telemetry snapshot. */

@@ -21,7 +21,10 @@
 //!   connection (the operator's browser whose kept-alive connection has
 //!   timed out since the last click) and timed from connect to response;
 //!   each is cleared (`POST /api/estop/clear`, retried until it applies)
-//!   before the next, so each is a real latch.
+//!   before the next, so each is a real latch. At the same moment the same
+//!   E-STOP goes over the console's open WebSocket (`{"type":"estop"}`, as
+//!   the console sends it beside the POST), timed from send to answer
+//!   (`estop_ws_*`). The goal is judged on the POSTs, the harder way in.
 //!
 //! The viewers and MJPEG streams connect first, the map-work clients half a
 //! second before the crowd (as a console open before it would), and the
@@ -59,7 +62,7 @@
 //! (`target/release/comeback`) or at `COMEBACK_BIN`; it is killed (by its
 //! pid) and its data folder removed on every way out, Ctrl-C included.
 
-use futures_util::StreamExt;
+use futures_util::{SinkExt, StreamExt};
 use http_body_util::{BodyExt, Full};
 use hyper::body::Bytes;
 use hyper_util::rt::TokioIo;
@@ -678,6 +681,53 @@ struct Estops {
     not_accepted: BTreeMap<String, u64>,
     clear_attempts: u64,
     clears_failed: u64,
+    /// The same E-STOP sent at the same moment over the console's open
+    /// WebSocket: send to the server's `estop` answer.
+    ws_accepted_ms: Vec<f64>,
+    ws_not_accepted: BTreeMap<String, u64>,
+}
+
+type Socket = tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<TcpStream>>;
+
+/// The console's socket: a sender for `{"type":"estop"}` and the server's
+/// answers to it (its other messages are read and dropped meanwhile, so
+/// none pile up in front of an answer).
+fn console_link(
+    ws: Socket,
+) -> (
+    futures_util::stream::SplitSink<Socket, Message>,
+    tokio::sync::mpsc::UnboundedReceiver<Value>,
+) {
+    let (tx, mut rx) = ws.split();
+    let (answers_tx, answers) = tokio::sync::mpsc::unbounded_channel();
+    tokio::spawn(async move {
+        while let Some(Ok(msg)) = rx.next().await {
+            let Message::Text(text) = msg else { continue };
+            if let Ok(v) = serde_json::from_str::<Value>(&text) {
+                if v["type"] == "estop" && answers_tx.send(v["data"].clone()).is_err() {
+                    return;
+                }
+            }
+        }
+    });
+    (tx, answers)
+}
+
+/// One E-STOP over the console's socket; the time to its answer.
+async fn estop_over_socket(
+    tx: &mut futures_util::stream::SplitSink<Socket, Message>,
+    answers: &mut tokio::sync::mpsc::UnboundedReceiver<Value>,
+) -> Result<f64, String> {
+    let t0 = Instant::now();
+    tx.send(Message::Text(r#"{"type":"estop"}"#.into()))
+        .await
+        .map_err(|e| format!("socket send: {e}"))?;
+    match tokio::time::timeout(Duration::from_secs(5), answers.recv()).await {
+        Ok(Some(a)) if a["queued"] == "estop" => Ok(t0.elapsed().as_secs_f64() * 1e3),
+        Ok(Some(a)) => Err(format!("answer {a}")),
+        Ok(None) => Err("socket closed".into()),
+        Err(_) => Err("no answer within 5 s".into()),
+    }
 }
 
 /// 20 E-STOPs, one every `spacing`, each cleared half way to the next.
@@ -685,8 +735,10 @@ async fn estops(
     addr: SocketAddr,
     spacing: Duration,
     snaps: tokio::sync::watch::Receiver<Snapshot>,
+    console: Socket,
 ) -> Estops {
     let mut out = Estops::default();
+    let (mut link, mut answers) = console_link(console);
     let start = tokio::time::Instant::now() + Duration::from_secs(1);
     for i in 0..ESTOPS {
         let at = start + spacing * i as u32;
@@ -694,13 +746,22 @@ async fn estops(
         let mut snaps = snaps.clone();
         snaps.borrow_and_update();
         let t0 = Instant::now();
-        let sent = match Conn::open(addr).await {
-            Ok(mut c) => {
-                out.connect_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-                c.send(addr, "POST", "/api/estop", Bytes::new()).await
+        let mut connect_ms = None;
+        let post = async {
+            match Conn::open(addr).await {
+                Ok(mut c) => {
+                    connect_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
+                    c.send(addr, "POST", "/api/estop", Bytes::new()).await
+                }
+                Err(e) => Err(e),
             }
-            Err(e) => Err(e),
         };
+        let (sent, over_socket) = tokio::join!(post, estop_over_socket(&mut link, &mut answers));
+        out.connect_ms.extend(connect_ms);
+        match over_socket {
+            Ok(ms) => out.ws_accepted_ms.push(ms),
+            Err(e) => *out.ws_not_accepted.entry(e).or_insert(0) += 1,
+        }
         match sent {
             Ok((202, _)) => {
                 out.accepted_ms.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -796,6 +857,8 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         stats.push(stat.clone());
         viewers.spawn(view(ws, stat, measuring.clone(), snap_tx.take()));
     }
+    // The operator's console: its socket carries the E-STOP too.
+    let console = connect_viewer(addr).await?;
     let mut streams = Vec::new();
     for _ in 0..MJPEG {
         streams.push(mjpeg_unread(addr).await?);
@@ -832,7 +895,7 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         load.spawn(slow(addr, crowd.clone()));
     }
     let spacing = Duration::from_secs_f64((secs - 2.0).max(2.0) / ESTOPS as f64);
-    let estop_task = tokio::spawn(estops(addr, spacing, snaps.clone()));
+    let estop_task = tokio::spawn(estops(addr, spacing, snaps.clone(), console));
     let mut fds_max = 0;
     let end = load_start + Duration::from_secs_f64(secs);
     while Instant::now() < end || !estop_task.is_finished() {
@@ -903,6 +966,10 @@ async fn run(server: &Server, addr: SocketAddr, secs: f64) -> Result<Value, Stri
         "estop_connect_max_ms": ms1(estops.connect_ms.iter().copied().fold(f64::NAN, f64::max)),
         "estop_seen_max_ms": ms1(seen_max),
         "estop_seen": estops.seen_ms.len(),
+        "estop_ws_p50_ms": ms1(p50(estops.ws_accepted_ms.clone())),
+        "estop_ws_max_ms": ms1(estops.ws_accepted_ms.iter().copied().fold(f64::NAN, f64::max)),
+        "estop_ws_accepted": estops.ws_accepted_ms.len(),
+        "estop_ws_not_accepted": estops.ws_not_accepted,
         "estop_clear_attempts": estops.clear_attempts,
         "estop_clears_failed": estops.clears_failed,
         "telemetry_gap_max_ms": ms1(gap_ms),

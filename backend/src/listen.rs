@@ -2,9 +2,11 @@
 //! what a field server needs against careless or hostile peers:
 //!
 //! - a header-read timeout ([`Limits::header_timeout`]): a connection that
-//!   has not sent a whole request head within it is closed. hyper starts
-//!   the same timer again whenever a kept-alive connection goes idle after
-//!   a response, so it is also the idle keep-alive timeout;
+//!   sends nothing within it is closed, and so is one whose request head is
+//!   not whole within it of its first bytes (so a head sent a byte at a
+//!   time has at most twice the timeout). hyper starts the same timer again
+//!   whenever a kept-alive connection goes idle after a response, so it is
+//!   also the idle keep-alive timeout;
 //! - a cap on open connections, in total and per peer address. At a cap, a
 //!   new connection takes the place of the oldest one that is not being
 //!   answered (one that has sent nothing, is still sending its request
@@ -12,8 +14,14 @@
 //!   counted connection is being answered is the new one closed at once,
 //!   unread. So a crowd of idle or slow connections cannot hold the cap
 //!   against a client with a request to make (the E-STOP on a fresh
-//!   connection): each newcomer pushes out the oldest idler, and the
-//!   E-STOP's head arrives long before it is the oldest;
+//!   connection): each newcomer pushes out the oldest idler. A connection
+//!   whose whole first request head is already waiting in its socket
+//!   counts as being answered from the moment that is seen (a peek when it
+//!   is accepted, and again when its first bytes arrive). Under a flood
+//!   that turns the places over faster than a new connection's task is
+//!   first run, a connection pushed out before it was looked at still has
+//!   its whole waiting request answered (one over the cap for that long)
+//!   and is closed after it: the E-STOP is never the one lost;
 //! - the listener never dies: `EMFILE`/`ENFILE` (out of descriptors) and
 //!   per-connection errors are logged and the loop goes on after a pause.
 //!
@@ -355,15 +363,56 @@ async fn accept_loop(
         let service = Counted {
             app: app.clone(),
             slot: admitted.slot.clone(),
+            first_head: Arc::new(Mutex::new(None)),
         };
+        // A head that came in while the connection waited in the listen
+        // queue (the usual case under a flood) holds its place from now.
+        if tls.is_none() && head_waiting(&tcp) {
+            service.hold_first_head(admitted.answering());
+        }
         let tls = tls.clone();
+        let slot = admitted.slot.clone();
         tokio::spawn(async move {
+            // Wait for the first bytes here rather than in hyper, to see
+            // whether they are a whole head (not inside TLS: encrypted).
+            let mut pushed_out_first = false;
+            if tls.is_none() && !service.holds_first_head() {
+                tokio::select! {
+                    ready = tokio::time::timeout(limits.header_timeout, tcp.readable()) => {
+                        if ready.is_err() {
+                            tracing::debug!(target: "server", peer = %peer.ip(), "nothing sent within the header timeout");
+                            return;
+                        }
+                    }
+                    () = admitted.evicted() => pushed_out_first = true,
+                }
+                if head_waiting(&tcp) {
+                    service.hold_first_head(Answering::new(&slot));
+                } else if pushed_out_first {
+                    tracing::debug!(target: "server", peer = %peer.ip(), "idle connection closed for a newer one");
+                    return;
+                }
+            }
+            if pushed_out_first {
+                // Its place went to a newer connection before this task
+                // first ran (places turn over faster than that under a
+                // flood), but a whole request is waiting: the E-STOP's, it
+                // may be. It is answered, one over the cap for that long,
+                // and the connection closed.
+                let _ = tokio::time::timeout(
+                    limits.header_timeout,
+                    serve_connection(tcp, service, limits, false),
+                )
+                .await;
+                tracing::debug!(target: "server", peer = %peer.ip(), "answered the request of a connection pushed out before it was read");
+                return;
+            }
             let served = async {
                 match tls {
-                    None => serve_connection(tcp, service, limits).await,
+                    None => serve_connection(tcp, service, limits, true).await,
                     Some(tls) => {
                         match tokio::time::timeout(limits.header_timeout, tls.accept(tcp)).await {
-                            Ok(Ok(stream)) => serve_connection(stream, service, limits).await,
+                            Ok(Ok(stream)) => serve_connection(stream, service, limits, true).await,
                             Ok(Err(e)) => {
                                 tracing::debug!(target: "server", peer = %peer.ip(), error = %e, "TLS handshake failed")
                             }
@@ -398,6 +447,41 @@ async fn accept_loop(
 struct Counted {
     app: Router,
     slot: Arc<Slot>,
+    /// Holds the place of a connection whose first request head has
+    /// arrived but not yet been read, from the moment it was seen until
+    /// hyper hands that request to [`Counted::call`].
+    first_head: Arc<Mutex<Option<Answering>>>,
+}
+
+impl Counted {
+    fn hold_first_head(&self, answering: Answering) {
+        *self.first_head.lock().unwrap_or_else(|e| e.into_inner()) = Some(answering);
+    }
+
+    fn holds_first_head(&self) -> bool {
+        self.first_head
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_some()
+    }
+}
+
+/// Whether a whole request head (up to its blank line) is waiting unread in
+/// the socket's receive queue. Peeks through a duplicate of the descriptor
+/// (std's `peek` is a plain `recv(MSG_PEEK)`, tokio has no non-waiting
+/// peek); without a descriptor to spare it says no, and the connection is
+/// treated as any other.
+fn head_waiting(tcp: &tokio::net::TcpStream) -> bool {
+    use std::os::fd::AsFd;
+    let Ok(fd) = tcp.as_fd().try_clone_to_owned() else {
+        return false;
+    };
+    let peer = std::net::TcpStream::from(fd);
+    let mut buf = [0u8; 4096];
+    match peer.peek(&mut buf) {
+        Ok(n) => buf[..n].windows(4).any(|w| w == b"\r\n\r\n"),
+        Err(_) => false,
+    }
 }
 
 type Answered = Result<hyper::Response<AnswerBody>, Infallible>;
@@ -409,6 +493,11 @@ impl hyper::service::Service<hyper::Request<Incoming>> for Counted {
 
     fn call(&self, req: hyper::Request<Incoming>) -> Self::Future {
         let answering = Answering::new(&self.slot);
+        // The first head is read: this request's own guard holds the place now.
+        self.first_head
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
         let app = self.app.clone();
         Box::pin(async move {
             let resp = app.oneshot(req).await?;
@@ -449,13 +538,14 @@ impl hyper::body::Body for AnswerBody {
 }
 
 /// One connection's HTTP/1.1, plain or inside TLS.
-async fn serve_connection<I>(io: I, service: Counted, limits: Limits)
+async fn serve_connection<I>(io: I, service: Counted, limits: Limits, keep_alive: bool)
 where
     I: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static,
 {
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
-        .header_read_timeout(limits.header_timeout);
+        .header_read_timeout(limits.header_timeout)
+        .keep_alive(keep_alive);
     let conn = http
         .serve_connection(TokioIo::new(io), service)
         .with_upgrades();

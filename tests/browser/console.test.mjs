@@ -130,6 +130,24 @@ describe("mission console, default long-game mission", () => {
       return !t.estop && t.mission_state !== "paused" && t.rover?.speed_mps > 0.3;
     }, { timeoutMs: 10000, everyMs: 250, what: "the rover moving again after Resume" });
     await until(() => page.$eval("#estop-state", (e) => e.textContent === "E-STOP clear"), { what: "panel shows E-STOP clear" });
+
+    // With its POST refused (a crowd of connections at the server, say),
+    // the E-STOP still gets through over the open WebSocket.
+    await page.route("**/api/estop", (r) => r.abort());
+    await page.keyboard.press("Escape");
+    await until(async () => (await telemetry(page)).estop, { timeoutMs: 10000, everyMs: 250, what: "estop latched over the WebSocket alone" });
+    await until(async () => (await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link; HTTP failed"),
+      { what: "the note says the live link carried it" });
+    await page.unroute("**/api/estop");
+    await page.evaluate(async () => {
+      const post = (p) => fetch(p, { method: "POST", headers: { "Content-Type": "application/json" }, body: "{}" });
+      await post("api/estop/clear");
+      await post("api/mission/resume");
+    });
+    await until(async () => {
+      const t = await telemetry(page);
+      return !t.estop && t.mission_state !== "paused";
+    }, { timeoutMs: 10000, everyMs: 250, what: "cleared and resumed after the WebSocket E-STOP" });
   });
 
   test("the log view shows subscribed records and pauses", async () => {

@@ -105,6 +105,13 @@ export class Live {
     }
   }
 
+  /** Sends the E-STOP over the open socket; whether it could. */
+  sendEstop() {
+    if (this.ws?.readyState !== WebSocket.OPEN) return false;
+    this.ws.send(JSON.stringify({ type: "estop" }));
+    return true;
+  }
+
   stop() {
     this.stopped = true;
     this.ws?.close();

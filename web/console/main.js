@@ -18,6 +18,7 @@ import { applyRole } from "./role.js";
 import { MissionView } from "./view.js";
 import { CatchUp } from "./catchup.js";
 import { Replay } from "./replay.js";
+import { useLiveLink } from "../estop.js";
 
 /** What a viewer's token cannot do (the E-STOP stays for everyone). */
 const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];
@@ -150,6 +151,7 @@ async function start() {
   });
 
   drawControls();
+  useLiveLink(() => live.sendEstop());
   live.connect();
   window.comeback = { map, live, plots, view, replay, get latest() { return latest; } };
   await showLive();

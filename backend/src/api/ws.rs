@@ -8,12 +8,22 @@
 //! (an empty component list means all). Events (behaviour changes, the
 //! mission ending, E-STOP, warnings and errors) go to every client.
 //! Each client is its own task; one that never reads stalls only itself.
+//!
+//! `{"type": "estop"}` latches the E-STOP over this socket (any client
+//! that holds one may, viewers included, as over HTTP), answered with
+//! `{"type": "estop", "data": {"queued": "estop"}}` or, once the mission
+//! has ended, `{"type": "estop", "data": {"error": "..."}}`. The console
+//! sends it here as well as by `POST /api/estop`: the socket is open
+//! already and past the HTTP server's connection caps, so no crowd of
+//! connections stands between the button and the control loop.
 
 use super::state::AppState;
+use crate::live::Refused;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
 use axum::response::Response;
 use futures_util::{SinkExt, StreamExt};
+use rover::mission::MissionCommand;
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::sync::Arc;
@@ -42,7 +52,12 @@ pub async fn ws(ws: WebSocketUpgrade, State(state): State<AppState>) -> Response
 #[derive(Debug, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub(crate) enum ClientMessage {
-    Subscribe { logs: LogFilter },
+    Subscribe {
+        logs: LogFilter,
+    },
+    /// A struct variant so that anything sent with it is refused (serde
+    /// lets extra fields past a unit variant of an internally tagged enum).
+    Estop {},
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -71,7 +86,9 @@ fn level_rank(level: &str) -> u8 {
 /// Reads one message from a viewer; the error says what is wrong with it.
 pub(crate) fn parse_client_message(text: &str) -> Result<ClientMessage, String> {
     let message: ClientMessage = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let ClientMessage::Subscribe { logs } = &message;
+    let ClientMessage::Subscribe { logs } = &message else {
+        return Ok(message);
+    };
     if logs.components.len() > MAX_COMPONENTS {
         return Err(format!(
             "logs.components: {} names is more than the {MAX_COMPONENTS} allowed",
@@ -147,6 +164,7 @@ async fn client(socket: WebSocket, state: AppState) {
                         logs = Some((state.live.logs.subscribe(), filter));
                         vec![json!({ "type": "event", "data": { "msg": "subscribed" } }).to_string()]
                     }
+                    Ok(ClientMessage::Estop {}) => vec![estop(&state)],
                     Err(e) => vec![json!({ "type": "event", "data": { "msg": "message not understood", "error": e } }).to_string()],
                 },
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
@@ -159,6 +177,16 @@ async fn client(socket: WebSocket, state: AppState) {
             }
         }
     }
+}
+
+/// Latches the E-STOP, as `POST /api/estop` does; the answer to send back.
+fn estop(state: &AppState) -> String {
+    let data = match state.live.command_checked(MissionCommand::Estop) {
+        Ok(()) => json!({ "queued": "estop" }),
+        Err(Refused::Ended) => json!({ "error": "the mission has ended; nothing to command" }),
+        Err(Refused::NotNow(reason)) => json!({ "error": format!("estop: {reason}") }),
+    };
+    json!({ "type": "estop", "data": data }).to_string()
 }
 
 fn lagged(skipped: u64) -> String {

@@ -630,6 +630,59 @@ async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
     drop(stalled);
 }
 
+/// The console's E-STOP goes over its open WebSocket as well as by POST:
+/// the socket is past the HTTP server's connection caps.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_estop_over_the_websocket_reaches_the_loop_and_is_answered() {
+    use futures_util::SinkExt;
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    use tokio_tungstenite::tungstenite::Message;
+    let (live, ends) = Live::idle();
+    let addr = serve_live("ws-estop", live).await;
+    let mut req = format!("ws://{addr}/api/ws")
+        .into_client_request()
+        .expect("request");
+    req.headers_mut().insert(
+        "authorization",
+        format!("Bearer {TOKEN}").parse().expect("header"),
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(req)
+        .await
+        .expect("connects");
+    ws.send(Message::Text(r#"{"type":"estop"}"#.into()))
+        .await
+        .expect("send");
+    let answer = loop {
+        let m = next_json(&mut ws).await;
+        if m["type"] == "estop" {
+            break m;
+        }
+    };
+    assert_eq!(answer["data"], json!({ "queued": "estop" }), "{answer}");
+    assert_eq!(
+        format!("{:?}", ends.commands.try_recv().expect("a command")),
+        "Estop"
+    );
+    // Anything else with it is not understood, and nothing is sent on.
+    ws.send(Message::Text(r#"{"type":"estop","force":true}"#.into()))
+        .await
+        .expect("send");
+    let refused = loop {
+        let m = next_json(&mut ws).await;
+        if m["type"] == "event" && m["data"]["msg"] == "message not understood" {
+            break m;
+        }
+        assert_ne!(m["type"], "estop", "{m}");
+    };
+    assert!(
+        refused["data"]["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("force")),
+        "{refused}"
+    );
+    assert!(ends.commands.try_recv().is_err(), "no second command");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estop_latches_in_telemetry_until_cleared() {
     let (scenario, config) = white_lake();

@@ -468,6 +468,59 @@ async fn at_the_caps_a_new_request_takes_an_idle_place_and_busy_ones_are_kept() 
     }
 }
 
+/// Under a flood, places turn over faster than a new connection's task
+/// first runs: here the E-STOP and ten idle connections wait in the listen
+/// queue before the server starts, and it accepts all of them before any
+/// connection's task runs. The E-STOP's whole head is in its socket when
+/// it is accepted, so the idlers push out each other, never it. (Without
+/// that, the third idler takes the E-STOP's place, and whether the E-STOP
+/// is answered is the toss of tokio's select: eight rounds make it sure.)
+#[tokio::test]
+async fn an_estop_waiting_unread_is_not_pushed_out_by_a_flood() {
+    use tokio::io::AsyncWriteExt;
+    for round in 0..8 {
+        let (router, _ends, _) = router("flood");
+        let limits = backend::listen::Limits {
+            max_per_peer: 3,
+            max_connections: 10,
+            ..Default::default()
+        };
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+            .await
+            .expect("bind");
+        let addr = listener.local_addr().expect("addr");
+        let mut estop = tokio::net::TcpStream::connect(addr).await.expect("connect");
+        estop
+            .write_all(
+                format!(
+                    "POST /api/estop HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {TOKEN}\r\n\
+                     Content-Type: application/json\r\nContent-Length: 2\r\nConnection: close\r\n\r\n{{}}"
+                )
+                .as_bytes(),
+            )
+            .await
+            .expect("write");
+        let mut crowd = Vec::new();
+        for _ in 0..10 {
+            crowd.push(tokio::net::TcpStream::connect(addr).await.expect("connect"));
+        }
+        let count = Arc::new(backend::listen::ConnectionCount::default());
+        let server = tokio::spawn(backend::listen::serve_counted(
+            listener,
+            router,
+            limits,
+            count,
+            std::future::pending(),
+        ));
+        let got = read_to_close(&mut estop).await;
+        assert!(
+            got.starts_with("HTTP/1.1 202"),
+            "round {round}: the E-STOP was not answered: {got:?}"
+        );
+        server.abort();
+    }
+}
+
 const VIEWER: &str = "viewer-token-98765";
 
 fn with_token(method: &str, path: &str, token: &str) -> Request<Body> {
