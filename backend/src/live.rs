@@ -12,6 +12,7 @@ use crate::command_gate::CommandGate;
 use rover::controller::config::RoverConfig;
 use rover::controller::telemetry::Telemetry;
 use rover::mission::{self, ConfigReport, MissionCommand, MissionHooks, RunOptions, Summary};
+use rover::record::RecordedTick;
 use rover::runlog::LogTap;
 use rover::sim::Scenario;
 use rover::vision::{CalibrationState, VisionView};
@@ -25,6 +26,9 @@ use tokio::sync::{broadcast, watch};
 /// skips ahead.
 const LOG_BUFFER: usize = 1024;
 
+/// How many ticks (input and decision) a slow relay may fall behind.
+const TICK_BUFFER: usize = 256;
+
 /// Facts about the current run for the API.
 #[derive(Debug, Clone, Default)]
 pub struct RunInfo {
@@ -33,6 +37,9 @@ pub struct RunInfo {
     pub config: Option<Arc<ConfigReport>>,
     pub summary: Option<Arc<Summary>>,
     pub error: Option<String>,
+    /// The wall clock at mission time 0, ns since the Unix epoch: the run
+    /// record's log times are this plus mission time.
+    pub start_unix_ns: Option<u64>,
 }
 
 /// The server's handle on the mission thread. Cheap to clone.
@@ -44,6 +51,9 @@ pub struct Live {
     pub logs: broadcast::Sender<Arc<Value>>,
     /// The few records every viewer hears about (see `is_event`).
     pub events: broadcast::Sender<Arc<Value>>,
+    /// Each tick's controller input and decision, built only while someone
+    /// subscribes (the Foxglove relay does, while a client wants them).
+    pub ticks: broadcast::Sender<Arc<RecordedTick>>,
     pub run: watch::Receiver<RunInfo>,
     /// The latest camera frame processed while someone watched.
     pub frames: watch::Receiver<Option<Arc<PublishedView>>>,
@@ -96,6 +106,7 @@ impl Live {
         let (telemetry_tx, telemetry) = watch::channel(Arc::new(initial_telemetry()));
         let (logs, _) = broadcast::channel(LOG_BUFFER);
         let (events, _) = broadcast::channel(LOG_BUFFER);
+        let (ticks, _) = broadcast::channel(TICK_BUFFER);
         let (run_tx, run) = watch::channel(RunInfo::default());
         let (frames_tx, frames) = watch::channel(None);
         let (calibration_tx, calibration) = watch::channel(None);
@@ -105,6 +116,7 @@ impl Live {
             telemetry,
             logs: logs.clone(),
             events: events.clone(),
+            ticks: ticks.clone(),
             run,
             frames,
             calibration,
@@ -116,6 +128,7 @@ impl Live {
             telemetry: telemetry_tx,
             logs,
             events,
+            ticks,
             run: run_tx,
             frames: frames_tx,
             calibration: calibration_tx,
@@ -139,6 +152,7 @@ pub struct LiveEnds {
     pub telemetry: watch::Sender<Arc<Telemetry>>,
     pub logs: broadcast::Sender<Arc<Value>>,
     pub events: broadcast::Sender<Arc<Value>>,
+    pub ticks: broadcast::Sender<Arc<RecordedTick>>,
     pub run: watch::Sender<RunInfo>,
     pub frames: watch::Sender<Option<Arc<PublishedView>>>,
     pub calibration: watch::Sender<Option<Arc<CalibrationState>>>,
@@ -154,6 +168,11 @@ impl MissionHooks for LiveEnds {
         });
     }
 
+    fn time_zero(&mut self, start_unix_ns: u64) {
+        self.run
+            .send_modify(|r| r.start_unix_ns = Some(start_unix_ns));
+    }
+
     fn commands(&mut self) -> Vec<MissionCommand> {
         self.commands.try_iter().collect()
     }
@@ -164,6 +183,15 @@ impl MissionHooks for LiveEnds {
 
     fn publish(&mut self, telemetry: Telemetry) {
         self.telemetry.send_replace(Arc::new(telemetry));
+    }
+
+    fn wants_ticks(&self) -> bool {
+        self.ticks.receiver_count() > 0
+    }
+
+    fn publish_tick(&mut self, tick: Arc<RecordedTick>) {
+        // Never blocks; a receiver that falls behind skips ahead.
+        let _ = self.ticks.send(tick);
     }
 
     fn log_tap(&self) -> Option<LogTap> {

@@ -250,6 +250,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),
     };
+    let frame_rate_hz = record.frame_rate_hz;
     let opts = RunOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
@@ -284,8 +285,6 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(v) => v,
         Err(e) => return Exit::BadInput(format!("cannot start the control loop: {e}")),
     };
-    // Fed from the console's own channels, on a task of its own.
-    let _foxglove_task = foxglove.as_ref().map(|f| f.publish(&live));
     let state = AppState::new(
         &token,
         live.clone(),
@@ -298,6 +297,11 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     .with_viewer_token(viewer_token.as_deref())
     .with_allowed_hosts(args.server.allow_host.clone())
     .with_tls(tls.is_some());
+    // Fed from the console's own channels and camera feed, on tasks of its
+    // own; frames at most as often as the record keeps them.
+    let _foxglove_task = foxglove
+        .as_ref()
+        .map(|f| f.publish(&live, &state.camera, frame_rate_hz));
     let scheme = if tls.is_some() { "https" } else { "http" };
     println!("console: {scheme}://{addr}/?token={token}");
     if let Some(v) = &viewer_token {

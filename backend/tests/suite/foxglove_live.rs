@@ -1,20 +1,24 @@
 //! A served mission live in Foxglove (`--foxglove-bind`): a client speaking
 //! the Foxglove WebSocket protocol (subprotocol `foxglove.sdk.v1`) is told
-//! the server and its channels, subscribes to the telemetry and gets it as
-//! the console does; a non-loopback address is refused without
-//! `--foxglove-allow-remote`.
+//! the server and every channel of the run record, subscribes to each and
+//! gets messages that conform to the schema each declares (the camera's a
+//! JPEG), stamped with the record's log times; a non-loopback address is
+//! refused without `--foxglove-allow-remote`.
 
 use crate::common::{repo, scratch};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{json, Value};
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::Message;
 
-/// `comeback sim` with the console and the Foxglove server on free ports;
-/// its stderr goes to `runs/stderr.log`.
+const TOKEN: &str = "foxglove-live-test-token";
+
+/// `comeback sim` with the console and the Foxglove server on free ports,
+/// at 10x; its stdout goes to `runs/stdout.log`, its stderr to
+/// `runs/stderr.log`.
 fn start_sim(runs: &Path) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_comeback"))
         .env("COMEBACK_DATA_DIR", runs.join("data"))
@@ -24,13 +28,94 @@ fn start_sim(runs: &Path) -> std::process::Child {
             "127.0.0.1:0",
             "--foxglove-bind",
             "127.0.0.1:0",
+            "--speed",
+            "10",
+            "--token",
+            TOKEN,
         ])
         .args(["--runs-dir", runs.to_str().expect("utf8")])
         .current_dir(repo(""))
-        .stdout(Stdio::null())
+        .stdout(std::fs::File::create(runs.join("stdout.log")).expect("stdout file"))
         .stderr(std::fs::File::create(runs.join("stderr.log")).expect("stderr file"))
         .spawn()
         .expect("starts")
+}
+
+/// The console's `HOST:PORT` from its `console:` line on stdout.
+async fn console_addr(runs: &Path) -> String {
+    for _ in 0..600 {
+        let out = std::fs::read_to_string(runs.join("stdout.log")).unwrap_or_default();
+        if let Some(line) = out.lines().find(|l| l.starts_with("console: http://")) {
+            let rest = &line["console: http://".len()..];
+            return rest.split('/').next().expect("host:port").to_string();
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    panic!("timed out waiting for the console line on stdout");
+}
+
+/// `POST /api/mission/abort` with the operator's token, over a plain socket.
+async fn abort(addr: &str) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut s = tokio::net::TcpStream::connect(addr).await.expect("console");
+    let req = format!(
+        "POST /api/mission/abort HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {TOKEN}\r\n\
+         Content-Length: 0\r\nConnection: close\r\n\r\n"
+    );
+    s.write_all(req.as_bytes()).await.expect("send");
+    let mut answer = Vec::new();
+    let _ = s.read_to_end(&mut answer).await;
+    let answer = String::from_utf8_lossy(&answer);
+    assert!(answer.starts_with("HTTP/1.1 2"), "abort accepted: {answer}");
+}
+
+/// Whether `v` conforms to the JSON schema `schema` as far as our schemas
+/// use it: `type`, `properties` (each one present), `oneOf` of `const`s,
+/// `minItems`/`maxItems`, `minimum`/`maximum`.
+fn conforms(v: &Value, schema: &Value, at: &str) -> Result<(), String> {
+    if let Some(ty) = schema.get("type").and_then(Value::as_str) {
+        let ok = match ty {
+            "object" => v.is_object(),
+            "array" => v.is_array(),
+            "string" => v.is_string(),
+            "number" => v.is_number(),
+            "integer" => v.is_i64() || v.is_u64(),
+            "boolean" => v.is_boolean(),
+            "null" => v.is_null(),
+            other => return Err(format!("{at}: unknown type {other:?} in the schema")),
+        };
+        if !ok {
+            return Err(format!("{at}: {v} is not of type {ty}"));
+        }
+    }
+    if let Some(options) = schema.get("oneOf").and_then(Value::as_array) {
+        if !options.iter().any(|o| o.get("const") == Some(v)) {
+            return Err(format!("{at}: {v} is none of {options:?}"));
+        }
+    }
+    if let Some(items) = v.as_array() {
+        let len = items.len() as u64;
+        if schema["minItems"].as_u64().is_some_and(|m| len < m)
+            || schema["maxItems"].as_u64().is_some_and(|m| len > m)
+        {
+            return Err(format!("{at}: {len} items, outside the schema's bounds"));
+        }
+    }
+    if let Some(x) = v.as_f64() {
+        if schema["minimum"].as_f64().is_some_and(|m| x < m)
+            || schema["maximum"].as_f64().is_some_and(|m| x > m)
+        {
+            return Err(format!("{at}: {x} is outside the schema's bounds"));
+        }
+    }
+    if let Some(props) = schema.get("properties").and_then(Value::as_object) {
+        let obj = v.as_object().ok_or(format!("{at}: not an object"))?;
+        for (k, sub) in props {
+            let x = obj.get(k).ok_or(format!("{at}.{k}: missing"))?;
+            conforms(x, sub, &format!("{at}.{k}"))?;
+        }
+    }
+    Ok(())
 }
 
 /// The `ws://` URL of the `foxglove:` line on stderr, polled for up to 60 s.
@@ -80,12 +165,27 @@ async fn next(ws: &mut Ws) -> Message {
         .expect("ok")
 }
 
+/// Every channel the record has (docs/runs.md).
+const TOPICS: [&str; 10] = [
+    "/controller/input",
+    "/controller/output",
+    "/telemetry",
+    "/log",
+    "/camera/jpeg",
+    "/position/estimate",
+    "/position/gps",
+    "/position/beacon",
+    "/position/sim_truth",
+    "/summary",
+];
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn foxglove_client_sees_the_channels_and_gets_telemetry_and_logs() {
+async fn foxglove_client_gets_every_record_channel_as_its_schema_says() {
     let runs = scratch("foxglove_live", "live");
     let mut child = start_sim(&runs);
     let url = foxglove_url(&runs).await;
     assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
+    let console = console_addr(&runs).await;
 
     // The older subprotocol name alone is not one this server speaks.
     assert!(
@@ -105,10 +205,7 @@ async fn foxglove_client_sees_the_channels_and_gets_telemetry_and_logs() {
     // Channels may come in several `advertise` messages.
     let mut channels: Vec<Value> = Vec::new();
     let has = |channels: &[Value], topic: &str| channels.iter().any(|c| c["topic"] == topic);
-    while !["/telemetry", "/position/estimate", "/log"]
-        .iter()
-        .all(|t| has(&channels, t))
-    {
+    while !TOPICS.iter().all(|t| has(&channels, t)) {
         if let Message::Text(t) = next(&mut ws).await {
             let m: Value = serde_json::from_str(&t).expect("json");
             if m["op"] == "advertise" {
@@ -123,53 +220,132 @@ async fn foxglove_client_sees_the_channels_and_gets_telemetry_and_logs() {
             .cloned()
             .expect("advertised")
     };
-    let telemetry = by_topic("/telemetry");
-    assert_eq!(telemetry["encoding"], "json", "{telemetry}");
-    assert_eq!(telemetry["schemaName"], "comeback.Telemetry", "{telemetry}");
-    assert_eq!(telemetry["schemaEncoding"], "jsonschema", "{telemetry}");
-    let estimate = by_topic("/position/estimate");
-    assert_eq!(estimate["schemaName"], "foxglove.LocationFix", "{estimate}");
-    let schema: Value =
-        serde_json::from_str(estimate["schema"].as_str().expect("inline schema")).expect("json");
-    assert!(schema["properties"].get("latitude").is_some(), "{schema}");
-    assert_eq!(by_topic("/log")["schemaName"], "foxglove.Log");
+    // The record's schema names (rover::record::sink).
+    for (topic, schema) in [
+        ("/controller/input", "comeback.ControllerInput"),
+        ("/controller/output", "comeback.ControllerOutput"),
+        ("/telemetry", "comeback.Telemetry"),
+        ("/log", "foxglove.Log"),
+        ("/camera/jpeg", "foxglove.CompressedImage"),
+        ("/position/estimate", "foxglove.LocationFix"),
+        ("/position/gps", "foxglove.LocationFix"),
+        ("/position/beacon", "foxglove.LocationFix"),
+        ("/position/sim_truth", "foxglove.LocationFix"),
+        ("/summary", "comeback.Summary"),
+    ] {
+        let c = by_topic(topic);
+        assert_eq!(c["encoding"], "json", "{c}");
+        assert_eq!(c["schemaName"], schema, "{c}");
+        assert_eq!(c["schemaEncoding"], "jsonschema", "{c}");
+    }
+    let schemas: Vec<Value> = TOPICS
+        .iter()
+        .map(|t| {
+            serde_json::from_str(by_topic(t)["schema"].as_str().expect("inline")).expect("json")
+        })
+        .collect();
 
-    let sub = json!({
-        "op": "subscribe",
-        "subscriptions": [
-            {"id": 7, "channelId": telemetry["id"]},
-            {"id": 8, "channelId": by_topic("/log")["id"]}
-        ]
-    });
+    // Subscription i + 1 is TOPICS[i].
+    let subscriptions: Vec<Value> = TOPICS
+        .iter()
+        .enumerate()
+        .map(|(i, t)| json!({"id": i + 1, "channelId": by_topic(t)["id"]}))
+        .collect();
+    let sub = json!({"op": "subscribe", "subscriptions": subscriptions});
     ws.send(Message::Text(sub.to_string().into()))
         .await
         .expect("send");
+
     // messageData: opcode 0x01, subscription id (u32 LE), log time (u64
     // LE), the message. The run log has a debug `position` record once a
-    // mission second, so a log message comes too.
-    let (mut telemetry_msg, mut log_msg) = (None, None);
-    while telemetry_msg.is_none() || log_msg.is_none() {
-        if let Message::Binary(b) = next(&mut ws).await {
-            if b.len() > 13 && b[0] == 0x01 {
-                let id = u32::from_le_bytes(b[1..5].try_into().expect("4 bytes"));
-                let log_time = u64::from_le_bytes(b[5..13].try_into().expect("8 bytes"));
-                assert!(log_time > 0, "stamped");
-                let v: Value = serde_json::from_slice(&b[13..]).expect("a JSON message");
-                match id {
-                    7 => telemetry_msg = Some(v),
-                    8 => log_msg = Some(v),
-                    other => panic!("subscription {other} was never asked for"),
-                }
-            }
+    // mission second, so a log message comes too; the summary comes once
+    // the mission is aborted, after everything else has been seen.
+    let mut got: Vec<Option<(u64, Value)>> = vec![None; TOPICS.len()];
+    let mut aborted = false;
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(240);
+    while got.iter().any(Option::is_none) {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "timed out waiting for {:?}",
+            TOPICS
+                .iter()
+                .zip(&got)
+                .filter(|(_, g)| g.is_none())
+                .map(|(t, _)| t)
+                .collect::<Vec<_>>()
+        );
+        if !aborted && got[..TOPICS.len() - 1].iter().all(Option::is_some) {
+            abort(&console).await;
+            aborted = true;
         }
+        let Message::Binary(b) = next(&mut ws).await else {
+            continue;
+        };
+        if b.len() <= 13 || b[0] != 0x01 {
+            continue;
+        }
+        let id = u32::from_le_bytes(b[1..5].try_into().expect("4 bytes")) as usize;
+        let log_time = u64::from_le_bytes(b[5..13].try_into().expect("8 bytes"));
+        assert!(
+            (1..=TOPICS.len()).contains(&id),
+            "subscription {id} was never asked for"
+        );
+        let topic = TOPICS[id - 1];
+        let v: Value = serde_json::from_slice(&b[13..])
+            .unwrap_or_else(|e| panic!("{topic}: not a JSON message: {e}"));
+        if let Err(e) = conforms(&v, &schemas[id - 1], topic) {
+            panic!("{topic}: the message does not conform to its schema: {e}");
+        }
+        got[id - 1].get_or_insert((log_time, v));
     }
-    let t = telemetry_msg.expect("telemetry");
-    assert!(t["t"].is_number(), "{t}");
-    assert!(t.get("mission_state").is_some(), "{t}");
-    let log = log_msg.expect("log");
+    let got: Vec<(u64, Value)> = got.into_iter().map(|g| g.expect("got")).collect();
+    let msg = |topic: &str| &got[TOPICS.iter().position(|t| *t == topic).expect("topic")];
+
+    let (_, jpeg) = msg("/camera/jpeg");
+    assert_eq!(jpeg["format"], "jpeg", "{jpeg}");
+    use base64::Engine;
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(jpeg["data"].as_str().expect("data"))
+        .expect("base64");
+    assert!(
+        bytes.starts_with(&[0xFF, 0xD8]),
+        "a JPEG: {:02X?}",
+        &bytes[..4.min(bytes.len())]
+    );
+    let (_, log) = msg("/log");
     assert!(log["message"].is_string(), "{log}");
-    assert!(log["level"].is_number(), "{log}");
-    assert!(log["timestamp"]["sec"].is_number(), "{log}");
+    let (_, input) = msg("/controller/input");
+    let (_, output) = msg("/controller/output");
+    assert!(input["sensors"]["now"].is_number(), "{input}");
+    assert!(output["drive"].is_object(), "{output}");
+
+    // The live log times are the record's: its start plus mission time.
+    let (_, summary) = msg("/summary");
+    let run_id = summary["run_id"].as_str().expect("run id");
+    let record =
+        rover::record::reader::RunRecord::open(&runs.join(run_id).join("run.mcap"), Some(&[]))
+            .expect("the run's record");
+    let start = record.mission.expect("mission").start_unix_ns;
+    let at = |topic: &str, t: f64| {
+        let (log_time, _) = msg(topic);
+        assert_eq!(
+            *log_time,
+            rover::record::log_time_ns(start, t),
+            "{topic}: log time {log_time} for mission time {t} (record start {start})"
+        );
+    };
+    at("/telemetry", msg("/telemetry").1["t"].as_f64().expect("t"));
+    at("/controller/input", input["t"].as_f64().expect("t"));
+    at("/summary", summary["mission_time_s"].as_f64().expect("t"));
+    let stamp = &jpeg["timestamp"];
+    let stamped =
+        stamp["sec"].as_u64().expect("sec") * 1_000_000_000 + stamp["nsec"].as_u64().expect("nsec");
+    assert_eq!(
+        stamped,
+        msg("/camera/jpeg").0,
+        "the frame's stamp is its log time"
+    );
+    assert!(stamped >= start, "the frame is on the run's timeline");
 
     let _ = child.kill();
     let _ = child.wait();

@@ -6,16 +6,22 @@ use super::*;
 use crate::controller::self_config::Tasks;
 use crate::controller::telemetry::Telemetry;
 use crate::geo::Point;
+use crate::record::RecordedTick;
 use crate::runlog::LogTap;
 use crate::vision::{CalibrationState, VisionView};
 use serde::Serialize;
 use std::path::Path;
+use std::sync::Arc;
 
 /// The loop's window onto whoever watches it (the HTTP server). The
 /// default does nothing, which is what a headless run wants.
 pub trait MissionHooks {
     /// The run's id and log path, once known.
     fn run_started(&mut self, _run_id: &str, _log_path: &Path) {}
+    /// The wall clock at the run's mission time 0 (ns since the Unix
+    /// epoch): the record stamps every message with this plus its mission
+    /// time (`record::log_time_ns`), and so may whoever relays the run.
+    fn time_zero(&mut self, _start_unix_ns: u64) {}
     /// Commands that arrived since the last tick.
     fn commands(&mut self) -> Vec<MissionCommand> {
         Vec::new()
@@ -25,6 +31,13 @@ pub trait MissionHooks {
         false
     }
     fn publish(&mut self, _telemetry: Telemetry) {}
+    /// Whether anyone wants each tick's controller input and decision
+    /// (building them costs a copy of the sensor readings).
+    fn wants_ticks(&self) -> bool {
+        false
+    }
+    /// One tick's input and decision, as the record has them. Must not block.
+    fn publish_tick(&mut self, _tick: Arc<RecordedTick>) {}
     /// Each run-log record, as written to the log.
     fn log_tap(&self) -> Option<LogTap> {
         None

@@ -97,6 +97,7 @@ pub(super) fn run_mission_with(
         layer = layer.with_tap(tap);
     }
     hooks.run_started(&run_id, &log_path);
+    hooks.time_zero(start_unix_ns);
     let subscriber = tracing_subscriber::registry().with(layer.clone());
     let result = tracing::subscriber::with_default(subscriber, || {
         tracing::info!(target: "mission", event = Event::RunStarted.name(), run_id = %run_id, seed, label, config = %config.name, "run starts");

@@ -174,7 +174,8 @@ pub(super) fn run_loop(
         let tick = ticks;
         ticks += 1;
         let log_position_now = tick.is_multiple_of(position_every);
-        if hooks.wants_telemetry() || recorder.active() || log_position_now {
+        let relay_ticks = hooks.wants_ticks();
+        if hooks.wants_telemetry() || recorder.active() || log_position_now || relay_ticks {
             let _stage = tick_budget::enter(Stage::Telemetry);
             let mut t = s.controller.telemetry(health.clone());
             t.mission_state = match (state, out.end) {
@@ -204,7 +205,11 @@ pub(super) fn run_loop(
             if hooks.wants_telemetry() {
                 hooks.publish(t.clone());
             }
-            recorder.tick(tick, &sensors, &health, hold, aborted, &out, t);
+            let relayed =
+                recorder.tick(tick, &sensors, &health, hold, aborted, &out, t, relay_ticks);
+            if let Some(r) = relayed {
+                hooks.publish_tick(Arc::new(r));
+            }
         }
         tick_budget::end_tick();
         last_tick_ms = tick_start.elapsed().as_secs_f64() * 1e3;

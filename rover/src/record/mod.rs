@@ -107,6 +107,14 @@ pub struct TickDecision {
     pub active_behavior: Option<u8>,
 }
 
+/// One tick's input and decision together, as the control loop hands them
+/// to a live relay (`MissionHooks::publish_tick`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedTick {
+    pub input: TickInput,
+    pub decision: TickDecision,
+}
+
 /// What a fresh controller needs besides the config: the run's metadata
 /// record `mission` (its map is the attachment `map.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -160,10 +160,6 @@ impl McapSink {
         }
     }
 
-    fn stamp(&self, t: f64) -> Value {
-        stamp(log_time_ns(self.start_unix_ns, t))
-    }
-
     fn fix(&mut self, channel: u16, t: f64, frame: &str, lat: f64, lon: f64, alt: f64) {
         let msg = location_fix(log_time_ns(self.start_unix_ns, t), frame, lat, lon, alt);
         self.put_json(channel, t, &msg);
@@ -280,12 +276,7 @@ impl McapSink {
             return;
         }
         self.last_frame_t = Some(t);
-        let msg = json!({
-            "timestamp": self.stamp(t),
-            "frame_id": "camera",
-            "data": base64::engine::general_purpose::STANDARD.encode(&jpeg),
-            "format": "jpeg"
-        });
+        let msg = compressed_image(log_time_ns(self.start_unix_ns, t), &jpeg);
         self.put_json(self.ch.camera, t, &msg);
     }
 
@@ -318,6 +309,17 @@ pub fn location_fix(unix_ns: u64, frame: &str, lat: f64, lon: f64, alt: f64) -> 
         "altitude": alt,
         "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         "position_covariance_type": 0
+    })
+}
+
+/// A `foxglove.CompressedImage` message of one JPEG frame (its bytes in
+/// base64, as JSON carries them), stamped `unix_ns`.
+pub fn compressed_image(unix_ns: u64, jpeg: &[u8]) -> Value {
+    json!({
+        "timestamp": stamp(unix_ns),
+        "frame_id": "camera",
+        "data": base64::engine::general_purpose::STANDARD.encode(jpeg),
+        "format": "jpeg"
     })
 }
 

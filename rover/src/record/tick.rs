@@ -3,7 +3,9 @@
 //! then hands the tick's inputs, decision, telemetry and camera frame to the
 //! run-log thread. Building these costs clones, never I/O.
 
-use super::{Control, HealthRecord, MissionRecord, RecordMsg, TickDecision, TickInput};
+use super::{
+    Control, HealthRecord, MissionRecord, RecordMsg, RecordedTick, TickDecision, TickInput,
+};
 use crate::controller::config::RoverConfig;
 use crate::controller::telemetry::Telemetry;
 use crate::controller::TickOutput;
@@ -50,10 +52,9 @@ impl TickRecorder {
         });
     }
 
+    /// Kept whether or not the run is recorded: a live relay of the ticks
+    /// shows it too (`tick` drops it when nobody takes the tick).
     pub fn estop(&mut self, latched: bool) {
-        if !self.active() {
-            return;
-        }
         self.controls.push(Control::Estop(latched));
     }
 
@@ -88,7 +89,9 @@ impl TickRecorder {
         self.send(RecordMsg::Frame { t, frame });
     }
 
-    /// One tick: what the controller was given and what it decided.
+    /// One tick: what the controller was given and what it decided, sent
+    /// to the record when the run is recorded, and returned as well when
+    /// `relay` asks for it (a live relay, `MissionHooks::publish_tick`).
     #[allow(clippy::too_many_arguments)]
     pub fn tick(
         &mut self,
@@ -99,9 +102,11 @@ impl TickRecorder {
         abort: bool,
         out: &TickOutput,
         telemetry: Telemetry,
-    ) {
-        if !self.active() {
-            return;
+        relay: bool,
+    ) -> Option<RecordedTick> {
+        if !self.active() && !relay {
+            self.controls.clear();
+            return None;
         }
         let t = sensors.now;
         let input = TickInput {
@@ -122,11 +127,18 @@ impl TickRecorder {
             end: out.end.map(end_name),
             active_behavior: telemetry.active_behavior,
         };
-        self.send(RecordMsg::Tick {
-            input: Box::new(input),
-            decision,
-            telemetry: Box::new(telemetry),
+        let relayed = relay.then(|| RecordedTick {
+            input: input.clone(),
+            decision: decision.clone(),
         });
+        if self.active() {
+            self.send(RecordMsg::Tick {
+                input: Box::new(input),
+                decision,
+                telemetry: Box::new(telemetry),
+            });
+        }
+        relayed
     }
 
     pub fn summary(&self, summary: serde_json::Value) {
