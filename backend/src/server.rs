@@ -30,6 +30,8 @@ pub fn app(state: AppState) -> Router {
         .route("/runs/{id}", axum::routing::delete(api::runs::delete))
         .route("/runs/{id}/log.jsonl", get(api::runs::log))
         .route("/runs/{id}/telemetry", get(api::runs::telemetry))
+        .route("/runs/{id}/frame.jpg", get(api::run_frames::frame))
+        .route("/runs/{id}/frames", get(api::run_frames::frames))
         .route("/runs/{id}/{file}", get(api::runs::file))
         .route("/maps", get(api::maps::list))
         .route("/maps/preview", post(api::map_edit::preview))

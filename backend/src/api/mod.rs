@@ -12,6 +12,7 @@ pub mod map_edit;
 pub mod maps;
 pub mod mission;
 pub mod names;
+pub mod run_frames;
 pub mod runs;
 pub mod state;
 pub mod telemetry;

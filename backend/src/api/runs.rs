@@ -38,7 +38,7 @@ pub const WINDOW_LIMIT: usize = 5000;
 const HEAD_BYTES: usize = 1 << 20;
 
 /// Runs a heavy job on the blocking pool, bounded by `HEAVY`.
-async fn heavy<T: Send + 'static>(
+pub(super) async fn heavy<T: Send + 'static>(
     job: impl FnOnce() -> Result<T, ApiError> + Send + 'static,
 ) -> Result<T, ApiError> {
     let _permit = HEAVY
@@ -145,7 +145,7 @@ pub async fn list(State(state): State<AppState>) -> Result<Json<Value>, ApiError
 }
 
 /// The run's folder, after checking the name; 404 when there is none.
-fn run_dir(state: &AppState, id: &str) -> Result<PathBuf, ApiError> {
+pub(super) fn run_dir(state: &AppState, id: &str) -> Result<PathBuf, ApiError> {
     check_name("run", id)?;
     let dir = state.runs_dir.join(id);
     if !dir.join("log.jsonl").is_file() {
@@ -154,7 +154,7 @@ fn run_dir(state: &AppState, id: &str) -> Result<PathBuf, ApiError> {
     Ok(dir)
 }
 
-fn is_live(state: &AppState, id: &str) -> bool {
+pub(super) fn is_live(state: &AppState, id: &str) -> bool {
     let run = state.live.run.borrow();
     run.id.as_deref() == Some(id) && run.summary.is_none()
 }

@@ -11,4 +11,5 @@ mod foxglove_live;
 mod fuzz_corpus;
 mod hardening;
 mod map_tool;
+mod run_frames;
 mod tls;

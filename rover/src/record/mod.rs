@@ -8,6 +8,7 @@
 //! `docs/runs.md`; `schemas` holds the JSON schemas themselves.
 
 pub mod export;
+pub mod frames;
 pub mod reader;
 pub mod replay;
 pub mod schemas;
