@@ -16,6 +16,7 @@ import { setupRuns, refreshRuns } from "./runs.js";
 import { Positions } from "./positions.js";
 import { applyRole } from "./role.js";
 import { MissionView } from "./view.js";
+import { CameraView } from "./camera.js";
 import { CatchUp } from "./catchup.js";
 import { Replay } from "./replay.js";
 
@@ -117,7 +118,7 @@ async function start() {
     onAuthCheck: () => get("telemetry").catch(() => {}),
   });
   const logView = new LogView(live);
-  const view = new MissionView({ map, plots, positions, logView });
+  const view = new MissionView({ map, plots, positions, logView, camera: new CameraView() });
   const catchUp = new CatchUp(view);
 
   /** The live run in the view: its history first (a reload keeps the trail). */

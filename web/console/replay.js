@@ -1,5 +1,5 @@
-// replay.js: a recorded run played on the console's own map, panel, plots
-// and log: it reads the run's telemetry and log (runrecord.js) and feeds
+// replay.js: a recorded run played on the console's own map, panel, plots,
+// log and camera view: it reads the run's telemetry and log (runrecord.js) and feeds
 // them, in mission-time order, to the same MissionView methods the live
 // feed calls (view.js). Forward (playing, or a jump ahead) feeds what lies
 // between; back clears the view and feeds the run again from its start up
@@ -61,6 +61,7 @@ export class Replay {
     const generation = ++this.generation;
     this.run = run;
     this.view.reset();
+    this.view.camera?.recorded(run.id);
     this.timeline.open(run.id);
     this.timeline.setSpeed(this.speed);
     const s = run.summary ?? {};
@@ -95,6 +96,7 @@ export class Replay {
     this.samples = [];
     this.log = [];
     this.timeline.close();
+    this.view.camera?.live();
   }
 
   setSpeed(x) {
@@ -104,6 +106,7 @@ export class Replay {
 
   setPlaying(on) {
     const play = on && this.samples.length > 0;
+    const was = this.playing;
     if (play && this.t >= this.end) this.rebuild(0);
     this.playing = play;
     clearInterval(this.timer);
@@ -119,6 +122,8 @@ export class Replay {
       }, STEP_MS);
     }
     this.timeline.setPlaying(play);
+    // Paused: the exact frame of where the clock stopped.
+    if (was && !play && Number.isFinite(this.t)) this.view.camera?.at(this.t, false);
   }
 
   /** To mission time t, either way. */
@@ -158,5 +163,8 @@ export class Replay {
     if (event) this.view.event(event);
     this.t = t;
     this.timeline.setTime(t, this.samples[this.shown]);
+    // The recorded frame of this time: throttled while playing, exact when
+    // paused or scrubbed (camera.js).
+    this.view.camera?.at(t, this.playing);
   }
 }

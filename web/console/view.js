@@ -1,5 +1,5 @@
-// view.js: the mission view — map, panel, positions, progress, plots, log
-// and the top bar's last event — fed one message at a time. The live feed
+// view.js: the mission view — map, panel, positions, progress, plots, log,
+// camera and the top bar's last event — fed one message at a time. The live feed
 // (main.js), a reload catching up with the run so far (catchup.js) and a
 // replay (replay.js) all go through these same methods, so a replayed run
 // is drawn by exactly the code that draws the live one. Every snapshot
@@ -39,8 +39,10 @@ async function findMapFile(m) {
 }
 
 export class MissionView {
-  constructor({ map, plots, positions, logView }) {
+  constructor({ map, plots, positions, logView, camera }) {
     this.map = map;
+    /** The camera view (camera.js): the live camera, or a replay's frames. */
+    this.camera = camera;
     this.plots = plots;
     this.positions = positions;
     this.logView = logView;
