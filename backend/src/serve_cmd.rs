@@ -82,8 +82,10 @@ pub struct ServerArgs {
     #[arg(long)]
     pub tls_self_signed: bool,
     /// Also serve the mission live on the Foxglove WebSocket protocol here,
-    /// HOST:PORT (port 0 picks a free one): telemetry, positions and the run
-    /// log, read-only. Loopback only unless --foxglove-allow-remote.
+    /// HOST:PORT (port 0 picks a free one): every channel of the run record
+    /// (controller input and output, telemetry, positions, the run log,
+    /// camera frames at --record-fps), read-only. Loopback only unless
+    /// --foxglove-allow-remote.
     #[arg(long, value_name = "HOST:PORT")]
     pub foxglove_bind: Option<String>,
     /// Let --foxglove-bind take a non-loopback address: the protocol has no
@@ -91,7 +93,7 @@ pub struct ServerArgs {
     #[arg(long, requires = "foxglove_bind")]
     pub foxglove_allow_remote: bool,
     /// Camera frames kept in the run record (run.mcap) per mission second,
-    /// 0 to 30 (0: none).
+    /// 0 to 30 (0: none); also the most served live on --foxglove-bind.
     #[arg(long, default_value_t = 2.0, value_name = "FPS")]
     pub record_fps: f64,
 }
