@@ -82,8 +82,10 @@ pub struct ServerArgs {
     #[arg(long)]
     pub tls_self_signed: bool,
     /// Also serve the mission live on the Foxglove WebSocket protocol here,
-    /// HOST:PORT (port 0 picks a free one): telemetry, positions and the run
-    /// log, read-only. Loopback only unless --foxglove-allow-remote.
+    /// HOST:PORT (port 0 picks a free one): every channel of the run record
+    /// (controller input and output, telemetry, positions, the run log,
+    /// camera frames at --record-fps), read-only. Loopback only unless
+    /// --foxglove-allow-remote.
     #[arg(long, value_name = "HOST:PORT")]
     pub foxglove_bind: Option<String>,
     /// Let --foxglove-bind take a non-loopback address: the protocol has no
@@ -91,7 +93,7 @@ pub struct ServerArgs {
     #[arg(long, requires = "foxglove_bind")]
     pub foxglove_allow_remote: bool,
     /// Camera frames kept in the run record (run.mcap) per mission second,
-    /// 0 to 30 (0: none).
+    /// 0 to 30 (0: none); also the most served live on --foxglove-bind.
     #[arg(long, default_value_t = 2.0, value_name = "FPS")]
     pub record_fps: f64,
 }
@@ -250,6 +252,7 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(r) => r,
         Err(e) => return Exit::BadInput(e),
     };
+    let frame_rate_hz = record.frame_rate_hz;
     let opts = RunOptions {
         seed: args.seed,
         runs_dir: args.runs_dir.clone(),
@@ -284,8 +287,6 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
         Ok(v) => v,
         Err(e) => return Exit::BadInput(format!("cannot start the control loop: {e}")),
     };
-    // Fed from the console's own channels, on a task of its own.
-    let _foxglove_task = foxglove.as_ref().map(|f| f.publish(&live));
     let state = AppState::new(
         &token,
         live.clone(),
@@ -298,6 +299,11 @@ async fn serve(served: Served, config: RoverConfig, args: ServeOptions) -> Exit 
     .with_viewer_token(viewer_token.as_deref())
     .with_allowed_hosts(args.server.allow_host.clone())
     .with_tls(tls.is_some());
+    // Fed from the console's own channels and camera feed, on tasks of its
+    // own; frames at most as often as the record keeps them.
+    let _foxglove_task = foxglove
+        .as_ref()
+        .map(|f| f.publish(&live, &state.camera, frame_rate_hz));
     let scheme = if tls.is_some() { "https" } else { "http" };
     println!("console: {scheme}://{addr}/?token={token}");
     if let Some(v) = &viewer_token {

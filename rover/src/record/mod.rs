@@ -8,6 +8,7 @@
 //! `docs/runs.md`; `schemas` holds the JSON schemas themselves.
 
 pub mod export;
+pub mod frames;
 pub mod reader;
 pub mod replay;
 pub mod schemas;
@@ -105,6 +106,14 @@ pub struct TickDecision {
     /// The end reason, when the mission ended this tick (snake_case).
     pub end: Option<String>,
     pub active_behavior: Option<u8>,
+}
+
+/// One tick's input and decision together, as the control loop hands them
+/// to a live relay (`MissionHooks::publish_tick`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedTick {
+    pub input: TickInput,
+    pub decision: TickDecision,
 }
 
 /// What a fresh controller needs besides the config: the run's metadata
