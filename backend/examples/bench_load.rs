@@ -46,12 +46,12 @@
 //! Goals: all 20 E-STOPs accepted, `estop_max_ms` < 100,
 //! `telemetry_gap_max_ms` < 500, 0 tick overruns, RSS growth < 64 MB.
 //!
-//! The RSS figures move with glibc more than with the server: a freed
-//! 16 MB grid or search workspace stays in a thread's malloc arena once the
-//! allocator has raised its mmap threshold, so `rss_mb_before` itself comes
-//! out near 36 or near 68 MB from run to run. `MALLOC_MMAP_THRESHOLD_=1048576`
-//! in the environment (the server inherits it) shows the server's own
-//! growth apart from that.
+//! The RSS figures: glibc once kept the freed 16 MB grids and search
+//! buffers in its per-thread arenas, so the growth came out anywhere from
+//! 30 to 100 MB from run to run; the server now fixes glibc's mmap
+//! threshold at start (`backend/src/steady_malloc.rs`), and a
+//! `MALLOC_MMAP_THRESHOLD_` set in this process's environment (which the
+//! server inherits) overrides that.
 //!
 //! Not part of the test suite (timings on a shared machine are not pass or
 //! fail). Needs util-linux `prlimit` and the release binary:

@@ -19,6 +19,7 @@ mod run_cmd;
 mod run_summary;
 mod serve_cmd;
 mod sim_cmd;
+mod steady_malloc;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -99,6 +100,7 @@ fn init_stderr_log() {
 }
 
 fn main() -> ExitCode {
+    steady_malloc::restart_with_fixed_mmap_threshold();
     init_stderr_log();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,

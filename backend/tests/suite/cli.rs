@@ -298,6 +298,7 @@ fn start_run(wrapper: &[&str], runs: &std::path::Path) -> (std::process::Child, 
     let mut child = Command::new(program)
         .args(pre)
         .env("COMEBACK_DATA_DIR", data_dir())
+        .env_remove("MALLOC_MMAP_THRESHOLD_")
         .args([
             "run",
             "--config",
@@ -348,8 +349,16 @@ fn run_serves_the_console_and_reports_devices_it_could_not_open() {
     let runs = scratch("cli", "run");
     let (mut child, base, token) = start_run(&[], &runs);
     let config = get_until_ok(&base, &token, "/api/config");
+    // It restarted itself with glibc's mmap threshold fixed (steady_malloc.rs).
+    let environ = std::fs::read(format!("/proc/{}/environ", child.id())).unwrap_or_default();
     let _ = child.kill();
     let _ = child.wait();
+    assert!(
+        environ
+            .split(|b| *b == 0)
+            .any(|kv| kv == b"MALLOC_MMAP_THRESHOLD_=1048576"),
+        "the server runs without MALLOC_MMAP_THRESHOLD_=1048576"
+    );
     assert!(config.starts_with("HTTP/1.1 200"), "{config}");
     assert!(
         config.contains("the sim driver needs a simulated world"),
