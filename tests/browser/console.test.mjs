@@ -134,10 +134,12 @@ describe("mission console, default long-game mission", () => {
     // With its POST refused (a crowd of connections at the server, say),
     // the E-STOP still gets through over the open WebSocket.
     await page.route("**/api/estop", (r) => r.abort());
-    await page.keyboard.press("Escape");
-    await until(async () => (await telemetry(page)).estop, { timeoutMs: 10000, everyMs: 250, what: "estop latched over the WebSocket alone" });
-    await until(async () => (await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link; HTTP failed"),
-      { what: "the note says the live link carried it" });
+    await browser.expecting(/ERR_FAILED/, async () => {
+      await page.keyboard.press("Escape");
+      await until(async () => (await telemetry(page)).estop, { timeoutMs: 10000, everyMs: 250, what: "estop latched over the WebSocket alone" });
+      await until(async () => (await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link; HTTP failed"),
+        { what: "the note says the live link carried it" });
+    }, { count: 1, what: "the refused POST logged by the browser" });
     await page.unroute("**/api/estop");
     await page.evaluate(async () => {
       const post = (p) => fetch(p, { method: "POST", headers: { "Content-Type": "application/json" }, body: "{}" });
