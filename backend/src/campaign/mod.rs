@@ -254,12 +254,15 @@ fn record_of(
     let (outcome, reason) = outcome_of(&v);
     let num = |k: &str| v.get(k).and_then(Value::as_f64);
     let expected = injected.expected().to_string();
+    let expected_reason = injected.expected_reason();
+    let reason_fits = expected_reason.is_none_or(|want| reason.as_deref() == Some(want));
     Ok(RunRecord {
         seed,
         fault: injected.kind.to_string(),
         fault_detail: injected.detail.clone(),
-        as_expected: outcome == expected,
+        as_expected: outcome == expected && reason_fits,
         expected,
+        expected_reason: expected_reason.map(str::to_string),
         success_possible: injected.success_possible,
         outcome,
         reason,
@@ -389,6 +392,7 @@ mod tests {
                 "camera_loss" | "arm_loss" | "cansat_in_zone" => {
                     assert!(!injected.success_possible);
                     assert_eq!(injected.expected(), "returned_without_cansat");
+                    assert!(injected.expected_reason().is_some(), "{}", injected.kind);
                 }
                 _ => assert!(injected.success_possible, "{}", injected.kind),
             }

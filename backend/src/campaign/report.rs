@@ -363,6 +363,7 @@ mod tests {
                 fault: text.into(),
                 fault_detail: text.into(),
                 expected: "success".into(),
+                expected_reason: None,
                 success_possible: true,
                 outcome: outcome.into(),
                 reason: Some(text.into()),

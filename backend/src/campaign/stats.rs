@@ -18,6 +18,9 @@ pub struct RunRecord {
     /// The outcome the run should end with: `success`, or
     /// `returned_without_cansat` when the fault makes success impossible.
     pub expected: String,
+    /// The reason a run that cannot succeed must give (`camera_lost`,
+    /// `arm_lost`, `cansat_unreachable`); a run is as expected only with it.
+    pub expected_reason: Option<String>,
     pub success_possible: bool,
     /// The summary's outcome and reason, read generically (a string, or an
     /// enum with a reason).
@@ -184,6 +187,7 @@ mod tests {
             fault: if possible { "none" } else { "camera_loss" }.into(),
             fault_detail: String::new(),
             expected: expected.into(),
+            expected_reason: None,
             success_possible: possible,
             outcome: outcome.into(),
             reason: (outcome != "success").then(|| "timeout".into()),

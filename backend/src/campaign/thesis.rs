@@ -48,6 +48,17 @@ impl Injected {
             "returned_without_cansat"
         }
     }
+
+    /// The reason a run that cannot succeed should give for coming back
+    /// without the CanSat (the time running out is never it).
+    pub fn expected_reason(&self) -> Option<&'static str> {
+        match self.kind {
+            "camera_loss" => Some("camera_lost"),
+            "arm_loss" => Some("arm_lost"),
+            "cansat_in_zone" => Some("cansat_unreachable"),
+            _ => None,
+        }
+    }
 }
 
 /// The stream the campaign draws faults from; apart from every stream the
