@@ -4,89 +4,69 @@
 //! never to a message's wording, which stays free to change.
 //! docs/api.md lists every event and its fields.
 
-/// A turning point of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Event {
+/// Declares `Event` with `ALL` and `name()` from one list, so that no
+/// variant can be left out of either (tests/integration/events.rs runs
+/// every entry of `ALL`).
+macro_rules! events {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal,)*) => {
+        /// A turning point of a run.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Event {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl Event {
+            /// Every event, in the order declared.
+            pub const ALL: [Event; [$($name),*].len()] = [$(Event::$variant),*];
+
+            /// The `event` field's value.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Event::$variant => $name,)*
+                }
+            }
+        }
+    };
+}
+
+events! {
     /// The run's log opened (fields: `run_id`, `seed`, `label`, `config`).
-    RunStarted,
+    RunStarted = "run_started",
     /// The run's summary is written (fields: the summary's figures).
-    RunEnded,
+    RunEnded = "run_ended",
     /// Another abstract behaviour took over (`from`, `to`, `holding`).
-    BehaviorChanged,
+    BehaviorChanged = "behavior_changed",
     /// The controller ended the mission (`outcome`, `reason`, `t`).
-    MissionEnded,
+    MissionEnded = "mission_ended",
     /// The operator's E-STOP holds the rover.
-    EstopLatched,
+    EstopLatched = "estop_latched",
     /// The operator cleared the E-STOP.
-    EstopCleared,
+    EstopCleared = "estop_cleared",
     /// The controller believes it holds the CanSat (`reason`, `t`).
-    CansatAcquired,
+    CansatAcquired = "cansat_acquired",
     /// Holding still while the planner finds no path (re-planning).
-    NoPath,
+    NoPath = "no_path",
     /// The planner found a path again.
-    PathFound,
+    PathFound = "path_found",
     /// No path to the flag: the rover cannot get home.
-    FlagUnreachable,
-    /// The CanSat was given up (`reason`): the rover goes home without it.
-    CansatGivenUp,
+    FlagUnreachable = "flag_unreachable",
+    /// The CanSat was given up (`reason`, `t`): the rover goes home without it.
+    CansatGivenUp = "cansat_given_up",
     /// A device was lost mid-mission (`device`): the mission configures itself again without it.
-    DeviceLost,
+    DeviceLost = "device_lost",
     /// The carried CanSat's beacon is far from the rover (`distance_m`): it is not aboard.
-    CansatLost,
-    /// The heading now comes from another source (`source`, `why`).
-    HeadingSource,
+    CansatLost = "cansat_lost",
+    /// The heading now comes from another source (`source`, `why`, `offset_deg`, `t`).
+    HeadingSource = "heading_source",
     /// The fence guard overrode a command that would enter a no-go cell.
-    FenceBreachAhead,
+    FenceBreachAhead = "fence_breach_ahead",
     /// The rover is inside a no-go cell: the fence guard drives it out.
-    FenceInside,
+    FenceInside = "fence_inside",
     /// The run's final verdict (`outcome`, `reason`), after the world's truth.
-    MissionOutcome,
+    MissionOutcome = "mission_outcome",
 }
 
 impl Event {
-    pub const ALL: [Event; 17] = [
-        Event::RunStarted,
-        Event::RunEnded,
-        Event::BehaviorChanged,
-        Event::MissionEnded,
-        Event::EstopLatched,
-        Event::EstopCleared,
-        Event::CansatAcquired,
-        Event::NoPath,
-        Event::PathFound,
-        Event::FlagUnreachable,
-        Event::CansatGivenUp,
-        Event::DeviceLost,
-        Event::CansatLost,
-        Event::HeadingSource,
-        Event::FenceBreachAhead,
-        Event::FenceInside,
-        Event::MissionOutcome,
-    ];
-
-    /// The `event` field's value.
-    pub fn name(self) -> &'static str {
-        match self {
-            Event::RunStarted => "run_started",
-            Event::RunEnded => "run_ended",
-            Event::BehaviorChanged => "behavior_changed",
-            Event::MissionEnded => "mission_ended",
-            Event::EstopLatched => "estop_latched",
-            Event::EstopCleared => "estop_cleared",
-            Event::CansatAcquired => "cansat_acquired",
-            Event::NoPath => "no_path",
-            Event::PathFound => "path_found",
-            Event::FlagUnreachable => "flag_unreachable",
-            Event::CansatGivenUp => "cansat_given_up",
-            Event::DeviceLost => "device_lost",
-            Event::CansatLost => "cansat_lost",
-            Event::HeadingSource => "heading_source",
-            Event::FenceBreachAhead => "fence_breach_ahead",
-            Event::FenceInside => "fence_inside",
-            Event::MissionOutcome => "mission_outcome",
-        }
-    }
-
     pub fn from_name(name: &str) -> Option<Event> {
         Event::ALL.into_iter().find(|e| e.name() == name)
     }

@@ -5,6 +5,7 @@
 mod configs;
 mod degradation;
 mod doctor;
+mod events;
 mod failures;
 mod golden;
 mod hil;
