@@ -11,7 +11,7 @@ import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
 import { startServer } from "./support/server.mjs";
 import { openBrowser, screenshot, telemetry, until } from "./support/browser.mjs";
-import { toUtm } from "../../web/console/utm.js";
+import { toUtm } from "../../web/shared/utm.js";
 
 const SPEED = Number(process.env.COMEBACK_TEST_SPEED ?? 20);
 const mission = (s) => Math.ceil((s / SPEED) * 1000 * 1.5) + 10000;

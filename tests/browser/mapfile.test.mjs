@@ -8,8 +8,8 @@ import assert from "node:assert/strict";
 import fs from "node:fs";
 import path from "node:path";
 import { REPO } from "./support/server.mjs";
-import { toLatLon, toUtm } from "../../web/console/utm.js";
-import { blockedRuns, decodeBlocked } from "../../web/console/mapfile.js";
+import { toLatLon, toUtm } from "../../web/shared/utm.js";
+import { blockedRuns, decodeBlocked } from "../../web/shared/mapfile.js";
 
 test("UTM forward and inverse match the reference point", () => {
   const { easting, northing } = toUtm(39.6, -119.9, 11, "S");

@@ -8,12 +8,12 @@
 // applied by the rover from its next frame; profiles save and activate.
 // window.calibration exposes the pieces for tests and for the curious.
 
-import { call, get, onUnauthorizedError } from "./api.js";
+import { call, get, setUnauthorizedHandler } from "../shared/api.js";
 import { SettingsForm } from "./form.js";
 import { PatchBox } from "./patch.js";
 import { renderCameraOk, renderDetection, renderNoFrame } from "./status.js";
 import { Profiles } from "./profiles.js";
-import { applyRole } from "../console/role.js";
+import { applyRole } from "../shared/role.js";
 
 const $ = (id) => document.getElementById(id);
 const POLL_MS = 500;
@@ -32,7 +32,7 @@ function applyStatus(text, state) {
 }
 
 async function start() {
-  onUnauthorizedError((e) => overlayCard("needs-token", e.message));
+  setUnauthorizedHandler((e) => overlayCard("needs-token", e.message));
   let running;
   try {
     running = await get("calibration");
@@ -83,7 +83,7 @@ async function start() {
   async function send(method, path, body, what) {
     applyStatus(`${what}…`, "busy");
     try {
-      const r = await call(method, path, body);
+      const r = await call(method, path, { body });
       if (r.status === 202) {
         applyStatus("queued: the rover has not taken it yet", "warn");
         return;

@@ -2,7 +2,7 @@
 // ("noon", "late_afternoon"): list them, save the running settings under a
 // name (asking before replacing one), make one the running settings.
 
-import { call, get } from "./api.js";
+import { call, get } from "../shared/api.js";
 
 const $ = (id) => document.getElementById(id);
 const NAME = /^[A-Za-z0-9_-]{1,64}$/;

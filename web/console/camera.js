@@ -11,7 +11,7 @@
 // at most one request every PLAY_MS; paused or scrubbed, the exact time at
 // once. The frame's own time (X-Frame-T) is shown under it.
 
-import { apiUrl, get } from "./api.js";
+import { apiUrl, call, get } from "../shared/api.js";
 
 const $ = (id) => document.getElementById(id);
 /** While a replay plays, frames are asked for at most this often (ms). */
@@ -158,24 +158,21 @@ export class CameraView {
   async fetchFrame(run, t) {
     this.inflight = true;
     this.lastRequest = performance.now();
-    const url = apiUrl(`runs/${encodeURIComponent(run)}/frame.jpg?t=${t}`);
+    const path = `runs/${encodeURIComponent(run)}/frame.jpg?t=${t}`;
     try {
-      const res = await fetch(url, { credentials: "same-origin" });
-      if (run !== this.run || this.mode !== "replay" || !this.shown.replay) return;
-      if (!res.ok) {
-        let message = `HTTP ${res.status}`;
-        try {
-          message = (await res.json()).error.message;
-        } catch {
-          // Not the JSON error body.
-        }
+      let res;
+      try {
+        res = await call("GET", path, { read: "blob" });
+      } catch (e) {
+        if (e.status === 0) throw e;
+        if (run !== this.run || this.mode !== "replay" || !this.shown.replay) return;
         this.img.dataset.t = String(t);
         delete this.img.dataset.frameT;
-        this.none(res.status === 404 ? `no recorded frame at ${t.toFixed(1)} s` : message);
+        this.none(e.status === 404 ? `no recorded frame at ${t.toFixed(1)} s` : e.message);
         return;
       }
       const frameT = res.headers.get("X-Frame-T") ?? "";
-      const blob = await res.blob();
+      const blob = res.blob;
       if (run !== this.run || this.mode !== "replay" || !this.shown.replay) return;
       const objectUrl = URL.createObjectURL(blob);
       await new Promise((resolve) => {

@@ -6,7 +6,7 @@
 // brought meanwhile is held (hold()) and fed after the history, without
 // what the history already had.
 
-import { get } from "./api.js";
+import { get } from "../shared/api.js";
 import { everyFor, isEvent, readLog, readTelemetry } from "./runrecord.js";
 
 /** Snapshots read at most: plenty for the trail and plots (about 6 MB). */

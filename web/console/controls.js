@@ -1,13 +1,13 @@
 // controls.js: mission commands (start, pause, resume, abort) and the
 // latched E-STOP's state in the top bar. The E-STOP button and the Escape
-// key are the shared ../estop.js (every page has them); the E-STOP is
+// key are the shared ../shared/estop.js (every page has them); the E-STOP is
 // latched in the controller until "Clear E-STOP", and clearing it leaves
 // the mission paused until Resume. Abort asks for a second click. Commands
 // are only queued
 // by the server: the buttons show what telemetry says actually happened.
 
-import { post } from "./api.js";
-import { show as showEstop, CLEARED } from "../estop.js";
+import { post } from "../shared/api.js";
+import { show as showEstop, CLEARED } from "../shared/estop.js";
 
 const $ = (id) => document.getElementById(id);
 const ENDED = (s) => s === "ended";
@@ -62,7 +62,7 @@ export function setupControls() {
   $("btn-estop-clear").addEventListener("click", async () => {
     if (await send("estop/clear", "clear E-STOP", CLEARED)) clearedAwaitingResume = true;
   });
-  // The banner's Clear (../estop.js) says the same and is remembered too.
+  // The banner's Clear (../shared/estop.js) says the same and is remembered too.
   document.addEventListener("comeback:estop-cleared", () => {
     clearedAwaitingResume = true;
   });

@@ -3,7 +3,7 @@
 // zone, and the distance and initial bearing between two points on the
 // WGS84 sphere approximation (haversine; well under 0.5% at field scale).
 
-import { toUtm } from "./utm.js";
+import { toUtm } from "../shared/utm.js";
 
 const R_EARTH_M = 6371008.8;
 const DEG = Math.PI / 180;

@@ -7,7 +7,7 @@
 // line with a count (×N) and the newest fields.
 
 import { formatFields } from "./logformat.js";
-import { checkLabel } from "./text.js";
+import { checkLabel } from "../shared/text.js";
 
 const MAX_LINES = 1500;
 const LEVELS = ["trace", "debug", "info", "warn", "error"];

@@ -6,7 +6,7 @@
 // in the same view (replay.js) while the live feed stays out of it, until
 // "back to live" catches up with the live run again.
 
-import { get, setUnauthorizedHandler } from "./api.js";
+import { get, setUnauthorizedHandler } from "../shared/api.js";
 import { Live } from "./live.js";
 import { MissionMap } from "./map.js";
 import { setupControls, renderControls } from "./controls.js";
@@ -14,12 +14,12 @@ import { LogView } from "./log.js";
 import { Plots } from "./plots.js";
 import { setupRuns, refreshRuns } from "./runs.js";
 import { Positions } from "./positions.js";
-import { applyRole } from "./role.js";
+import { applyRole } from "../shared/role.js";
 import { MissionView } from "./view.js";
 import { CameraView } from "./camera.js";
 import { CatchUp } from "./catchup.js";
 import { Replay } from "./replay.js";
-import { useLiveLink } from "../estop.js";
+import { useLiveLink } from "../shared/estop.js";
 
 /** What a viewer's token cannot do (the E-STOP stays for everyone). */
 const OPERATOR_ONLY = ["btn-start", "btn-pause", "btn-resume", "btn-abort", "btn-estop-clear"];

@@ -7,11 +7,11 @@
 // the trail's size and first point as data-trail-points/-first. The live
 // feed and a replay draw through the same track() and update().
 
-import { addGraticule } from "./graticule.js";
-import { mapFileLayers } from "./mapfile.js";
+import { addGraticule } from "../shared/graticule.js";
+import { mapFileLayers } from "../shared/mapfile.js";
 import { MeasureTool } from "./measure.js";
-import { Imagery } from "./imagery.js";
-import { checkLabel, textSpan } from "./text.js";
+import { Imagery } from "../shared/imagery.js";
+import { checkLabel, textSpan } from "../shared/text.js";
 
 const TRAIL_MIN_STEP_M = 2;
 const TRAIL_MAX = 20000;

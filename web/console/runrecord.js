@@ -4,7 +4,7 @@
 // (GET /api/runs/{id}/log.jsonl, whole or only its tail). Used by the
 // reload catch-up (catchup.js) and by replay (replay.js).
 
-import { apiUrl, get } from "./api.js";
+import { call, get } from "../shared/api.js";
 
 /** Snapshots kept per mission second: the plots keep one every 0.5 s. */
 export const PER_SECOND = 2;
@@ -46,9 +46,8 @@ export async function readTelemetry(id, every, { from = 0, onProgress } = {}) {
  */
 export async function readLog(id, { from = 0 } = {}) {
   const headers = from > 0 ? { Range: `bytes=${from}-` } : {};
-  const res = await fetch(apiUrl(`runs/${encodeURIComponent(id)}/log.jsonl`), { credentials: "same-origin", headers });
-  if (!res.ok) throw new Error(`log.jsonl: HTTP ${res.status}`);
-  const lines = (await res.text()).split("\n");
+  const res = await call("GET", `runs/${encodeURIComponent(id)}/log.jsonl`, { headers, read: "text" });
+  const lines = res.text.split("\n");
   const cut = res.status === 206 && !/^bytes 0-/.test(res.headers.get("Content-Range") ?? "");
   if (cut) lines.shift();
   const out = [];

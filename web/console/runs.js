@@ -4,7 +4,7 @@
 // on demand, when a run starts or ends, and every 30 s. Run text reaches
 // the page as textContent only.
 
-import { apiUrl, get } from "./api.js";
+import { apiUrl, get } from "../shared/api.js";
 import { FILES } from "./timeline.js";
 
 const $ = (id) => document.getElementById(id);

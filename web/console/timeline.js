@@ -6,7 +6,7 @@
 // reports; replay.js keeps the clock. Text from the run reaches the page
 // as textContent only.
 
-import { apiUrl } from "./api.js";
+import { apiUrl } from "../shared/api.js";
 
 const $ = (id) => document.getElementById(id);
 export const FILES = ["log.jsonl", "summary.json", "run.mcap", "track.gpx", "track.kml", "telemetry.csv"];

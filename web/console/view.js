@@ -6,7 +6,7 @@
 // joins the trail and the plots; the panel and the map's markers are drawn
 // with the newest one, at most every RENDER_MS.
 
-import { get } from "./api.js";
+import { get } from "../shared/api.js";
 import { renderPanel } from "./panel.js";
 import { renderProgress } from "./progress.js";
 

@@ -4,7 +4,7 @@
 // rover's live position and the flag are drawn on the map for reference
 // (not editable, not part of the map file).
 
-import { get } from "./api.js";
+import { get } from "../shared/api.js";
 
 const POLL_MS = 2000;
 const $ = (id) => document.getElementById(id);

@@ -6,7 +6,7 @@
 // Rectangles are not a zone tool here: Geoman's rectangle draws the map
 // bounds, started from the panel's "Draw bounds" button.
 
-import { addGraticule } from "../console/graticule.js";
+import { addGraticule } from "../shared/graticule.js";
 
 export const DEFAULT_VIEW = { center: [39.7905, -119.973], zoom: 15 };
 

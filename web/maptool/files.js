@@ -4,7 +4,7 @@
 // ?overwrite=true), delete (DELETE, click twice), and "make this the
 // active map" (POST .../activate) for the running mission.
 
-import { call, get, post } from "./api.js";
+import { call, get, post } from "../shared/api.js";
 import { validName } from "./names.js";
 
 const $ = (id) => document.getElementById(id);

@@ -3,7 +3,7 @@
 // its world file are picked together), then refreshes the imagery picker.
 // Uploading is the operator's: a viewer's page hides it (main.js).
 
-import { apiUrl } from "./api.js";
+import { call } from "../shared/api.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -20,25 +20,13 @@ export function setupImageryUpload(imagery) {
     const done = [];
     for (const f of files) {
       status("busy", `uploading ${f.name}…`);
-      let res;
       try {
-        res = await fetch(apiUrl(`imagery/${encodeURIComponent(f.name)}?overwrite=true`), {
-          method: "PUT",
-          credentials: "same-origin",
-          // The body is the file, not JSON: X-Comeback marks the change as
-          // the console's own (the server refuses cookie-carried changes
-          // without it).
-          headers: { "X-Comeback": "console" },
-          body: f,
-        });
+        // The body is the file's bytes, not JSON (call's X-Comeback header
+        // is what the server then requires of a cookie-carried change).
+        await call("PUT", `imagery/${encodeURIComponent(f.name)}?overwrite=true`, { file: f });
       } catch (e) {
-        status("error", `${f.name}: cannot reach the ground station (${e.message})`);
-        return;
-      }
-      const body = await res.json().catch(() => null);
-      if (!res.ok) {
-        status("error", `${f.name}: ${body?.error?.message ?? `HTTP ${res.status}`}`);
-        input.value = "";
+        status("error", `${f.name}: ${e.message}`);
+        if (e.status !== 0) input.value = "";
         return;
       }
       done.push(f.name);

@@ -6,8 +6,8 @@
 // transfer.js imports and exports; active.js shows the mission's map.
 // window.maptool exposes the pieces for tests and for the curious.
 
-import { get, onUnauthorizedError } from "./api.js";
-import { applyRole } from "../console/role.js";
+import { get, setUnauthorizedHandler } from "../shared/api.js";
+import { applyRole } from "../shared/role.js";
 import { createMap } from "./canvas.js";
 import { ZoneSet, kindOfShape } from "./zones.js";
 import { BoundsBox } from "./bounds.js";
@@ -18,7 +18,7 @@ import { MapFiles } from "./files.js";
 import { Transfer } from "./transfer.js";
 import { watchActiveMap } from "./active.js";
 import { suggestName } from "./names.js";
-import { Imagery } from "../console/imagery.js";
+import { Imagery } from "../shared/imagery.js";
 import { setupImageryUpload } from "./imagery-upload.js";
 
 const $ = (id) => document.getElementById(id);
@@ -36,7 +36,7 @@ function cellSize() {
 }
 
 async function start() {
-  onUnauthorizedError((e) => needsToken(e.message));
+  setUnauthorizedHandler((e) => needsToken(e.message));
   try {
     await get("telemetry");
   } catch (e) {

@@ -6,7 +6,7 @@
 // moved to the nearest free cell's centre; that is shown on the map and in
 // words.
 
-import { post } from "./api.js";
+import { post } from "../shared/api.js";
 import { zoneAt } from "./where.js";
 
 const $ = (id) => document.getElementById(id);

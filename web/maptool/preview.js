@@ -4,8 +4,8 @@
 // drawn with the console's mapfile.js (same decoding, same UTM corners).
 // Only the newest request's answer is shown.
 
-import { post, ApiError } from "./api.js";
-import { mapFileLayers } from "../console/mapfile.js";
+import { post, ApiError } from "../shared/api.js";
+import { mapFileLayers } from "../shared/mapfile.js";
 
 export const DEBOUNCE_MS = 300;
 const $ = (id) => document.getElementById(id);

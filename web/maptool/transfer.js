@@ -7,7 +7,7 @@
 // accepts the list (GET .../export?dry_run=true gives an export's losses;
 // an import's are its warnings).
 
-import { apiUrl, call, get } from "./api.js";
+import { apiUrl, call, get } from "../shared/api.js";
 
 const $ = (id) => document.getElementById(id);
 

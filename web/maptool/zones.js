@@ -4,7 +4,7 @@
 // `layers` is the order of the features sent to the server, so a 422's
 // zone index points back at the layer.
 
-import { textSpan } from "../console/text.js";
+import { textSpan } from "../shared/text.js";
 
 export const KINDS = ["polygon", "line", "circle"];
 export const DEFAULT_MARGIN_M = 10;

@@ -3,8 +3,8 @@
 // file's origin and cell size), and whether a path's waypoints, or points
 // sampled along its legs, land in given cells.
 
-import { toUtm } from "../../../web/console/utm.js";
-import { decodeBlocked } from "../../../web/console/mapfile.js";
+import { toUtm } from "../../../web/shared/utm.js";
+import { decodeBlocked } from "../../../web/shared/mapfile.js";
 
 /** {cellOf(lat, lon) -> {x, y, i, inset} | null, blocked: Uint8Array, file}. */
 export function gridOf(file) {

@@ -1,5 +1,5 @@
 // theme.js: the high-contrast theme for reading a screen in the sun. A page
-// includes it with one line (<script type="module" src="theme.js"></script>):
+// includes it with one line (<script type="module" src="shared/theme.js"></script>):
 // it adds theme.css, a "High contrast" toggle at the end of the page's
 // #topbar, and remembers the choice in localStorage for every page. The
 // theme itself is html.hc in theme.css.

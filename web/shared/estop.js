@@ -1,12 +1,12 @@
 // estop.js: the one E-STOP every page carries. A page includes it with one
-// line (<script type="module" src="estop.js"></script>): it adds its own
+// line (<script type="module" src="shared/estop.js"></script>): it adds its own
 // stylesheet, the fixed E-STOP button with its "key: Esc" hint, the Escape
 // key, and a banner while the E-STOP is latched (with Clear). The latched
 // state comes from telemetry: a page that already has it (the console)
 // calls window.comebackEstop.show(t); other pages are polled here.
 // E-STOP is open to viewers and operators alike (DESIGN.md).
 
-import { post, get } from "./console/api.js";
+import { post, get } from "./api.js";
 
 const POLL_MS = 1000;
 /** A page that fed telemetry this recently is not polled. */
