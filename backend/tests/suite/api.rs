@@ -148,8 +148,12 @@ async fn telemetry_has_every_documented_key() {
     let mut setup = rover::mission::setup_sim(&scenario, &config, 1).expect("setup");
     let sensors = setup.robot.sense(0.0);
     let health = setup.robot.health(0.0);
-    setup.controller.tick(&sensors, &health);
-    ends.publish(setup.controller.telemetry(health));
+    let report = setup.controller.tick(&sensors, &health);
+    ends.publish(setup.controller.telemetry(
+        &report,
+        health,
+        rover::controller::telemetry::LoopFacts::default(),
+    ));
     let router = app(state(live, scratch("api", "telemetry")));
     let (s, _, body) = call(&router, get("/api/telemetry")).await;
     assert_eq!(s, StatusCode::OK);

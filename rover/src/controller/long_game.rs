@@ -12,6 +12,7 @@ impl Controller {
         goal: Option<Point>,
         sensors: &Sensors,
         now: f64,
+        outputs: &mut PrimitiveOutputs,
     ) -> Vector2 {
         self.goal = goal;
         let wander = if self.tasks.sonar_avoidance {
@@ -54,8 +55,8 @@ impl Controller {
         if waiting {
             return Vector2::ZERO;
         }
-        self.out_attract = attract;
-        self.out_wander = wander;
+        outputs.attract = attract;
+        outputs.wander = wander;
         let fused = abstract_fuse(
             &[("waypoint_attract", attract), ("sonar_wander", wander)],
             self.weights_for(behavior),

@@ -35,10 +35,12 @@ pub mod short_game;
 mod status;
 pub mod telemetry;
 mod tick_output;
+mod tick_report;
 
 pub use brief::MissionBrief;
 pub use outcome::{verdict_of, EndReason};
 pub use tick_output::{Phase, TickOutput};
+pub use tick_report::TickReport;
 
 use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
@@ -64,6 +66,7 @@ use short_game::ShortGamePhase;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
+use tick_report::PrimitiveOutputs;
 
 /// What the active abstract behaviour asks of the drive this tick.
 enum BehaviorOutput {
@@ -71,6 +74,12 @@ enum BehaviorOutput {
     Trajectory(Vector2),
     /// A command fusion cannot express (backing straight up).
     Direct(DriveCommand),
+}
+
+/// What telemetry shows of an abstract behaviour that ran to a command.
+struct Ran {
+    behaviors: Vec<BehaviorTelemetry>,
+    fused: Vector2,
 }
 
 /// Where the current route comes from (logged when it changes).
@@ -96,11 +105,7 @@ pub struct Controller {
     arm_pickup: ArmPickup,
     short_phase: ShortGamePhase,
     pickup_attempts: u32,
-    pending_arm: Option<ArmCommand>,
     basket_empty_since: Option<f64>,
-    out_attract: Vector2,
-    out_wander: Vector2,
-    out_camera: Vector2,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
@@ -109,8 +114,6 @@ pub struct Controller {
     route_source: RouteSource,
     goal: Option<Point>,
     last_cmd: DriveCommand,
-    fused: Vector2,
-    reports: Vec<BehaviorTelemetry>,
     last_tick: Option<f64>,
     phases: Vec<Phase>,
     needed_missing_since: Option<f64>,
@@ -180,11 +183,7 @@ impl Controller {
             arm_pickup: ArmPickup::new(cfg.arm_pickup.clone()),
             short_phase: ShortGamePhase::Tracking { since: 0.0 },
             pickup_attempts: 0,
-            pending_arm: None,
             basket_empty_since: None,
-            out_attract: Vector2::ZERO,
-            out_wander: Vector2::ZERO,
-            out_camera: Vector2::ZERO,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
                 rng_for(mission.seed, "sonar_wander"),
@@ -199,8 +198,6 @@ impl Controller {
             route_source: RouteSource::None,
             goal: None,
             last_cmd: DriveCommand::STOP,
-            fused: Vector2::ZERO,
-            reports: Vec::new(),
             last_tick: None,
             phases: Vec::new(),
             needed_missing_since: None,
@@ -229,6 +226,12 @@ impl Controller {
 
     pub fn phases(&self) -> &[Phase] {
         &self.phases
+    }
+
+    /// The abstract behaviour now active (1, 2, 3), none before the first
+    /// running tick and after the end.
+    pub fn active_behavior(&self) -> Option<u8> {
+        self.active.map(|b| b.number())
     }
 
     pub fn preconditions(&self) -> Preconditions {
@@ -329,8 +332,31 @@ impl Controller {
         self.estop || self.hold
     }
 
-    /// One control tick.
-    pub fn tick(&mut self, sensors: &Sensors, health: &[DeviceHealth]) -> TickOutput {
+    /// One control tick: the decision and what telemetry shows of it.
+    pub fn tick(&mut self, sensors: &Sensors, health: &[DeviceHealth]) -> TickReport {
+        let mut outputs = PrimitiveOutputs::default();
+        let (output, ran) = self.decide(sensors, health, &mut outputs);
+        let (behaviors, fused) = match ran {
+            Some(ran) => (ran.behaviors, ran.fused),
+            // No abstract behaviour ran (held, ended): every output inactive.
+            None => (self.behavior_reports(None, &outputs), Vector2::ZERO),
+        };
+        TickReport {
+            output,
+            preconditions: self.pre,
+            behaviors,
+            fused,
+        }
+    }
+
+    /// The tick's decision; `Some(Ran)` when an abstract behaviour ran
+    /// through to a command.
+    fn decide(
+        &mut self,
+        sensors: &Sensors,
+        health: &[DeviceHealth],
+        outputs: &mut PrimitiveOutputs,
+    ) -> (TickOutput, Option<Ran>) {
         let now = sensors.now;
         self.now = now;
         let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
@@ -342,15 +368,11 @@ impl Controller {
         self.pose_estimator.update(sensors, self.last_cmd);
         self.pose = self.pose_estimator.pose(now);
         if let Some(end) = self.end {
-            return TickOutput::stop(Some(end));
+            return (TickOutput::stop(Some(end)), None);
         }
         if let Some(p) = self.pose {
             self.last_position = Some(p.position);
         }
-        self.pending_arm = None;
-        self.out_attract = Vector2::ZERO;
-        self.out_wander = Vector2::ZERO;
-        self.out_camera = Vector2::ZERO;
         self.waypoint_tracker.update(sensors);
         if !self.holding() && self.end.is_none() {
             self.check_lost_devices(health, now);
@@ -362,29 +384,27 @@ impl Controller {
 
         // Degradation (thesis 3.2.3): if what the mission needs stays gone.
         if let Some(reason) = self.check_devices(health, now) {
-            return self.finish(reason, now);
+            return (self.finish(reason, now), None);
         }
         if self.aborted {
-            return self.finish(
-                if self.estop {
-                    EndReason::Estop
-                } else {
-                    EndReason::Aborted
-                },
-                now,
-            );
+            let reason = if self.estop {
+                EndReason::Estop
+            } else {
+                EndReason::Aborted
+            };
+            return (self.finish(reason, now), None);
         }
         if self.holding() {
             self.last_cmd = DriveCommand::STOP;
-            return TickOutput::stop(None);
+            return (TickOutput::stop(None), None);
         }
 
         let selection = abstract_behaviors::select(&self.pre, &self.tasks);
         let behavior = match selection {
-            Selection::Finished => return self.finish(EndReason::Completed, now),
+            Selection::Finished => return (self.finish(EndReason::Completed, now), None),
             Selection::NoBehavior => {
                 tracing::error!(target: "controller", holding = %self.pre.holding(), "no abstract behaviour's preconditions hold");
-                return self.finish(EndReason::NoBehavior, now);
+                return (self.finish(EndReason::NoBehavior, now), None);
             }
             Selection::Active(b) => b,
         };
@@ -405,20 +425,22 @@ impl Controller {
         let output = match behavior {
             AbstractBehavior::LongGameOut => {
                 let goal = self.waypoint_tracker.goal().map(|e| e.position);
-                BehaviorOutput::Trajectory(self.long_game(behavior, goal, sensors, now))
+                BehaviorOutput::Trajectory(self.long_game(behavior, goal, sensors, now, outputs))
             }
             AbstractBehavior::LongGameHome => BehaviorOutput::Trajectory(self.long_game(
                 behavior,
                 self.mission.flag,
                 sensors,
                 now,
+                outputs,
             )),
-            AbstractBehavior::ShortGame => self.short_game(sensors, now),
+            AbstractBehavior::ShortGame => self.short_game(sensors, now, outputs),
         };
         if self.home_unreachable {
-            return self.finish(EndReason::FlagUnreachable, now);
+            return (self.finish(EndReason::FlagUnreachable, now), None);
         }
-        self.reports = self.behavior_reports(behavior);
+        // Reported before the fence guard's verdict can change a state.
+        let behaviors = self.behavior_reports(Some(behavior), outputs);
         let (trajectory, cmd) = tick_budget::time(Stage::Fusion, || {
             let (trajectory, mut wanted) = match output {
                 BehaviorOutput::Trajectory(t) => (t, trajectory_to_drive(t, &self.actuator)),
@@ -441,7 +463,6 @@ impl Controller {
             let cmd = adjust_actuator_cmd(wanted, self.last_cmd, dt, &self.actuator);
             (trajectory, cmd)
         });
-        self.fused = trajectory;
         self.check_fence_pressure(behavior, now);
         tracing::debug!(
             target: "controller",
@@ -453,12 +474,17 @@ impl Controller {
             "actuator command"
         );
         self.last_cmd = cmd;
-        TickOutput {
+        let output = TickOutput {
             drive: cmd,
-            arm: self.pending_arm,
+            arm: outputs.arm,
             wants_camera: self.active == Some(AbstractBehavior::ShortGame),
             end: None,
-        }
+        };
+        let ran = Ran {
+            behaviors,
+            fused: trajectory,
+        };
+        (output, Some(ran))
     }
 
     fn finish(&mut self, reason: EndReason, now: f64) -> TickOutput {
@@ -591,10 +617,12 @@ mod tests {
         let mut c = controller(o);
         let cansat = Point::new(o.x + 500.0, o.y + 500.0);
         for i in 0..100 {
-            let out = c.tick(
-                &sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 2500.0))),
-                &[],
-            );
+            let out = c
+                .tick(
+                    &sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 2500.0))),
+                    &[],
+                )
+                .output;
             assert_eq!(out.drive, DriveCommand::STOP, "tick {i}");
             assert_eq!(out.end, None);
         }
@@ -608,15 +636,15 @@ mod tests {
         );
         // The CanSat comes down below the threshold: the rover sets off,
         // turning right (negative) toward the north-east from facing north.
-        let mut last = DriveCommand::STOP;
+        let mut last = None;
         for i in 100..130 {
-            last = c
-                .tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 100.0))), &[])
-                .drive;
+            last = Some(c.tick(&sensors(i as f64 * 0.1, o, 0.0, Some((cansat, 100.0))), &[]));
         }
+        let last = last.expect("ticked");
+        let drive = last.output.drive;
         assert!(c.preconditions().beacon_good);
-        assert!(last.speed > 0.0 && last.turn < 0.0, "{last:?}");
-        let t = c.telemetry(Vec::new());
+        assert!(drive.speed > 0.0 && drive.turn < 0.0, "{drive:?}");
+        let t = c.telemetry(&last, Vec::new(), LoopFacts::default());
         assert_eq!(t.active_behavior, Some(1));
         assert_eq!(t.beacon.state, "GOOD");
         assert_eq!(t.planner.status, "idle", "no map: the planner never ran");
@@ -635,7 +663,7 @@ mod tests {
         let mut t = 0.0;
         let mut tick = |c: &mut Controller, at: Point, beacon: Option<(Point, f64)>| {
             t += 0.1;
-            c.tick(&sensors(t, at, 90.0, beacon), &[])
+            c.tick(&sensors(t, at, 90.0, beacon), &[]).output
         };
         tick(&mut c, o, Some((cansat, 0.0)));
         assert!(c.preconditions().beacon_good && c.preconditions().at_cansat);
@@ -674,7 +702,9 @@ mod tests {
         }];
         let mut end = None;
         for i in 0..1300 {
-            let out = c.tick(&sensors(i as f64 * 0.1, o, 0.0, None), &failed);
+            let out = c
+                .tick(&sensors(i as f64 * 0.1, o, 0.0, None), &failed)
+                .output;
             assert_eq!(out.drive, DriveCommand::STOP);
             if out.end.is_some() {
                 end = Some((i, out.end));
@@ -710,13 +740,19 @@ mod tests {
         c.tick(&sensors(0.0, start, 90.0, Some((cansat, 10.0))), &[]);
         let mut t = 0.0;
         let mut plans_while_holding = 0;
+        let mut last = None;
         while t < 29.0 {
             t += 0.1;
-            let out = c.tick(&sensors(t, start, 90.0, None), &[]);
-            assert_eq!(out.drive, DriveCommand::STOP, "holds still at {t:.1} s");
+            let report = c.tick(&sensors(t, start, 90.0, None), &[]);
+            assert_eq!(
+                report.output.drive,
+                DriveCommand::STOP,
+                "holds still at {t:.1} s"
+            );
             plans_while_holding = c.planner().plans();
+            last = Some(report);
         }
-        let tl = c.telemetry(Vec::new());
+        let tl = c.telemetry(&last.expect("ticked"), Vec::new(), LoopFacts::default());
         assert_eq!(tl.planner.status, "no_path");
         assert!(
             tl.planner.path.is_empty(),
@@ -735,7 +771,7 @@ mod tests {
         assert_eq!(c.given_up(), Some(Reason::CansatUnreachable));
         // At the flag already: home at once, without the CanSat.
         t += 0.1;
-        let out = c.tick(&sensors(t, start, 90.0, None), &[]);
+        let out = c.tick(&sensors(t, start, 90.0, None), &[]).output;
         assert_eq!(out.end, Some(EndReason::Completed));
         let v = c.verdict().expect("ended");
         assert_eq!(
@@ -795,11 +831,13 @@ mod tests {
         c.tick(&sensors(1000.0 - need + 0.5, o, 90.0, None), &[]);
         assert_eq!(c.given_up(), Some(Reason::TimeBudget));
         assert!(c.preconditions().abandoned);
-        let out = c.tick(&sensors(1000.0 - need + 0.6, o, 90.0, None), &[]);
+        let last = c.tick(&sensors(1000.0 - need + 0.6, o, 90.0, None), &[]);
         assert_eq!(
-            c.telemetry(Vec::new()).active_behavior,
+            c.telemetry(&last, Vec::new(), LoopFacts::default())
+                .active_behavior,
             Some(3),
-            "heading home: {out:?}"
+            "heading home: {:?}",
+            last.output
         );
     }
 
@@ -812,8 +850,11 @@ mod tests {
         let mut t = 0.0;
         let mut tick = |c: &mut Controller| {
             t += 0.1;
-            c.tick(&sensors(t, o, 90.0, None), &[]);
-            c.telemetry(Vec::new()).rover.expect("a pose").speed_mps
+            let last = c.tick(&sensors(t, o, 90.0, None), &[]);
+            c.telemetry(&last, Vec::new(), LoopFacts::default())
+                .rover
+                .expect("a pose")
+                .speed_mps
         };
         for _ in 0..50 {
             tick(&mut c);
@@ -849,23 +890,23 @@ mod tests {
         assert!(c.last_cmd.speed > 0.0, "driving toward the CanSat");
         c.set_estop(true);
         t += 0.1;
-        let out = c.tick(&sensors(t, o, 90.0, None), &[]);
+        let last = c.tick(&sensors(t, o, 90.0, None), &[]);
         assert_eq!(
-            out,
+            last.output,
             TickOutput::stop(None),
             "stops at once, mission goes on"
         );
-        assert!(c.telemetry(Vec::new()).estop);
+        assert!(c.telemetry(&last, Vec::new(), LoopFacts::default()).estop);
         for _ in 0..20 {
             t += 0.1;
             assert_eq!(
-                c.tick(&sensors(t, o, 90.0, None), &[]).drive,
+                c.tick(&sensors(t, o, 90.0, None), &[]).output.drive,
                 DriveCommand::STOP
             );
         }
         c.set_estop(false);
         t += 0.1;
-        let out = c.tick(&sensors(t, o, 90.0, None), &[]);
+        let out = c.tick(&sensors(t, o, 90.0, None), &[]).output;
         assert!(
             out.drive.speed > 0.0 && out.drive.speed < 0.1,
             "resumes, slew-limited: {:?}",
@@ -874,7 +915,7 @@ mod tests {
         c.abort();
         t += 0.1;
         assert_eq!(
-            c.tick(&sensors(t, o, 90.0, None), &[]).end,
+            c.tick(&sensors(t, o, 90.0, None), &[]).output.end,
             Some(EndReason::Aborted)
         );
     }

@@ -1,25 +1,32 @@
 //! The controller's telemetry: what each primitive behaviour said this
-//! tick, with its weight, and the snapshot the ground station shows.
+//! tick, with its weight, and the snapshot the ground station shows, built
+//! once from the tick's `TickReport`, the controller's state and the
+//! loop's own facts (`LoopFacts`).
 
 use super::*;
 
 impl Controller {
     /// What each primitive behaviour said this tick, with its weight in the
-    /// active abstract behaviour (thesis 3.2.2.2 compositions).
-    pub(super) fn behavior_reports(&self, behavior: AbstractBehavior) -> Vec<BehaviorTelemetry> {
-        let weights = self.weights_for(behavior);
-        let in_1_or_3 = behavior != AbstractBehavior::ShortGame;
-        let in_2 = behavior == AbstractBehavior::ShortGame;
+    /// active abstract behaviour (thesis 3.2.2.2 compositions). `behavior`
+    /// is the abstract behaviour that ran this tick (none: held or ended,
+    /// and every driving behaviour is inactive).
+    pub(super) fn behavior_reports(
+        &self,
+        behavior: Option<AbstractBehavior>,
+        outputs: &PrimitiveOutputs,
+    ) -> Vec<BehaviorTelemetry> {
+        let weights = behavior.map(|b| self.weights_for(b));
+        let in_2 = behavior == Some(AbstractBehavior::ShortGame);
+        let in_1_or_3 = behavior.is_some() && !in_2;
         let report =
             |name: &'static str, active: bool, v: Vector2, state: &str| BehaviorTelemetry {
                 name,
                 active,
                 magnitude: v.magnitude,
                 direction_deg: v.direction.to_degrees(),
-                weight: if active {
-                    Weights::weight(weights, name)
-                } else {
-                    0.0
+                weight: match weights {
+                    Some(weights) if active => Weights::weight(weights, name),
+                    _ => 0.0,
                 },
                 state: state.to_string(),
             };
@@ -39,20 +46,26 @@ impl Controller {
             self.camera_attract.state().name().to_string()
         };
         vec![
-            report("waypoint_attract", true, self.out_attract, attract_state),
+            report(
+                "waypoint_attract",
+                behavior.is_some(),
+                outputs.attract,
+                attract_state,
+            ),
             report(
                 "sonar_wander",
                 in_1_or_3 && self.tasks.sonar_avoidance,
-                self.out_wander,
+                outputs.wander,
                 wander_state,
             ),
-            report("camera_attract", in_2, self.out_camera, &camera_state),
+            report("camera_attract", in_2, outputs.camera, &camera_state),
             report(
                 "arm_pickup",
                 in_2 && self.tasks.pickup_with_arm,
                 Vector2::ZERO,
                 self.arm_pickup.state().name(),
             ),
+            // The tracker updates on every tick (thesis 3.2.1).
             report(
                 "waypoint_tracker",
                 true,
@@ -68,8 +81,15 @@ impl Controller {
         ]
     }
 
-    /// The snapshot of this tick.
-    pub fn telemetry(&self, devices: Vec<DeviceHealth>) -> Telemetry {
+    /// The snapshot of this tick: built once, from the tick's report, the
+    /// controller's state and what only the loop knows. Nothing fills it in
+    /// afterwards.
+    pub fn telemetry(
+        &self,
+        report: &TickReport,
+        devices: Vec<DeviceHealth>,
+        facts: LoopFacts,
+    ) -> Telemetry {
         let zone = self.mission.zone;
         let latlon = |p: Point| zone.to_lat_lon(p).ok().map(|ll| [ll.lat, ll.lon]);
         let rover = self.pose.map(|p| {
@@ -86,16 +106,17 @@ impl Controller {
         let last = self.waypoint_tracker.last_known();
         let beacon_ll = last.and_then(|e| latlon(e.position));
         let estimate = self.waypoint_tracker.goal();
-        let status = self.status(&devices);
+        let status = self.status(&devices, facts.loop_state);
         Telemetry {
             t: self.now,
-            mission_state: if self.end.is_some() {
-                MissionState::Ended
-            } else {
-                MissionState::Running
+            mission_state: match (self.end, facts.loop_state) {
+                (Some(_), _) => MissionState::Ended,
+                (None, LoopState::WaitingForStart) => MissionState::Ready,
+                (None, LoopState::Paused) => MissionState::Paused,
+                (None, LoopState::Running) => MissionState::Running,
             },
             active_behavior: self.active.map(|b| b.number()),
-            preconditions: self.pre.named().into_iter().collect(),
+            preconditions: report.preconditions.named().into_iter().collect(),
             rover,
             beacon: BeaconTelemetry {
                 state: self.waypoint_tracker.state().name().into(),
@@ -115,12 +136,12 @@ impl Controller {
                 status: self.astar.status().name().into(),
                 age_s: self.astar.planned_at().map(|t| self.now - t),
             },
-            behaviors: self.reports.clone(),
+            behaviors: report.behaviors.clone(),
             fused: FusedTelemetry {
-                magnitude: self.fused.magnitude,
-                direction_deg: self.fused.direction.to_degrees(),
+                magnitude: report.fused.magnitude,
+                direction_deg: report.fused.direction.to_degrees(),
             },
-            actuator: self.last_cmd,
+            actuator: report.output.drive,
             devices,
             distances: Distances {
                 to_cansat_m: self
@@ -140,16 +161,16 @@ impl Controller {
                 compass_offset_deg: self.pose_estimator.compass_offset_deg(),
             },
             fence: self.fence.state().name(),
-            tick_overruns: 0,
-            last_tick_ms: 0.0,
-            published_unix_ms: 0.0,
-            sim: None,
-            vision: None,
+            tick_overruns: facts.tick_overruns,
+            last_tick_ms: facts.last_tick_ms,
+            published_unix_ms: facts.published_unix_ms,
+            sim: facts.sim,
+            vision: facts.vision,
             status,
             phases: self.phases.clone(),
-            time_limit_s: None,
-            tick_period_ms: None,
-            worst_tick_ms: 0.0,
+            time_limit_s: facts.time_limit_s,
+            tick_period_ms: facts.tick_period_ms,
+            worst_tick_ms: facts.worst_tick_ms,
             flag: self.mission.flag.and_then(latlon),
             map: self.mission.map.as_ref().map(|m| MapTelemetry {
                 name: self

@@ -7,6 +7,7 @@
 
 use super::long_game::abstract_fuse;
 use super::self_config::{Acquisition, Verification};
+use super::tick_report::PrimitiveOutputs;
 use super::{BehaviorOutput, Controller};
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
@@ -48,7 +49,12 @@ impl Controller {
         self.arm_pickup.reset();
     }
 
-    pub(super) fn short_game(&mut self, sensors: &Sensors, now: f64) -> BehaviorOutput {
+    pub(super) fn short_game(
+        &mut self,
+        sensors: &Sensors,
+        now: f64,
+        outputs: &mut PrimitiveOutputs,
+    ) -> BehaviorOutput {
         let camera = if self.tasks.acquisition == Acquisition::ArmInPlace {
             Vector2::ZERO
         } else {
@@ -63,9 +69,8 @@ impl Controller {
             }
             _ => Vector2::ZERO,
         };
-        self.out_camera = camera;
-        self.out_attract = attract;
-        self.out_wander = Vector2::ZERO;
+        outputs.camera = camera;
+        outputs.attract = attract;
         let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
         let c = self.params.clone();
         match self.short_phase {
@@ -102,7 +107,7 @@ impl Controller {
                 hold
             }
             ShortGamePhase::Picking => {
-                self.pending_arm = self.arm_pickup.update(sensors, true);
+                outputs.arm = self.arm_pickup.update(sensors, true);
                 match self.arm_pickup.state() {
                     PickupState::Done => {
                         self.camera_attract.reset();

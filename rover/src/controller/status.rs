@@ -6,15 +6,20 @@
 use super::abstract_behaviors::AbstractBehavior;
 use super::self_config::Acquisition;
 use super::short_game::ShortGamePhase;
-use super::telemetry::StatusTelemetry;
+use super::telemetry::{LoopState, StatusTelemetry};
 use super::{Controller, EndReason, RouteSource};
 use crate::behaviors::astar_search_map::PlanStatus;
 use crate::behaviors::waypoint_tracker::DataState;
 use crate::devices::{DeviceHealth, DeviceKind, DeviceStatus};
 
 impl Controller {
-    /// The status of this tick. `devices` is the health the tick saw.
-    pub(super) fn status(&self, devices: &[DeviceHealth]) -> StatusTelemetry {
+    /// The status of this tick. `devices` is the health the tick saw,
+    /// `loop_state` the loop's own hold.
+    pub(super) fn status(
+        &self,
+        devices: &[DeviceHealth],
+        loop_state: LoopState,
+    ) -> StatusTelemetry {
         let s = |code: &'static str, text: String| StatusTelemetry {
             code,
             text,
@@ -29,6 +34,10 @@ impl Controller {
                     other => format!("mission ended: {}", end_words(other)),
                 },
             );
+        }
+        // The loop's own hold, which the controller sees only as "hold".
+        if loop_state == LoopState::WaitingForStart {
+            return s("ready", "ready: waiting for Start from the console".into());
         }
         if self.estop {
             return s(

@@ -1,8 +1,9 @@
 //! The controller's snapshot of everything it knows and decides, built in
 //! a tick when someone reads it: the ground station, the run record, the
-//! run log's position line (`mission::run_loop` fills in what only the
-//! loop knows: ready or paused, tick timing, the simulator's truth, the
-//! vision summary).
+//! run log's position line. `Controller::telemetry` builds it once from
+//! the tick's `TickReport` and the `LoopFacts` that only the mission loop
+//! knows (ready or paused, tick timing, the simulator's truth, the vision
+//! summary).
 //! Field names and units are the ones the ground-station API documents.
 
 use crate::devices::{DeviceHealth, DriveCommand};
@@ -35,6 +36,31 @@ impl MissionState {
             MissionState::Ended => "ended",
         }
     }
+}
+
+/// The mission loop's own state: the controller sees only "hold".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoopState {
+    /// Waiting for the ground station's Start.
+    WaitingForStart,
+    #[default]
+    Running,
+    Paused,
+}
+
+/// What only the mission loop knows, for the telemetry of one tick. The
+/// default is a loop that runs and measures nothing (tests, replay).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LoopFacts {
+    pub loop_state: LoopState,
+    pub tick_overruns: u64,
+    pub last_tick_ms: f64,
+    pub worst_tick_ms: f64,
+    pub tick_period_ms: Option<f64>,
+    pub time_limit_s: Option<f64>,
+    pub published_unix_ms: f64,
+    pub sim: Option<SimTelemetry>,
+    pub vision: Option<VisionTelemetry>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]

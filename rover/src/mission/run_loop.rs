@@ -7,7 +7,7 @@ use super::summary::{estimated_end, sim_end};
 use super::*;
 use crate::controller::config::RoverConfig;
 use crate::controller::outcome::{Outcome, Reason};
-use crate::controller::telemetry::{MissionState, SimTelemetry, Telemetry};
+use crate::controller::telemetry::{LoopFacts, LoopState, SimTelemetry, Telemetry};
 use crate::controller::EndReason;
 use crate::devices::DeviceKind;
 use crate::event::Event;
@@ -19,14 +19,6 @@ use crate::tick_budget::{self, Stage};
 use crate::vision::{Calibration, CalibrationOutcome, SharedCameraBlobfinder};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// The mission's own state, as the ground station sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum LoopState {
-    WaitingForStart,
-    Running,
-    Paused,
-}
 
 pub(super) fn run_loop(
     mut s: MissionSetup,
@@ -162,7 +154,8 @@ pub(super) fn run_loop(
         }
         let health = s.robot.health(now);
         let hold = state != LoopState::Running;
-        let out = tick_budget::time(Stage::Behaviours, || s.controller.tick(&sensors, &health));
+        let report = tick_budget::time(Stage::Behaviours, || s.controller.tick(&sensors, &health));
+        let out = &report.output;
         s.robot.drive(out.drive, now);
         if let Some(cmd) = out.arm {
             s.robot.arm(cmd, now);
@@ -177,28 +170,21 @@ pub(super) fn run_loop(
         let relay_ticks = hooks.wants_ticks();
         if hooks.wants_telemetry() || recorder.active() || log_position_now || relay_ticks {
             let _stage = tick_budget::enter(Stage::Telemetry);
-            let mut t = s.controller.telemetry(health.clone());
-            t.mission_state = match (state, out.end) {
-                (_, Some(_)) => t.mission_state,
-                (LoopState::WaitingForStart, _) => MissionState::Ready,
-                (LoopState::Paused, _) => MissionState::Paused,
-                (LoopState::Running, _) => t.mission_state,
+            // What only the loop knows; the controller builds the snapshot.
+            let facts = LoopFacts {
+                loop_state: state,
+                tick_overruns: overruns,
+                last_tick_ms,
+                worst_tick_ms,
+                tick_period_ms: opts.pace.map(|pace| dt / pace * 1e3),
+                time_limit_s: Some(s.time_limit_s),
+                published_unix_ms: std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64() * 1e3),
+                sim: s.world.as_ref().map(|w| sim_telemetry(w, s.zone)),
+                vision: s.camera.as_ref().map(|c| c.lock().telemetry(now)),
             };
-            t.tick_overruns = overruns;
-            t.last_tick_ms = last_tick_ms;
-            t.worst_tick_ms = worst_tick_ms;
-            t.tick_period_ms = opts.pace.map(|pace| dt / pace * 1e3);
-            t.time_limit_s = Some(s.time_limit_s);
-            // The loop's own holds, which the controller sees only as "hold".
-            if out.end.is_none() && state == LoopState::WaitingForStart {
-                t.status.code = "ready";
-                t.status.text = "ready: waiting for Start from the console".into();
-            }
-            t.sim = s.world.as_ref().map(|w| sim_telemetry(w, s.zone));
-            t.vision = s.camera.as_ref().map(|c| c.lock().telemetry(now));
-            t.published_unix_ms = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0.0, |d| d.as_secs_f64() * 1e3);
+            let t = s.controller.telemetry(&report, health.clone(), facts);
             if log_position_now {
                 log_position(&t, &sensors);
             }
@@ -206,7 +192,7 @@ pub(super) fn run_loop(
                 hooks.publish(t.clone());
             }
             let relayed =
-                recorder.tick(tick, &sensors, &health, hold, aborted, &out, t, relay_ticks);
+                recorder.tick(tick, &sensors, &health, hold, aborted, out, t, relay_ticks);
             if let Some(r) = relayed {
                 hooks.publish_tick(Arc::new(r));
             }

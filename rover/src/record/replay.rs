@@ -282,7 +282,7 @@ pub fn replay(
             controller.abort();
         }
         let (sensors, health) = robot.sense(input);
-        let out = controller.tick(&sensors, &health);
+        let out = controller.tick(&sensors, &health).output;
         robot.act(&out, input.t);
         replayed.push(TickDecision {
             tick: input.tick,
@@ -291,7 +291,7 @@ pub fn replay(
             arm: out.arm,
             wants_camera: out.wants_camera,
             end: out.end.map(super::tick::end_name),
-            active_behavior: controller.telemetry(Vec::new()).active_behavior,
+            active_behavior: controller.active_behavior(),
         });
         if out.end.is_some() {
             break;
