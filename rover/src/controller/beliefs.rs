@@ -1,11 +1,13 @@
 //! The mission's beliefs, updated each tick from the behaviours' outputs:
 //! the CanSat acquired (by dwelling at the estimate without camera or arm),
-//! lost again (the basket sensor empty), and the preconditions (thesis
-//! 3.2.4) that choose the abstract behaviour.
+//! lost again (the basket sensor empty); then the preconditions (thesis
+//! 3.2.4) that choose the abstract behaviour are computed from them by the
+//! pure `preconditions::compute`.
 
 use super::*;
 
 impl Controller {
+    /// The beliefs of this tick, then the preconditions from them.
     pub(super) fn update_preconditions(&mut self, sensors: &Sensors, now: f64) {
         self.check_basket(sensors, now);
         let estimate = self.waypoint_tracker.goal();
@@ -17,7 +19,7 @@ impl Controller {
             .pose
             .zip(self.mission.flag)
             .map(|(p, f)| p.position.distance(f));
-        let at_cansat = to_cansat.is_some_and(|d| d <= self.params.acquire_radius_m);
+        let at_cansat = preconditions::at_cansat(to_cansat, &self.params);
 
         // Acquisition without camera or arm (thesis 3.2.3): stop within range
         // of the estimate, wait a few seconds, assume it is acquired.
@@ -40,25 +42,14 @@ impl Controller {
             }
         }
 
-        let mut pre = Preconditions {
+        let observed = preconditions::Observed {
             cansat_acquired: self.cansat_acquired,
             beacon_good: self.waypoint_tracker.state() == DataState::Good,
-            // Hysteresis: once near, the rover stays "near" a little farther
-            // out, so behaviours 1 and 2 do not flicker at the boundary.
-            near_cansat: to_cansat.is_some_and(|d| {
-                let range = self.params.short_game_range_m;
-                d <= if self.pre.near_cansat {
-                    range * 1.4
-                } else {
-                    range
-                }
-            }),
-            at_cansat,
-            at_flag: to_flag.is_some_and(|d| d <= self.params.at_flag_m),
+            to_cansat_m: to_cansat,
+            to_flag_m: to_flag,
             abandoned: self.given_up.is_some(),
-            finished: false,
         };
-        pre.finished = abstract_behaviors::finished(&pre, &self.tasks);
+        let pre = preconditions::compute(&observed, &self.pre, &self.params, &self.tasks);
         if pre != self.pre {
             tracing::info!(target: "controller", holding = %pre.holding(), "preconditions changed");
         }

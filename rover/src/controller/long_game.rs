@@ -1,89 +1,106 @@
-//! Abstract behaviours 1 and 3, the long game: plan to the goal around the
-//! no-go zones, attract along the route, fuse with the sonar's wander.
+//! What abstract behaviours 1 and 3 share, the long game: plan to the goal
+//! around the no-go zones, attract along the route, fuse with the sonar's
+//! wander. `LongGameOut` and `LongGameHome` each own one.
 
-use super::*;
+use super::abstract_behaviors::AbstractBehavior;
+use super::config::Weights;
+use super::fusion;
+use super::tick_context::TickContext;
+use crate::geo::{Point, Vector2};
+use crate::tick_budget::{self, Stage};
+use std::collections::BTreeMap;
 
-impl Controller {
-    /// Behaviours 1 and 3: plan to the goal, attract to the route, hold still
-    /// without a goal or while waiting at the CanSat.
-    pub(super) fn long_game(
-        &mut self,
-        behavior: AbstractBehavior,
-        goal: Option<Point>,
-        sensors: &Sensors,
-        now: f64,
-        outputs: &mut PrimitiveOutputs,
-    ) -> Vector2 {
-        self.goal = goal;
-        let wander = if self.tasks.sonar_avoidance {
-            self.sonar_wander.update(sensors)
+/// Where the current route comes from (logged when it changes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum RouteSource {
+    None,
+    Planner,
+    Direct,
+}
+
+/// The long game of one abstract behaviour (1 or 3).
+#[derive(Debug)]
+pub(super) struct LongGame {
+    behavior: AbstractBehavior,
+    route_source: RouteSource,
+}
+
+impl LongGame {
+    pub fn new(behavior: AbstractBehavior) -> Self {
+        Self {
+            behavior,
+            route_source: RouteSource::None,
+        }
+    }
+
+    pub fn route_source(&self) -> RouteSource {
+        self.route_source
+    }
+
+    /// Plan to the goal, attract to the route, hold still without a goal
+    /// or while waiting at the CanSat.
+    pub fn update(&mut self, goal: Option<Point>, ctx: &mut TickContext) -> Vector2 {
+        let wander = if ctx.tasks.sonar_avoidance {
+            ctx.sonar_wander.update(ctx.sensors)
         } else {
             Vector2::ZERO
         };
         let Some(goal) = goal else {
             // Behaviour 1 before the beacon is GOOD: hold still.
-            self.waypoint_attract.clear_route();
-            self.set_route_source(RouteSource::None);
+            ctx.waypoint_attract.clear_route();
+            self.set_route_source(RouteSource::None, ctx);
             return Vector2::ZERO;
         };
-        if self.tasks.planner {
-            tick_budget::time(Stage::Planner, || {
-                self.astar.update(self.pose, Some(goal), now)
-            });
-            if self.astar.failing() {
-                self.waypoint_attract.clear_route();
-                self.hold_for_a_path(behavior, now);
+        if ctx.tasks.planner {
+            let (pose, now) = (ctx.pose, ctx.now);
+            let astar = &mut *ctx.astar;
+            tick_budget::time(Stage::Planner, || astar.update(pose, Some(goal), now));
+            if ctx.astar.failing() {
+                ctx.waypoint_attract.clear_route();
+                ctx.requests.no_path = true;
                 return Vector2::ZERO;
             }
-            if self.no_path_since.take().is_some() {
+            if ctx.no_path_since.take().is_some() {
                 tracing::info!(target: "controller", event = crate::event::Event::PathFound.name(), "the planner found a path again");
             }
         }
-        match self.astar.route().filter(|_| self.tasks.planner) {
+        match ctx.astar.route().filter(|_| ctx.tasks.planner) {
             Some(route) => {
                 let route = route.to_vec();
-                self.set_route_source(RouteSource::Planner);
-                self.waypoint_attract.set_route(route);
+                self.set_route_source(RouteSource::Planner, ctx);
+                ctx.waypoint_attract.set_route(route);
             }
             None => {
-                self.set_route_source(RouteSource::Direct);
-                self.waypoint_attract.set_route(vec![goal]);
+                self.set_route_source(RouteSource::Direct, ctx);
+                ctx.waypoint_attract.set_route(vec![goal]);
             }
         }
-        let attract = self.waypoint_attract.update(self.pose);
-        let waiting = behavior == AbstractBehavior::LongGameOut && self.dwell_since.is_some();
+        let attract = ctx.waypoint_attract.update(ctx.pose);
+        let waiting = self.behavior == AbstractBehavior::LongGameOut && ctx.dwelling;
         if waiting {
             return Vector2::ZERO;
         }
-        outputs.attract = attract;
-        outputs.wander = wander;
+        ctx.outputs.attract = attract;
+        ctx.outputs.wander = wander;
         let fused = abstract_fuse(
             &[("waypoint_attract", attract), ("sonar_wander", wander)],
-            self.weights_for(behavior),
+            weights_for(ctx.weights, self.behavior),
         );
         // The approach speed limit is data, applied after fusion.
         Vector2::new(
-            fused.magnitude.min(self.waypoint_attract.speed_limit()),
+            fused.magnitude.min(ctx.waypoint_attract.speed_limit()),
             fused.direction,
         )
     }
 
-    pub(super) fn weights_for(&self, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
-        match behavior {
-            AbstractBehavior::LongGameOut => &self.weights.behavior_1,
-            AbstractBehavior::ShortGame => &self.weights.behavior_2,
-            AbstractBehavior::LongGameHome => &self.weights.behavior_3,
-        }
-    }
-
-    pub(super) fn set_route_source(&mut self, source: RouteSource) {
+    fn set_route_source(&mut self, source: RouteSource, ctx: &TickContext) {
         if source == self.route_source {
             return;
         }
         match source {
-            RouteSource::Direct if self.tasks.planner => tracing::warn!(
+            RouteSource::Direct if ctx.tasks.planner => tracing::warn!(
                 target: "controller",
-                planner = self.astar.status().name(),
+                planner = ctx.astar.status().name(),
                 "planner has no path: goal goes straight to waypoint_attract"
             ),
             RouteSource::Direct => {
@@ -95,6 +112,15 @@ impl Controller {
             RouteSource::None => tracing::info!(target: "controller", "no goal: holding still"),
         }
         self.route_source = source;
+    }
+}
+
+/// An abstract behaviour's weights (`[weights.behavior_N]`).
+pub(super) fn weights_for(weights: &Weights, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
+    match behavior {
+        AbstractBehavior::LongGameOut => &weights.behavior_1,
+        AbstractBehavior::ShortGame => &weights.behavior_2,
+        AbstractBehavior::LongGameHome => &weights.behavior_3,
     }
 }
 

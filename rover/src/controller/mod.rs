@@ -6,16 +6,20 @@
 //! whether the robot is simulated or real; time comes in as a value.
 //!
 //! Unlike the thesis, the driving behaviours (attract, wander, camera, the
-//! arm) update only inside the active abstract behaviour, so telemetry
-//! shows an inactive one's last output.
+//! arm) update only inside the active abstract behaviour; the tick's
+//! report marks the others inactive.
 //!
-//! `tick` is here; the rest of one tick lives beside it: `beliefs`
-//! (preconditions, the CanSat acquired or lost), `giving_up` (the 2007
-//! failures: lost devices, no path, the time budget), `degradation` (a
-//! needed device gone too long), `long_game` and `short_game` (the
-//! abstract behaviours' work), `fence` (never into a no-go cell),
-//! `report` (telemetry), `status` (the status line: what the rover is
-//! doing and why, in words) and `outcome` (how a mission ended).
+//! `tick` is here; the rest of one tick lives beside it: `beliefs` (the
+//! CanSat acquired or lost) and `preconditions` (computed from them by a
+//! pure function), `giving_up` (the 2007 failures: lost devices, no path,
+//! the time budget), `degradation` (a needed device gone too long), one
+//! file per abstract behaviour, each a struct owning its state with
+//! `enter` and `update` (`long_game_out`, `short_game`, `long_game_home`;
+//! `long_game` is what 1 and 3 share; `tick_context` is what they see and
+//! ask of the beliefs), `fence` (never into a no-go cell), `tick_report`
+//! and `report` (what a tick reports, and telemetry built from it),
+//! `status` (the status line: what the rover is doing and why, in words)
+//! and `outcome` (how a mission ended).
 
 pub mod abstract_behaviors;
 pub mod actuator;
@@ -27,6 +31,8 @@ pub mod fence;
 pub mod fusion;
 mod giving_up;
 mod long_game;
+mod long_game_home;
+mod long_game_out;
 pub mod outcome;
 pub mod preconditions;
 mod report;
@@ -34,6 +40,7 @@ pub mod self_config;
 pub mod short_game;
 mod status;
 pub mod telemetry;
+mod tick_context;
 mod tick_output;
 mod tick_report;
 
@@ -58,14 +65,18 @@ use abstract_behaviors::{AbstractBehavior, Selection};
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
 use config::{ControllerParams, RoverConfig, TaskRequest, Weights};
 use fence::FenceGuard;
+use long_game::RouteSource;
+use long_game_home::LongGameHome;
+use long_game_out::LongGameOut;
 use outcome::{Reason, Verdict};
 use preconditions::Preconditions;
 use self_config::{Acquisition, Tasks, Verification};
 use serde::Serialize;
-use short_game::ShortGamePhase;
+use short_game::ShortGame;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
+use tick_context::{Requests, TickContext};
 use tick_report::PrimitiveOutputs;
 
 /// What the active abstract behaviour asks of the drive this tick.
@@ -82,14 +93,6 @@ struct Ran {
     fused: Vector2,
 }
 
-/// Where the current route comes from (logged when it changes).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum RouteSource {
-    None,
-    Planner,
-    Direct,
-}
-
 pub struct Controller {
     params: ControllerParams,
     actuator: ActuatorConfig,
@@ -103,16 +106,15 @@ pub struct Controller {
     sonar_wander: SonarWander,
     camera_attract: CameraAttract,
     arm_pickup: ArmPickup,
-    short_phase: ShortGamePhase,
-    pickup_attempts: u32,
+    long_game_out: LongGameOut,
+    short_game: ShortGame,
+    long_game_home: LongGameHome,
     basket_empty_since: Option<f64>,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
     dwell_since: Option<f64>,
     active: Option<AbstractBehavior>,
-    route_source: RouteSource,
-    goal: Option<Point>,
     last_cmd: DriveCommand,
     last_tick: Option<f64>,
     phases: Vec<Phase>,
@@ -181,8 +183,9 @@ impl Controller {
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
             camera_attract: CameraAttract::new(cfg.camera_attract.clone()),
             arm_pickup: ArmPickup::new(cfg.arm_pickup.clone()),
-            short_phase: ShortGamePhase::Tracking { since: 0.0 },
-            pickup_attempts: 0,
+            long_game_out: LongGameOut::new(),
+            short_game: ShortGame::new(),
+            long_game_home: LongGameHome::new(),
             basket_empty_since: None,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
@@ -195,8 +198,6 @@ impl Controller {
             cansat_acquired,
             dwell_since: None,
             active: None,
-            route_source: RouteSource::None,
-            goal: None,
             last_cmd: DriveCommand::STOP,
             last_tick: None,
             phases: Vec::new(),
@@ -259,7 +260,7 @@ impl Controller {
 
     /// Arm cycles started so far.
     pub fn pickup_attempts(&self) -> u32 {
-        self.pickup_attempts
+        self.short_game.attempts()
     }
 
     pub fn pose(&self) -> Option<Pose> {
@@ -408,34 +409,16 @@ impl Controller {
             }
             Selection::Active(b) => b,
         };
-        if self.active != Some(behavior) {
+        let entering = self.active != Some(behavior);
+        if entering {
             tracing::info!(target: "controller", event = Event::BehaviorChanged.name(), from = self.active.map(|b| b.number()), to = behavior.number(), holding = %self.pre.holding(), "abstract behaviour change");
             self.phases.push(Phase {
                 behavior: behavior.number(),
                 start_s: now,
             });
             self.active = Some(behavior);
-            self.astar.reset();
-            self.waypoint_attract.clear_route();
-            if behavior == AbstractBehavior::ShortGame {
-                self.start_short_game(now);
-            }
         }
-
-        let output = match behavior {
-            AbstractBehavior::LongGameOut => {
-                let goal = self.waypoint_tracker.goal().map(|e| e.position);
-                BehaviorOutput::Trajectory(self.long_game(behavior, goal, sensors, now, outputs))
-            }
-            AbstractBehavior::LongGameHome => BehaviorOutput::Trajectory(self.long_game(
-                behavior,
-                self.mission.flag,
-                sensors,
-                now,
-                outputs,
-            )),
-            AbstractBehavior::ShortGame => self.short_game(sensors, now, outputs),
-        };
+        let output = self.run_abstract(behavior, entering, sensors, outputs);
         if self.home_unreachable {
             return (self.finish(EndReason::FlagUnreachable, now), None);
         }
@@ -485,6 +468,81 @@ impl Controller {
             fused: trajectory,
         };
         (output, Some(ran))
+    }
+
+    /// The active abstract behaviour's tick (`enter` first when it just
+    /// became active), then what it asked of the beliefs.
+    fn run_abstract(
+        &mut self,
+        behavior: AbstractBehavior,
+        entering: bool,
+        sensors: &Sensors,
+        outputs: &mut PrimitiveOutputs,
+    ) -> BehaviorOutput {
+        let now = self.now;
+        let mut ctx = TickContext {
+            now,
+            sensors,
+            pose: self.pose,
+            tasks: &self.tasks,
+            params: &self.params,
+            weights: &self.weights,
+            flag: self.mission.flag,
+            tracker: &self.waypoint_tracker,
+            astar: &mut self.astar,
+            waypoint_attract: &mut self.waypoint_attract,
+            sonar_wander: &mut self.sonar_wander,
+            camera_attract: &mut self.camera_attract,
+            arm_pickup: &mut self.arm_pickup,
+            dwelling: self.dwell_since.is_some(),
+            no_path_since: &mut self.no_path_since,
+            outputs,
+            requests: Requests::default(),
+        };
+        let output = match behavior {
+            AbstractBehavior::LongGameOut => {
+                if entering {
+                    self.long_game_out.enter(&mut ctx);
+                }
+                self.long_game_out.update(&mut ctx)
+            }
+            AbstractBehavior::ShortGame => {
+                if entering {
+                    self.short_game.enter(&mut ctx);
+                }
+                self.short_game.update(&mut ctx)
+            }
+            AbstractBehavior::LongGameHome => {
+                if entering {
+                    self.long_game_home.enter(&mut ctx);
+                }
+                self.long_game_home.update(&mut ctx)
+            }
+        };
+        let requests = ctx.requests;
+        if requests.no_path {
+            self.hold_for_a_path(behavior, now);
+        }
+        if let Some(why) = requests.acquired {
+            self.believe_acquired(now, why);
+        }
+        if let Some(reason) = requests.give_up {
+            self.give_up(reason, now);
+        }
+        output
+    }
+
+    /// How the active long game gets its route (none outside one).
+    fn route_source(&self) -> RouteSource {
+        match self.active {
+            Some(AbstractBehavior::LongGameOut) => self.long_game_out.route_source(),
+            Some(AbstractBehavior::LongGameHome) => self.long_game_home.route_source(),
+            _ => RouteSource::None,
+        }
+    }
+
+    fn weights_for(&self, behavior: AbstractBehavior) -> &BTreeMap<String, f64> {
+        long_game::weights_for(&self.weights, behavior)
     }
 
     fn finish(&mut self, reason: EndReason, now: f64) -> TickOutput {

@@ -39,7 +39,7 @@ impl Controller {
                 if self.camera_attract.searching() {
                     "SEARCHING"
                 } else {
-                    self.short_phase.name()
+                    self.short_game.phase().name()
                 }
             )
         } else {

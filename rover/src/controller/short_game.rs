@@ -5,14 +5,15 @@
 //! (thesis 4.2). Without an arm the rover stops at the blob, waits and
 //! assumes it acquired; without a drive it tracks in place.
 
-use super::long_game::abstract_fuse;
+use super::abstract_behaviors::AbstractBehavior;
+use super::long_game::{abstract_fuse, weights_for};
+use super::outcome::Reason;
 use super::self_config::{Acquisition, Verification};
-use super::tick_report::PrimitiveOutputs;
-use super::{BehaviorOutput, Controller};
+use super::tick_context::TickContext;
+use super::BehaviorOutput;
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
-use crate::controller::abstract_behaviors::AbstractBehavior;
-use crate::devices::{DriveCommand, Sensors};
+use crate::devices::DriveCommand;
 use crate::geo::Vector2;
 
 /// Where the short game is.
@@ -42,83 +43,108 @@ impl ShortGamePhase {
     }
 }
 
-impl Controller {
-    pub(super) fn start_short_game(&mut self, now: f64) {
-        self.short_phase = ShortGamePhase::Tracking { since: now };
-        self.camera_attract.reset();
-        self.arm_pickup.reset();
+/// Abstract behaviour 2: its phase and the pickup attempts so far.
+#[derive(Debug)]
+pub(super) struct ShortGame {
+    phase: ShortGamePhase,
+    attempts: u32,
+}
+
+impl ShortGame {
+    pub fn new() -> Self {
+        Self {
+            phase: ShortGamePhase::Tracking { since: 0.0 },
+            attempts: 0,
+        }
     }
 
-    pub(super) fn short_game(
-        &mut self,
-        sensors: &Sensors,
-        now: f64,
-        outputs: &mut PrimitiveOutputs,
-    ) -> BehaviorOutput {
-        let camera = if self.tasks.acquisition == Acquisition::ArmInPlace {
+    pub fn phase(&self) -> ShortGamePhase {
+        self.phase
+    }
+
+    /// Arm cycles started so far (kept across entries).
+    pub fn attempts(&self) -> u32 {
+        self.attempts
+    }
+
+    pub fn enter(&mut self, ctx: &mut TickContext) {
+        ctx.reset_route();
+        self.restart(ctx);
+    }
+
+    /// Tracking again from the start, the camera and arm reset.
+    fn restart(&mut self, ctx: &mut TickContext) {
+        self.phase = ShortGamePhase::Tracking { since: ctx.now };
+        ctx.camera_attract.reset();
+        ctx.arm_pickup.reset();
+    }
+
+    pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
+        let now = ctx.now;
+        let camera = if ctx.tasks.acquisition == Acquisition::ArmInPlace {
             Vector2::ZERO
         } else {
-            self.camera_attract.update(sensors)
+            ctx.camera_attract.update(ctx.sensors)
         };
         // Toward the beacon's estimate, so the search leans the right way.
-        let estimate = self.waypoint_tracker.goal().map(|e| e.position);
-        let attract = match (estimate, self.pose) {
+        let estimate = ctx.tracker.goal().map(|e| e.position);
+        let attract = match (estimate, ctx.pose) {
             (Some(goal), Some(_)) => {
-                self.waypoint_attract.set_route(vec![goal]);
-                self.waypoint_attract.update(self.pose)
+                ctx.waypoint_attract.set_route(vec![goal]);
+                ctx.waypoint_attract.update(ctx.pose)
             }
             _ => Vector2::ZERO,
         };
-        outputs.camera = camera;
-        outputs.attract = attract;
+        ctx.outputs.camera = camera;
+        ctx.outputs.attract = attract;
         let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
-        let c = self.params.clone();
-        match self.short_phase {
+        let c = ctx.params;
+        match self.phase {
             ShortGamePhase::Tracking { since } => {
-                let reached = self.camera_attract.state() == TrackingState::Reached;
+                let reached = ctx.camera_attract.state() == TrackingState::Reached;
                 let out_of_time = now - since >= c.short_game_timeout_s;
-                let begin = match self.tasks.acquisition {
+                let begin = match ctx.tasks.acquisition {
                     Acquisition::ArmInPlace => true,
                     Acquisition::TrackInPlace => reached || out_of_time,
                     _ => reached,
                 };
                 if !begin {
-                    if !self.tasks.short_game {
+                    if !ctx.tasks.short_game {
                         return hold; // no drive: tracking only
                     }
                     let fused = abstract_fuse(
                         &[("camera_attract", camera), ("waypoint_attract", attract)],
-                        self.weights_for(AbstractBehavior::ShortGame),
+                        weights_for(ctx.weights, AbstractBehavior::ShortGame),
                     );
                     return BehaviorOutput::Trajectory(Vector2::new(
-                        fused.magnitude.min(self.camera_attract.speed_limit()),
+                        fused.magnitude.min(ctx.camera_attract.speed_limit()),
                         fused.direction,
                     ));
                 }
-                if self.tasks.pickup_with_arm {
-                    self.pickup_attempts += 1;
-                    tracing::info!(target: "controller", attempt = self.pickup_attempts, reached, "at the blob: picking up");
-                    self.arm_pickup.reset();
-                    self.short_phase = ShortGamePhase::Picking;
+                if ctx.tasks.pickup_with_arm {
+                    self.attempts += 1;
+                    tracing::info!(target: "controller", attempt = self.attempts, reached, "at the blob: picking up");
+                    ctx.arm_pickup.reset();
+                    self.phase = ShortGamePhase::Picking;
                 } else {
                     tracing::info!(target: "controller", reached, "at the blob without an arm: stopping to wait");
-                    self.short_phase = ShortGamePhase::Dwelling { since: now };
+                    self.phase = ShortGamePhase::Dwelling { since: now };
                 }
                 hold
             }
             ShortGamePhase::Picking => {
-                outputs.arm = self.arm_pickup.update(sensors, true);
-                match self.arm_pickup.state() {
+                ctx.outputs.arm = ctx.arm_pickup.update(ctx.sensors, true);
+                match ctx.arm_pickup.state() {
                     PickupState::Done => {
-                        self.camera_attract.reset();
-                        self.short_phase = ShortGamePhase::Verifying {
+                        ctx.camera_attract.reset();
+                        self.phase = ShortGamePhase::Verifying {
                             since: now,
                             parachute_seen: false,
                         };
                     }
                     PickupState::Fault => {
                         tracing::warn!(target: "controller", "arm fault during pickup: backing off to try again");
-                        self.pickup_failed(now);
+                        self.pickup_failed(ctx);
                     }
                     _ => {}
                 }
@@ -130,44 +156,49 @@ impl Controller {
             } => {
                 // The camera still sees a large blob in front: still on the ground.
                 let seen = parachute_seen
-                    || self
+                    || ctx
                         .camera_attract
                         .current()
-                        .is_some_and(|t| t.fresh && self.camera_attract.looks_close(&t));
-                self.short_phase = ShortGamePhase::Verifying {
+                        .is_some_and(|t| t.fresh && ctx.camera_attract.looks_close(&t));
+                self.phase = ShortGamePhase::Verifying {
                     since,
                     parachute_seen: seen,
                 };
-                let basket = sensors.basket.as_ref().filter(|r| r.valid).map(|r| r.value);
-                let decided = match self.tasks.verification {
+                let basket = ctx
+                    .sensors
+                    .basket
+                    .as_ref()
+                    .filter(|r| r.valid)
+                    .map(|r| r.value);
+                let decided = match ctx.tasks.verification {
                     Verification::Basket if basket == Some(true) => Some(true),
                     Verification::Basket => (now - since >= c.verify_s).then_some(false),
                     Verification::Camera => (now - since >= c.verify_s).then_some(!seen),
                     Verification::TrustArm => Some(true),
                 };
                 match decided {
-                    Some(true) => self.believe_picked_up(now, "pickup confirmed"),
-                    Some(false) if self.tasks.acquisition == Acquisition::TrackInPlace => {
+                    Some(true) => self.believe_picked_up(ctx, "pickup confirmed"),
+                    Some(false) if ctx.tasks.acquisition == Acquisition::TrackInPlace => {
                         // A rover that cannot move has nothing else to try.
                         tracing::warn!(target: "controller", "pickup not confirmed; a rover without a drive cannot try again");
-                        self.believe_picked_up(now, "tracking in place is all this rover can do");
+                        self.believe_picked_up(ctx, "tracking in place is all this rover can do");
                     }
                     Some(false) => {
-                        tracing::warn!(target: "controller", verification = self.tasks.verification.name(), attempt = self.pickup_attempts, "pickup failed: the CanSat is not aboard");
-                        self.pickup_failed(now);
+                        tracing::warn!(target: "controller", verification = ctx.tasks.verification.name(), attempt = self.attempts, "pickup failed: the CanSat is not aboard");
+                        self.pickup_failed(ctx);
                     }
                     None => {}
                 }
                 hold
             }
             ShortGamePhase::BackingOff { since } => {
-                if now - since >= c.backoff_s || !self.tasks.short_game {
-                    self.start_short_game(now);
+                if now - since >= c.backoff_s || !ctx.tasks.short_game {
+                    self.restart(ctx);
                     return hold;
                 }
                 // Back off along an arc, alternating sides, so the next
                 // approach comes from another side of the parachute.
-                let side = if self.pickup_attempts.is_multiple_of(2) {
+                let side = if self.attempts.is_multiple_of(2) {
                     1.0
                 } else {
                     -1.0
@@ -180,7 +211,7 @@ impl Controller {
             }
             ShortGamePhase::Dwelling { since } => {
                 if now - since >= c.acquire_dwell_s {
-                    self.believe_picked_up(now, "no arm: assuming the CanSat is acquired");
+                    self.believe_picked_up(ctx, "no arm: assuming the CanSat is acquired");
                 }
                 hold
             }
@@ -189,20 +220,20 @@ impl Controller {
 
     /// A pickup that did not take: back off and try again from another
     /// side, up to `max_pickup_attempts`; then give the CanSat up.
-    fn pickup_failed(&mut self, now: f64) {
-        if self.pickup_attempts >= self.params.max_pickup_attempts {
-            tracing::warn!(target: "controller", attempts = self.pickup_attempts, "pickup failed as many times as allowed");
-            self.give_up(super::outcome::Reason::PickupFailed, now);
-            self.start_short_game(now);
+    fn pickup_failed(&mut self, ctx: &mut TickContext) {
+        if self.attempts >= ctx.params.max_pickup_attempts {
+            tracing::warn!(target: "controller", attempts = self.attempts, "pickup failed as many times as allowed");
+            ctx.requests.give_up = Some(Reason::PickupFailed);
+            self.restart(ctx);
             return;
         }
-        self.short_phase = ShortGamePhase::BackingOff { since: now };
+        self.phase = ShortGamePhase::BackingOff { since: ctx.now };
     }
 
-    /// The pickup is believed done: the belief, and the short game ready
-    /// for a CanSat that is lost again.
-    fn believe_picked_up(&mut self, now: f64, why: &str) {
-        self.believe_acquired(now, why);
-        self.start_short_game(now);
+    /// The pickup is believed done: the controller takes the belief, and
+    /// the short game is ready for a CanSat that is lost again.
+    fn believe_picked_up(&mut self, ctx: &mut TickContext, why: &'static str) {
+        ctx.requests.acquired = Some(why);
+        self.restart(ctx);
     }
 }

@@ -99,7 +99,7 @@ impl Controller {
             "the flag"
         };
         let verb = if out { "driving to" } else { "returning to" };
-        match self.route_source {
+        match self.route_source() {
             RouteSource::Planner => {
                 let route = self.waypoint_attract.route();
                 let n = route.len();
@@ -156,8 +156,8 @@ impl Controller {
     }
 
     fn short_game_words(&self) -> String {
-        let attempt = self.pickup_attempts;
-        match self.short_phase {
+        let attempt = self.short_game.attempts();
+        match self.short_game.phase() {
             ShortGamePhase::Tracking { .. }
                 if self.tasks.acquisition == Acquisition::ArmInPlace =>
             {

@@ -1,0 +1,33 @@
+//! Abstract behaviour 3, the long game home (thesis 3.2.2.2): drive to the
+//! flag, with the CanSat or without it once it was given up.
+
+use super::abstract_behaviors::AbstractBehavior;
+use super::long_game::{LongGame, RouteSource};
+use super::tick_context::TickContext;
+use super::BehaviorOutput;
+
+#[derive(Debug)]
+pub(super) struct LongGameHome {
+    game: LongGame,
+}
+
+impl LongGameHome {
+    pub fn new() -> Self {
+        Self {
+            game: LongGame::new(AbstractBehavior::LongGameHome),
+        }
+    }
+
+    pub fn route_source(&self) -> RouteSource {
+        self.game.route_source()
+    }
+
+    pub fn enter(&mut self, ctx: &mut TickContext) {
+        ctx.reset_route();
+    }
+
+    pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
+        let flag = ctx.flag;
+        BehaviorOutput::Trajectory(self.game.update(flag, ctx))
+    }
+}
