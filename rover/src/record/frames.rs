@@ -170,9 +170,21 @@ impl Reader<'_> {
         Ok(reader.finish())
     }
 
-    /// The camera channel's id among the records of the chunk at `span`.
-    fn camera_in_chunk(&self, span: Span) -> Result<Option<u16>, FrameError> {
+    /// Reads the chunk at `span` (checked against its index, at most
+    /// `RECORD_LIMIT` bytes unpacked) and hands its records to `visit` in
+    /// order until one gives an answer.
+    fn find_in_chunk<T>(
+        &self,
+        span: Span,
+        mut visit: impl FnMut(Record<'_>) -> Option<Result<T, FrameError>>,
+    ) -> Result<Option<T>, FrameError> {
         let body = self.record(span.offset, op::CHUNK)?;
+        if 9 + body.len() as u64 != span.length {
+            return Err(self.content(format!(
+                "the chunk at byte {} is not the length its index says",
+                span.offset
+            )));
+        }
         let (header, data) = match parse_record(op::CHUNK, &body) {
             Ok(Record::Chunk { header, data }) => (header, data),
             Ok(_) => return Err(self.content("a chunk that is not one")),
@@ -184,13 +196,21 @@ impl Reader<'_> {
         let chunk = ChunkReader::new(header, &data)
             .map_err(|e| self.content(format!("chunk at byte {}: {e}", span.offset)))?;
         for record in chunk {
-            match record {
-                Ok(Record::Channel(c)) if c.topic == topics::CAMERA => return Ok(Some(c.id)),
-                Ok(_) => {}
-                Err(e) => return Err(self.content(format!("chunk at byte {}: {e}", span.offset))),
+            let record =
+                record.map_err(|e| self.content(format!("chunk at byte {}: {e}", span.offset)))?;
+            if let Some(found) = visit(record) {
+                return found.map(Some);
             }
         }
         Ok(None)
+    }
+
+    /// The camera channel's id among the records of the chunk at `span`.
+    fn camera_in_chunk(&self, span: Span) -> Result<Option<u16>, FrameError> {
+        self.find_in_chunk(span, |record| match record {
+            Record::Channel(c) if c.topic == topics::CAMERA => Some(Ok(c.id)),
+            _ => None,
+        })
     }
 
     fn message_index(&self, offset: u64) -> Result<mcap::records::MessageIndex, FrameError> {
@@ -417,50 +437,39 @@ impl FrameIndex {
             .ok_or_else(|| r.content("no such frame"))?;
         let span = self.chunks[k];
         let camera = self.camera.ok_or_else(|| r.content("no camera channel"))?;
-        let body = r.record(span.offset, op::CHUNK)?;
-        if 9 + body.len() as u64 != span.length {
-            return Err(r.content(format!(
-                "the chunk at byte {} is not the length its index says",
-                span.offset
-            )));
-        }
-        let (header, data) = match parse_record(op::CHUNK, &body) {
-            Ok(Record::Chunk { header, data }) => (header, data),
-            Ok(_) => return Err(r.content("a chunk that is not one")),
-            Err(e) => return Err(r.content(format!("chunk at byte {}: {e}", span.offset))),
-        };
-        if header.uncompressed_size > RECORD_LIMIT {
-            return Err(r.content(format!("a chunk of {} bytes", header.uncompressed_size)));
-        }
-        let chunk = ChunkReader::new(header, &data)
-            .map_err(|e| r.content(format!("chunk at byte {}: {e}", span.offset)))?;
-        for record in chunk {
-            let record =
-                record.map_err(|e| r.content(format!("chunk at byte {}: {e}", span.offset)))?;
+        let found = r.find_in_chunk(span, |record| {
             let Record::Message { header, data } = record else {
-                continue;
+                return None;
             };
             if header.channel_id != camera || header.log_time != log_time {
-                continue;
+                return None;
             }
-            let msg: serde_json::Value = serde_json::from_slice(&data)
-                .map_err(|e| r.content(format!("the frame at {} s: {e}", frame.t)))?;
-            if msg["format"] != "jpeg" {
-                return Err(r.content(format!(
-                    "the frame at {} s is not a JPEG (format {})",
-                    frame.t, msg["format"]
-                )));
-            }
-            let b64 = msg["data"].as_str().unwrap_or_default();
-            return base64::engine::general_purpose::STANDARD
-                .decode(b64)
-                .map_err(|e| r.content(format!("the frame at {} s: its data: {e}", frame.t)));
+            Some(jpeg_of(&r, &data, frame.t))
+        })?;
+        if let Some(jpeg) = found {
+            return Ok(jpeg);
         }
         Err(r.content(format!(
             "the frame at {} s is not in the chunk its index names",
             frame.t
         )))
     }
+}
+
+/// The JPEG bytes of one recorded `foxglove.CompressedImage` message.
+fn jpeg_of(r: &Reader<'_>, message: &[u8], t: f64) -> Result<Vec<u8>, FrameError> {
+    let msg: serde_json::Value = serde_json::from_slice(message)
+        .map_err(|e| r.content(format!("the frame at {t} s: {e}")))?;
+    if msg["format"] != "jpeg" {
+        return Err(r.content(format!(
+            "the frame at {t} s is not a JPEG (format {})",
+            msg["format"]
+        )));
+    }
+    let b64 = msg["data"].as_str().unwrap_or_default();
+    base64::engine::general_purpose::STANDARD
+        .decode(b64)
+        .map_err(|e| r.content(format!("the frame at {t} s: its data: {e}")))
 }
 
 #[cfg(test)]
