@@ -475,6 +475,31 @@ async fn serve_live(label: &str, live: Live) -> String {
     format!("{addr}")
 }
 
+/// Opens `/api/ws` at `addr` with the operator's token.
+fn connect_ws(
+    addr: &str,
+) -> impl std::future::Future<
+    Output = Result<
+        (
+            tokio_tungstenite::WebSocketStream<
+                tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
+            >,
+            tokio_tungstenite::tungstenite::handshake::client::Response,
+        ),
+        tokio_tungstenite::tungstenite::Error,
+    >,
+> {
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let mut req = format!("ws://{addr}/api/ws")
+        .into_client_request()
+        .expect("request");
+    req.headers_mut().insert(
+        "authorization",
+        format!("Bearer {TOKEN}").parse().expect("header"),
+    );
+    tokio_tungstenite::connect_async(req)
+}
+
 async fn next_json<S>(ws: &mut S) -> Value
 where
     S: futures_util::Stream<
@@ -538,7 +563,6 @@ fn white_lake() -> (rover::sim::Scenario, rover::controller::config::RoverConfig
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
     use futures_util::{SinkExt, StreamExt};
-    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
     let (scenario, config) = white_lake();
     let stepper = Stepper::new();
     let (live, handle) = live::spawn_sim(
@@ -548,16 +572,7 @@ async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
     )
     .expect("spawn");
     let addr = serve_live("ws", live.clone()).await;
-    let connect = || {
-        let mut req = format!("ws://{addr}/api/ws")
-            .into_client_request()
-            .expect("request");
-        req.headers_mut().insert(
-            "authorization",
-            format!("Bearer {TOKEN}").parse().expect("header"),
-        );
-        tokio_tungstenite::connect_async(req)
-    };
+    let connect = || connect_ws(&addr);
     let (mut ws, _) = connect().await.expect("connects");
     // A viewer that asks for every record and then never reads a byte.
     let (mut stalled, _) = connect().await.expect("connects");
@@ -639,20 +654,10 @@ async fn websocket_streams_telemetry_and_filters_logs_by_subscription() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_estop_over_the_websocket_reaches_the_loop_and_is_answered() {
     use futures_util::SinkExt;
-    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
     use tokio_tungstenite::tungstenite::Message;
     let (live, ends) = Live::idle();
     let addr = serve_live("ws-estop", live).await;
-    let mut req = format!("ws://{addr}/api/ws")
-        .into_client_request()
-        .expect("request");
-    req.headers_mut().insert(
-        "authorization",
-        format!("Bearer {TOKEN}").parse().expect("header"),
-    );
-    let (mut ws, _) = tokio_tungstenite::connect_async(req)
-        .await
-        .expect("connects");
+    let (mut ws, _) = connect_ws(&addr).await.expect("connects");
     ws.send(Message::Text(r#"{"type":"estop"}"#.into()))
         .await
         .expect("send");
