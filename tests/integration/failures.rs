@@ -110,17 +110,10 @@ fn a_cansat_inside_a_zone_is_reported_unreachable_and_the_rover_comes_home() {
 }
 
 #[test]
-fn a_parachute_beside_the_cansat_ends_in_a_pickup_or_a_bounded_give_up() {
-    let cfg = config("all");
-    let limit = cfg.controller.max_pickup_attempts;
-    expect("failure_chute_offset", &cfg, move |s| {
-        let ok = match (s.outcome, s.reason) {
-            (Outcome::Success, _) => s.cansat_in_basket,
-            (Outcome::ReturnedWithoutCansat, Reason::PickupFailed) => s.pickup_attempts == limit,
-            _ => false,
-        };
-        (!ok).then(|| format!("expected success or pickup_failed after {limit} attempts"))
-    });
+fn a_parachute_lying_beside_the_cansat_is_passed_by_and_the_can_picked_up() {
+    // The canopy lies 2 m downwind of the can: the rover comes at it from
+    // upwind and grabs short of it (the 2007 rover grabbed the fabric).
+    expect("failure_chute_offset", &config("all"), success);
 }
 
 #[test]

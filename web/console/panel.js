@@ -98,6 +98,14 @@ export function renderPanel(t) {
   setText($("fused"), `mag ${fmt(t.fused?.magnitude, 2)} dir ${fmt(t.fused?.direction_deg, 0, "°")}`);
   setText($("actuator"), `speed ${fmt(t.actuator?.speed, 2)} turn ${fmt(t.actuator?.turn, 2)}`);
   setText($("rover-speed"), t.rover ? `${fmt(t.rover.speed_mps, 2, " m/s")} bearing ${fmt(t.rover.bearing_deg, 0, "°")}` : "no position");
+  // Which heading the rover steers by: the compass (with its offset), or
+  // the GPS course while the compass is distrusted (a 2007 failure).
+  const hs = $("heading-source");
+  const src = t.heading?.source;
+  setText(hs, src == null ? "—" : src === "gps_course"
+    ? `GPS course (compass distrusted), offset ${fmt(t.heading.compass_offset_deg, 1, "°")}`
+    : `compass, offset ${fmt(t.heading.compass_offset_deg, 1, "°")}`);
+  hs.dataset.source = src ?? "";
   setText($("to-cansat"), fmt(t.distances?.to_cansat_m, 1, " m"));
   setText($("to-flag"), fmt(t.distances?.to_flag_m, 1, " m"));
   const b = t.beacon ?? {};

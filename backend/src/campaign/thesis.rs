@@ -186,6 +186,12 @@ fn zone_landing(
     // can out of the zone.
     s.field.weather = Default::default();
     s.field.pickup.drag_above_mps = 0.0;
+    // A 30 s fall is shorter than the CanSat's GPS may take to its first
+    // fix, and on the ground the can is beyond the beacon's radio range
+    // from the start: the rover would never hear of it, which is another
+    // failure (a silent beacon), not this one. The can was switched on and
+    // had its fix before this drop.
+    s.field.beacon.first_fix_s = 0.0;
     Some(format!(
         "cansat lands in no-go cell ({}, {}) at about {:.0} s",
         cell.x,

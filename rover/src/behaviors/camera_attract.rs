@@ -142,6 +142,11 @@ impl CameraAttract {
             .flatten()
     }
 
+    /// The camera's horizontal field of view, degrees.
+    pub fn hfov_deg(&self) -> f64 {
+        self.cfg.hfov_deg
+    }
+
     pub fn searching(&self) -> bool {
         self.searching
     }

@@ -9,6 +9,7 @@
 pub mod arm_pickup;
 pub mod astar_search_map;
 pub mod camera_attract;
+pub mod descent_wind;
 pub mod heading_check;
 pub mod pose_estimator;
 pub mod sonar_wander;

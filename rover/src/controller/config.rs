@@ -4,9 +4,11 @@
 //! behaviour's parameters and each abstract behaviour's weights.
 
 use super::actuator::ActuatorConfig;
+use super::can_approach::ApproachConfig;
 use crate::behaviors::arm_pickup::ArmPickupConfig;
 use crate::behaviors::astar_search_map::AStarSearchMapConfig;
 use crate::behaviors::camera_attract::CameraAttractConfig;
+use crate::behaviors::descent_wind::DescentWindConfig;
 use crate::behaviors::pose_estimator::PoseEstimatorConfig;
 use crate::behaviors::sonar_wander::SonarWanderConfig;
 use crate::behaviors::waypoint_attract::WaypointAttractConfig;
@@ -58,6 +60,12 @@ pub struct RoverConfig {
     pub camera_attract: CameraAttractConfig,
     #[serde(default)]
     pub arm_pickup: ArmPickupConfig,
+    /// The wind read off the CanSat's descent (where the canopy lies).
+    #[serde(default)]
+    pub descent_wind: DescentWindConfig,
+    /// Coming at the can from upwind of its canopy.
+    #[serde(default)]
+    pub approach: ApproachConfig,
     /// The fence guard that keeps the rover out of no-go cells.
     #[serde(default)]
     pub fence: super::fence::FenceConfig,
@@ -142,8 +150,9 @@ pub struct ControllerParams {
     pub short_game_timeout_s: f64,
     /// The basket must read empty this long before the CanSat counts as lost.
     pub lost_after_s: f64,
-    /// Arm cycles tried (each from another side) before giving up the
-    /// CanSat and going home (`pickup_failed`).
+    /// Pickup tries (each from another side) before giving up the CanSat
+    /// and going home (`pickup_failed`): an arm cycle, or, coming from
+    /// upwind of the canopy, a whole sweep of them.
     pub max_pickup_attempts: u32,
     /// A camera or arm failed or silent this long while it is needed is
     /// lost: self-configuration runs again without it.
@@ -176,7 +185,7 @@ impl Default for ControllerParams {
             backoff_s: 3.0,
             short_game_timeout_s: 60.0,
             lost_after_s: 1.0,
-            max_pickup_attempts: 6,
+            max_pickup_attempts: 12,
             device_lost_after_s: 5.0,
             no_path_hold_s: 30.0,
             home_speed_mps: 2.5,
@@ -263,6 +272,24 @@ impl RoverConfig {
                     ));
                 }
             }
+        }
+        self.approach.check()?;
+        let w = &self.descent_wind;
+        for (name, v, lo, hi) in [
+            ("max_alt_agl_m", w.max_alt_agl_m, 0.0, 20_000.0),
+            ("min_alt_agl_m", w.min_alt_agl_m, 0.0, 1000.0),
+            ("window_s", w.window_s, 1.0, 3600.0),
+            ("min_speed_mps", w.min_speed_mps, 0.0, 50.0),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return Err(format!("descent_wind.{name}: {v} is outside {lo}..={hi}"));
+            }
+        }
+        if !(2..=10_000).contains(&w.min_reports) {
+            return Err(format!(
+                "descent_wind.min_reports: {} is outside 2..=10000",
+                w.min_reports
+            ));
         }
         let c = &self.controller;
         if !(1..=100).contains(&c.max_pickup_attempts) {

@@ -25,6 +25,7 @@ pub mod abstract_behaviors;
 pub mod actuator;
 mod beliefs;
 mod brief;
+pub mod can_approach;
 pub mod config;
 mod degradation;
 pub mod fence;
@@ -52,6 +53,7 @@ pub use tick_report::TickReport;
 use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
+use crate::behaviors::descent_wind::DescentWind;
 use crate::behaviors::pose_estimator::{Pose, PoseEstimator};
 use crate::behaviors::sonar_wander::SonarWander;
 use crate::behaviors::waypoint_attract::WaypointAttract;
@@ -102,6 +104,7 @@ pub struct Controller {
     pose_estimator: PoseEstimator,
     waypoint_attract: WaypointAttract,
     waypoint_tracker: WaypointTracker,
+    descent_wind: DescentWind,
     astar: AStarSearchMap,
     sonar_wander: SonarWander,
     camera_attract: CameraAttract,
@@ -180,11 +183,12 @@ impl Controller {
                 mission.zone,
                 mission.ground_alt_m,
             ),
+            descent_wind: DescentWind::new(cfg.descent_wind.clone()),
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
             camera_attract: CameraAttract::new(cfg.camera_attract.clone()),
             arm_pickup: ArmPickup::new(cfg.arm_pickup.clone()),
             long_game_out: LongGameOut::new(),
-            short_game: ShortGame::new(),
+            short_game: ShortGame::new(cfg.approach.clone()),
             long_game_home: LongGameHome::new(),
             basket_empty_since: None,
             sonar_wander: SonarWander::new(
@@ -375,6 +379,8 @@ impl Controller {
             self.last_position = Some(p.position);
         }
         self.waypoint_tracker.update(sensors);
+        self.descent_wind
+            .observe(self.waypoint_tracker.last_known());
         if !self.holding() && self.end.is_none() {
             self.check_lost_devices(health, now);
             self.check_time_budget(now);
@@ -460,7 +466,8 @@ impl Controller {
         let output = TickOutput {
             drive: cmd,
             arm: outputs.arm,
-            wants_camera: self.active == Some(AbstractBehavior::ShortGame),
+            wants_camera: self.active == Some(AbstractBehavior::ShortGame)
+                && self.short_game.wants_camera(),
             end: None,
         };
         let ran = Ran {
@@ -489,6 +496,7 @@ impl Controller {
             weights: &self.weights,
             flag: self.mission.flag,
             tracker: &self.waypoint_tracker,
+            wind: self.descent_wind.estimate(),
             astar: &mut self.astar,
             waypoint_attract: &mut self.waypoint_attract,
             sonar_wander: &mut self.sonar_wander,

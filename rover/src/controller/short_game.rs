@@ -4,8 +4,17 @@
 //! and the pickup is confirmed before the controller believes it
 //! (thesis 4.2). Without an arm the rover stops at the blob, waits and
 //! assumes it acquired; without a drive it tracks in place.
+//!
+//! With an arm, a drive and the wind known from the descent, the rover does
+//! not grab at the canopy: the can lies upwind of it (`can_approach`). Once
+//! the canopy is in sight and near, the rover drives round to a stand-off
+//! point upwind of it, faces it, and sweeps toward it along the wind line,
+//! grabbing at each range of the sweep, the farthest first. A sweep that
+//! finds nothing counts as one failed try; the next comes along a line
+//! turned to one side, then the other.
 
 use super::abstract_behaviors::AbstractBehavior;
+use super::can_approach::{self, ApproachConfig};
 use super::long_game::{abstract_fuse, weights_for};
 use super::outcome::Reason;
 use super::self_config::{Acquisition, Verification};
@@ -14,7 +23,21 @@ use super::BehaviorOutput;
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
 use crate::devices::DriveCommand;
-use crate::geo::Vector2;
+use crate::geo::{wrap_angle, Point, Vector2};
+
+/// Longest drive to the stand-off point before starting over, s.
+const STANDOFF_TIMEOUT_S: f64 = 90.0;
+/// Longest turn at the stand-off point looking for the canopy, s.
+const FACING_TIMEOUT_S: f64 = 20.0;
+/// The canopy counts as ahead within this bearing.
+const FACING_TOLERANCE_RAD: f64 = 0.06;
+/// A bearing this large gets the full turn command.
+const FACING_FULL_TURN_RAD: f64 = 0.6;
+/// The sweep's last grab is made at this range from the canopy's centre, m
+/// (the arm reaches 0.8 m: a can under the canopy's near half).
+const FINAL_GRAB_M: f64 = 0.7;
+/// The canopy out of sight this long ends the sweep, s.
+const SWEEP_LOST_S: f64 = 5.0;
 
 /// Where the short game is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,6 +52,18 @@ pub enum ShortGamePhase {
     BackingOff { since: f64 },
     /// No arm: stopped at the blob, waiting before assuming it acquired.
     Dwelling { since: f64 },
+    /// Driving round to the stand-off point upwind of the canopy, by way
+    /// of `detour` when the canopy is in the way.
+    StandingOff {
+        standoff: Point,
+        detour: Option<Point>,
+        since: f64,
+    },
+    /// At the stand-off point: turning to face the canopy.
+    Facing { since: f64 },
+    /// Creeping at the canopy, to grab when it is `next_grab_m` away
+    /// (0: where it counts as reached).
+    Sweeping { next_grab_m: f64, since: f64 },
 }
 
 impl ShortGamePhase {
@@ -39,27 +74,66 @@ impl ShortGamePhase {
             ShortGamePhase::Verifying { .. } => "VERIFYING",
             ShortGamePhase::BackingOff { .. } => "BACKING_OFF",
             ShortGamePhase::Dwelling { .. } => "DWELLING",
+            ShortGamePhase::StandingOff { .. } => "STANDING_OFF",
+            ShortGamePhase::Facing { .. } => "FACING",
+            ShortGamePhase::Sweeping { .. } => "SWEEPING",
         }
     }
 }
 
-/// Abstract behaviour 2: its phase and the pickup attempts so far.
+/// Abstract behaviour 2: its phase, the pickup attempts so far and, when
+/// it comes at the can from upwind, where the canopy lies.
 #[derive(Debug)]
 pub(super) struct ShortGame {
+    approach: ApproachConfig,
     phase: ShortGamePhase,
+    /// Arm cycles started.
     attempts: u32,
+    /// Tries that failed (an arm cycle, or a whole sweep of them).
+    failures: u32,
+    /// The canopy's last measured place, mission frame.
+    canopy: Option<Point>,
+    /// The heading of the current sweep's line (toward the canopy).
+    sweep_heading: f64,
+    /// The sweep range of the grab under way, and the blob's area then.
+    sweep_grab: Option<(f64, u32)>,
+    /// Distance driven while sweeping, m (for reckoning the range).
+    odometer_m: f64,
+    /// The canopy's last measured range, and the odometer then.
+    range_fix: Option<(f64, f64)>,
 }
 
 impl ShortGame {
-    pub fn new() -> Self {
+    pub fn new(approach: ApproachConfig) -> Self {
         Self {
+            approach,
             phase: ShortGamePhase::Tracking { since: 0.0 },
             attempts: 0,
+            failures: 0,
+            canopy: None,
+            sweep_heading: 0.0,
+            sweep_grab: None,
+            odometer_m: 0.0,
+            range_fix: None,
         }
     }
 
     pub fn phase(&self) -> ShortGamePhase {
         self.phase
+    }
+
+    /// Whether this phase looks at the camera. A frame costs (rendering
+    /// one in the simulator, a capture on the rover), and while the arm
+    /// cycles, the rover backs off or drives round to the stand-off point
+    /// nothing in it changes what the short game does.
+    pub fn wants_camera(&self) -> bool {
+        !matches!(
+            self.phase,
+            ShortGamePhase::Picking
+                | ShortGamePhase::BackingOff { .. }
+                | ShortGamePhase::StandingOff { .. }
+                | ShortGamePhase::Dwelling { .. }
+        )
     }
 
     /// Arm cycles started so far (kept across entries).
@@ -75,8 +149,73 @@ impl ShortGame {
     /// Tracking again from the start, the camera and arm reset.
     fn restart(&mut self, ctx: &mut TickContext) {
         self.phase = ShortGamePhase::Tracking { since: ctx.now };
+        self.canopy = None;
+        self.sweep_grab = None;
+        self.range_fix = None;
         ctx.camera_attract.reset();
         ctx.arm_pickup.reset();
+    }
+
+    /// Whether this rover comes at the can from upwind: it has the arm, the
+    /// drive and a pose, and the descent showed a wind.
+    fn upwind_possible(&self, ctx: &TickContext) -> bool {
+        self.approach.upwind
+            && ctx.tasks.pickup_with_arm
+            && ctx.tasks.short_game
+            && ctx.tasks.acquisition != Acquisition::ArmInPlace
+            && ctx.wind.is_some()
+            && ctx.pose.is_some()
+    }
+
+    /// The canopy's place from this tick's fresh blob, when its range shows.
+    fn measure_canopy(&mut self, ctx: &TickContext) -> Option<f64> {
+        let (pose, t) = (ctx.pose?, ctx.camera_attract.current().filter(|t| t.fresh)?);
+        let hfov = ctx.camera_attract.hfov_deg();
+        let range = can_approach::range_m(&t, hfov, self.approach.canopy_diameter_m)?;
+        self.canopy = can_approach::canopy_position(&pose, &t, &self.approach, hfov);
+        Some(range)
+    }
+
+    /// Plans the next sweep (the `failures`th line) at the known canopy:
+    /// off to its stand-off point.
+    fn plan_sweep(&mut self, ctx: &mut TickContext) -> bool {
+        let (Some(canopy), Some(wind), Some(pose)) = (self.canopy, ctx.wind, ctx.pose) else {
+            return false;
+        };
+        self.sweep_heading =
+            can_approach::sweep_heading(wind.downwind_heading(), self.failures, &self.approach);
+        let standoff = can_approach::standoff_point(canopy, self.sweep_heading, &self.approach);
+        let route =
+            can_approach::route_to_standoff(pose.position, canopy, standoff, &self.approach);
+        let detour = (route.len() > 1).then(|| route[0]);
+        tracing::info!(
+            target: "controller",
+            sweep = self.failures + 1,
+            canopy_x = canopy.x,
+            canopy_y = canopy.y,
+            line_bearing_deg = crate::geo::heading_to_bearing_deg(self.sweep_heading),
+            wind_mps = wind.speed_mps(),
+            detour = detour.is_some(),
+            "coming at the can from upwind of its canopy"
+        );
+        ctx.camera_attract.reset();
+        self.range_fix = None;
+        self.phase = ShortGamePhase::StandingOff {
+            standoff,
+            detour,
+            since: ctx.now,
+        };
+        true
+    }
+
+    /// Starts an arm cycle (`sweep`: the sweep range it is made at).
+    fn begin_pickup(&mut self, ctx: &mut TickContext, sweep: Option<f64>) {
+        self.attempts += 1;
+        let area = ctx.camera_attract.current().map_or(0, |t| t.blob.area);
+        self.sweep_grab = sweep.map(|r| (r, area));
+        tracing::info!(target: "controller", attempt = self.attempts, sweep_range_m = sweep, "picking up");
+        ctx.arm_pickup.reset();
+        self.phase = ShortGamePhase::Picking;
     }
 
     pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
@@ -88,8 +227,9 @@ impl ShortGame {
         };
         // Toward the beacon's estimate, so the search leans the right way.
         let estimate = ctx.tracker.goal().map(|e| e.position);
+        let tracking = matches!(self.phase, ShortGamePhase::Tracking { .. });
         let attract = match (estimate, ctx.pose) {
-            (Some(goal), Some(_)) => {
+            (Some(goal), Some(_)) if tracking => {
                 ctx.waypoint_attract.set_route(vec![goal]);
                 ctx.waypoint_attract.update(ctx.pose)
             }
@@ -108,6 +248,14 @@ impl ShortGame {
                     Acquisition::TrackInPlace => reached || out_of_time,
                     _ => reached,
                 };
+                if self.upwind_possible(ctx) {
+                    let near = self
+                        .measure_canopy(ctx)
+                        .is_some_and(|r| r <= self.approach.plan_within_m);
+                    if near && self.plan_sweep(ctx) {
+                        return hold;
+                    }
+                }
                 if !begin {
                     if !ctx.tasks.short_game {
                         return hold; // no drive: tracking only
@@ -122,10 +270,7 @@ impl ShortGame {
                     ));
                 }
                 if ctx.tasks.pickup_with_arm {
-                    self.attempts += 1;
-                    tracing::info!(target: "controller", attempt = self.attempts, reached, "at the blob: picking up");
-                    ctx.arm_pickup.reset();
-                    self.phase = ShortGamePhase::Picking;
+                    self.begin_pickup(ctx, None);
                 } else {
                     tracing::info!(target: "controller", reached, "at the blob without an arm: stopping to wait");
                     self.phase = ShortGamePhase::Dwelling { since: now };
@@ -155,11 +300,15 @@ impl ShortGame {
                 parachute_seen,
             } => {
                 // The camera still sees a large blob in front: still on the ground.
+                // In a sweep the canopy may be metres off and small: still
+                // there at half the size it had at the grab is still there.
+                let grab_area = self.sweep_grab.map(|(_, a)| a);
                 let seen = parachute_seen
-                    || ctx
-                        .camera_attract
-                        .current()
-                        .is_some_and(|t| t.fresh && ctx.camera_attract.looks_close(&t));
+                    || ctx.camera_attract.current().is_some_and(|t| {
+                        t.fresh
+                            && (ctx.camera_attract.looks_close(&t)
+                                || grab_area.is_some_and(|a| 2 * t.blob.area >= a))
+                    });
                 self.phase = ShortGamePhase::Verifying {
                     since,
                     parachute_seen: seen,
@@ -185,7 +334,16 @@ impl ShortGame {
                     }
                     Some(false) => {
                         tracing::warn!(target: "controller", verification = ctx.tasks.verification.name(), attempt = self.attempts, "pickup failed: the CanSat is not aboard");
-                        self.pickup_failed(ctx);
+                        match self.sweep_grab.take() {
+                            // The sweep goes on, one step nearer.
+                            Some((range, _)) if range > 0.0 => {
+                                self.phase = ShortGamePhase::Sweeping {
+                                    next_grab_m: self.approach.next_grab(range).unwrap_or(0.0),
+                                    since: now,
+                                };
+                            }
+                            _ => self.pickup_failed(ctx),
+                        }
                     }
                     None => {}
                 }
@@ -215,16 +373,148 @@ impl ShortGame {
                 }
                 hold
             }
+            ShortGamePhase::StandingOff {
+                standoff,
+                detour,
+                since,
+            } => self.stand_off(ctx, standoff, detour, since),
+            ShortGamePhase::Facing { since } => self.face(ctx, since),
+            ShortGamePhase::Sweeping { next_grab_m, since } => self.sweep(ctx, next_grab_m, since),
         }
+    }
+
+    /// Round to the stand-off point (by the detour first when there is one).
+    fn stand_off(
+        &mut self,
+        ctx: &mut TickContext,
+        standoff: Point,
+        detour: Option<Point>,
+        since: f64,
+    ) -> BehaviorOutput {
+        let Some(pose) = ctx.pose else {
+            self.restart(ctx);
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        };
+        if ctx.now - since > STANDOFF_TIMEOUT_S {
+            tracing::warn!(target: "controller", "stand-off point not reached in time: tracking the blob again");
+            self.restart(ctx);
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        }
+        let a = &self.approach;
+        let detour = detour.filter(|d| pose.position.distance(*d) > a.standoff_radius_m);
+        if detour.is_none() && pose.position.distance(standoff) <= a.standoff_radius_m {
+            self.phase = ShortGamePhase::Facing { since: ctx.now };
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        }
+        let target = detour.unwrap_or(standoff);
+        if let ShortGamePhase::StandingOff { detour: d, .. } = &mut self.phase {
+            *d = detour;
+        }
+        ctx.waypoint_attract.set_route(vec![target]);
+        let attract = ctx.waypoint_attract.update(ctx.pose);
+        ctx.outputs.attract = attract;
+        // Never slower than the creep, even at the waypoint's edge.
+        BehaviorOutput::Trajectory(Vector2::new(
+            attract.magnitude.max(a.sweep_speed),
+            attract.direction,
+        ))
+    }
+
+    /// At the stand-off point: turn in place until the canopy is ahead.
+    fn face(&mut self, ctx: &mut TickContext, since: f64) -> BehaviorOutput {
+        let hfov = ctx.camera_attract.hfov_deg();
+        let blob = ctx.camera_attract.current().filter(|t| t.fresh);
+        let off = match (blob, ctx.pose) {
+            (Some(t), _) => {
+                self.measure_canopy(ctx);
+                can_approach::bearing_rad(&t, hfov)
+            }
+            // Not in view yet: turn toward where it was measured.
+            (None, Some(pose)) => self.canopy.map_or(0.0, |k| {
+                wrap_angle(pose.position.heading_to(k) - pose.heading)
+            }),
+            (None, None) => 0.0,
+        };
+        if blob.is_some() && off.abs() <= FACING_TOLERANCE_RAD {
+            self.phase = ShortGamePhase::Sweeping {
+                next_grab_m: self.approach.sweep_start_m,
+                since: ctx.now,
+            };
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        }
+        if ctx.now - since > FACING_TIMEOUT_S {
+            tracing::warn!(target: "controller", "canopy not found from the stand-off point: tracking the blob again");
+            self.restart(ctx);
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        }
+        BehaviorOutput::Direct(DriveCommand {
+            speed: 0.0,
+            turn: (off / FACING_FULL_TURN_RAD).clamp(-0.5, 0.5),
+        })
+    }
+
+    /// Creep at the canopy, steering by its blob, and grab at each range.
+    /// The range is read off the blob's width while the whole canopy is in
+    /// view; nearer, where the bottom of the frame cuts it, it is reckoned
+    /// from the last reading by the distance driven since.
+    fn sweep(&mut self, ctx: &mut TickContext, next_grab_m: f64, since: f64) -> BehaviorOutput {
+        let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
+        let driven = ctx.pose.map_or(0.0, |p| p.speed_mps.max(0.0)) / ctx.params.tick_hz;
+        self.odometer_m += driven;
+        let fresh = ctx.camera_attract.current().filter(|t| t.fresh);
+        let measured = if fresh.is_some() {
+            self.measure_canopy(ctx)
+        } else {
+            None
+        };
+        if let Some(r) = measured {
+            self.range_fix = Some((r, self.odometer_m));
+        }
+        if fresh.is_some() {
+            if let ShortGamePhase::Sweeping { since: s, .. } = &mut self.phase {
+                *s = ctx.now;
+            }
+        }
+        let range = measured.or_else(|| self.range_fix.map(|(r, at)| r - (self.odometer_m - at)));
+        let reckoning_close = measured.is_none()
+            && range.is_some_and(|r| r <= self.approach.sweep_end_m + self.approach.sweep_step_m);
+        if fresh.is_none() && !reckoning_close && ctx.now - since > SWEEP_LOST_S {
+            tracing::warn!(target: "controller", "canopy lost during the sweep");
+            self.pickup_failed(ctx);
+            return hold;
+        }
+        let Some(range) = range else { return hold };
+        let grab_at = if next_grab_m > 0.0 {
+            next_grab_m
+        } else {
+            FINAL_GRAB_M
+        };
+        if range <= grab_at {
+            tracing::debug!(target: "controller", range_m = range, measured = measured.is_some(), "sweep grab");
+            self.begin_pickup(ctx, Some(next_grab_m));
+            return hold;
+        }
+        // Steer by the blob while it shows (its centroid is good even when
+        // the frame cuts it); straight on when it does not.
+        let hfov = ctx.camera_attract.hfov_deg();
+        let steer = fresh.map_or(0.0, |t| can_approach::bearing_rad(&t, hfov));
+        BehaviorOutput::Trajectory(Vector2::new(self.approach.sweep_speed, steer))
     }
 
     /// A pickup that did not take: back off and try again from another
     /// side, up to `max_pickup_attempts`; then give the CanSat up.
     fn pickup_failed(&mut self, ctx: &mut TickContext) {
-        if self.attempts >= ctx.params.max_pickup_attempts {
-            tracing::warn!(target: "controller", attempts = self.attempts, "pickup failed as many times as allowed");
+        self.failures += 1;
+        self.sweep_grab = None;
+        if self.failures >= ctx.params.max_pickup_attempts {
+            tracing::warn!(target: "controller", attempts = self.attempts, tries = self.failures, "pickup failed as many times as allowed");
             ctx.requests.give_up = Some(Reason::PickupFailed);
             self.restart(ctx);
+            return;
+        }
+        // Coming from upwind: the next sweep, along another line, from the
+        // canopy already found (no need to back off: the route goes round).
+        if self.upwind_possible(ctx) && self.plan_sweep(ctx) {
             return;
         }
         self.phase = ShortGamePhase::BackingOff { since: ctx.now };

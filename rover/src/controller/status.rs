@@ -177,6 +177,17 @@ impl Controller {
             ShortGamePhase::BackingOff { .. } => {
                 format!("short game: pickup attempt {attempt} failed, backing off to try again")
             }
+            ShortGamePhase::StandingOff { .. } => {
+                "short game: driving round to upwind of the canopy (the can lies upwind of it)"
+                    .into()
+            }
+            ShortGamePhase::Facing { .. } => "short game: turning to face the canopy".into(),
+            ShortGamePhase::Sweeping { next_grab_m, .. } if next_grab_m > 0.0 => format!(
+                "short game: creeping toward the canopy, grabbing at {next_grab_m:.1} m from it"
+            ),
+            ShortGamePhase::Sweeping { .. } => {
+                "short game: creeping toward the canopy, last grab at its edge".into()
+            }
             ShortGamePhase::Dwelling { .. } => format!(
                 "short game: stopped at the blob, waiting {:.0} s before assuming it is acquired",
                 self.params.acquire_dwell_s

@@ -11,6 +11,7 @@ use super::tick_report::PrimitiveOutputs;
 use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
+use crate::behaviors::descent_wind::WindEstimate;
 use crate::behaviors::pose_estimator::Pose;
 use crate::behaviors::sonar_wander::SonarWander;
 use crate::behaviors::waypoint_attract::WaypointAttract;
@@ -29,6 +30,8 @@ pub(super) struct TickContext<'a> {
     /// The flag the rover returns to.
     pub flag: Option<Point>,
     pub tracker: &'a WaypointTracker,
+    /// The wind the CanSat's descent showed (where its canopy lies).
+    pub wind: Option<WindEstimate>,
     pub astar: &'a mut AStarSearchMap,
     pub waypoint_attract: &'a mut WaypointAttract,
     pub sonar_wander: &'a mut SonarWander,
