@@ -37,7 +37,7 @@ impl Default for DescentWindConfig {
     fn default() -> Self {
         Self {
             max_alt_agl_m: 2000.0,
-            min_alt_agl_m: 5.0,
+            min_alt_agl_m: 30.0,
             window_s: 300.0,
             min_reports: 12,
             min_speed_mps: 0.5,

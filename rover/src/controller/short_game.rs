@@ -249,9 +249,9 @@ impl ShortGame {
                     _ => reached,
                 };
                 if self.upwind_possible(ctx) {
-                    let near = self
-                        .measure_canopy(ctx)
-                        .is_some_and(|r| r <= self.approach.plan_within_m);
+                    let range = self.measure_canopy(ctx);
+                    tracing::trace!(target: "controller", range_m = range, "canopy range while tracking");
+                    let near = range.is_some_and(|r| r <= self.approach.plan_within_m);
                     if near && self.plan_sweep(ctx) {
                         return hold;
                     }
