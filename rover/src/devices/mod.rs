@@ -15,7 +15,7 @@ mod robot;
 pub use frame::{Frame, FrameSizeError};
 
 pub use readings::*;
-pub use robot::{DeviceHealth, DeviceStatus, Robot, Sensors};
+pub use robot::{Device, DeviceHealth, DeviceStatus, Robot, Sensors};
 
 use std::fmt;
 

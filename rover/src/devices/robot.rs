@@ -126,17 +126,54 @@ fn default_stale_after(kind: DeviceKind) -> f64 {
     }
 }
 
-/// The devices one rover has. Any of them may be absent.
+/// One device of any kind, boxed: what `Robot::install` takes and
+/// `Robot::take` gives back.
+pub enum Device {
+    Drive(Box<dyn Drive>),
+    Gps(Box<dyn Gps>),
+    Compass(Box<dyn Compass>),
+    Beacon(Box<dyn Beacon>),
+    Blobfinder(Box<dyn Blobfinder>),
+    Sonar(Box<dyn Sonar>),
+    Arm(Box<dyn Arm>),
+    Basket(Box<dyn Basket>),
+}
+
+impl Device {
+    pub fn kind(&self) -> DeviceKind {
+        match self {
+            Device::Drive(_) => DeviceKind::Drive,
+            Device::Gps(_) => DeviceKind::Gps,
+            Device::Compass(_) => DeviceKind::Compass,
+            Device::Beacon(_) => DeviceKind::Beacon,
+            Device::Blobfinder(_) => DeviceKind::Blobfinder,
+            Device::Sonar(_) => DeviceKind::Sonar,
+            Device::Arm(_) => DeviceKind::Arm,
+            Device::Basket(_) => DeviceKind::Basket,
+        }
+    }
+}
+
+impl fmt::Debug for Device {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Device::{:?}", self.kind())
+    }
+}
+
+/// The devices one rover has. Any of them may be absent. Devices go in through `install` (or `with`), one `Device` at a time,
+/// and are reached only through the robot's own calls (`sense`,
+/// `command_drive`, `command_arm`), so each device's health is tracked on
+/// every call.
 #[derive(Default)]
 pub struct Robot {
-    pub drive: Option<Box<dyn Drive>>,
-    pub gps: Option<Box<dyn Gps>>,
-    pub compass: Option<Box<dyn Compass>>,
-    pub beacon: Option<Box<dyn Beacon>>,
-    pub blobfinder: Option<Box<dyn Blobfinder>>,
-    pub sonar: Option<Box<dyn Sonar>>,
-    pub arm: Option<Box<dyn Arm>>,
-    pub basket: Option<Box<dyn Basket>>,
+    drive: Option<Box<dyn Drive>>,
+    gps: Option<Box<dyn Gps>>,
+    compass: Option<Box<dyn Compass>>,
+    beacon: Option<Box<dyn Beacon>>,
+    blobfinder: Option<Box<dyn Blobfinder>>,
+    sonar: Option<Box<dyn Sonar>>,
+    arm: Option<Box<dyn Arm>>,
+    basket: Option<Box<dyn Basket>>,
     health: BTreeMap<DeviceKind, HealthTracker>,
     /// The link counters of hardware devices, for telemetry.
     links: BTreeMap<DeviceKind, Arc<LinkStats>>,
@@ -158,6 +195,49 @@ impl fmt::Debug for Robot {
 }
 
 impl Robot {
+    /// Puts `device` in, in place of any device of its kind.
+    pub fn install(&mut self, device: Device) {
+        let kind = device.kind();
+        match device {
+            Device::Drive(d) => self.drive = Some(d),
+            Device::Gps(d) => self.gps = Some(d),
+            Device::Compass(d) => self.compass = Some(d),
+            Device::Beacon(d) => self.beacon = Some(d),
+            Device::Blobfinder(d) => self.blobfinder = Some(d),
+            Device::Sonar(d) => self.sonar = Some(d),
+            Device::Arm(d) => self.arm = Some(d),
+            Device::Basket(d) => self.basket = Some(d),
+        }
+        if let Some(tracker) = self.health.get_mut(&kind) {
+            tracker.present = true;
+        }
+    }
+
+    /// This robot with `device` installed (a robot built in one expression).
+    pub fn with(mut self, device: Device) -> Self {
+        self.install(device);
+        self
+    }
+
+    /// Takes the device of `kind` out, to wrap it (the control-loop
+    /// watchdog goes around the drive) and install it again.
+    pub fn take(&mut self, kind: DeviceKind) -> Option<Device> {
+        let device = match kind {
+            DeviceKind::Drive => self.drive.take().map(Device::Drive),
+            DeviceKind::Gps => self.gps.take().map(Device::Gps),
+            DeviceKind::Compass => self.compass.take().map(Device::Compass),
+            DeviceKind::Beacon => self.beacon.take().map(Device::Beacon),
+            DeviceKind::Blobfinder => self.blobfinder.take().map(Device::Blobfinder),
+            DeviceKind::Sonar => self.sonar.take().map(Device::Sonar),
+            DeviceKind::Arm => self.arm.take().map(Device::Arm),
+            DeviceKind::Basket => self.basket.take().map(Device::Basket),
+        };
+        if let Some(tracker) = self.health.get_mut(&kind) {
+            tracker.present = false;
+        }
+        device
+    }
+
     /// The kinds of device this robot has.
     pub fn present(&self) -> Vec<DeviceKind> {
         DeviceKind::ALL
@@ -233,7 +313,7 @@ impl Robot {
     }
 
     /// Sends the drive command. Returns false when there is no drive or it failed.
-    pub fn drive(&mut self, cmd: DriveCommand, now: MissionTime) -> bool {
+    pub fn command_drive(&mut self, cmd: DriveCommand, now: MissionTime) -> bool {
         let Some(drive) = self.drive.as_mut() else {
             return false;
         };
@@ -244,7 +324,7 @@ impl Robot {
     }
 
     /// Sends an arm command. Returns false when there is no arm or it failed.
-    pub fn arm(&mut self, cmd: ArmCommand, now: MissionTime) -> bool {
+    pub fn command_arm(&mut self, cmd: ArmCommand, now: MissionTime) -> bool {
         let Some(arm) = self.arm.as_mut() else {
             return false;
         };
@@ -285,11 +365,29 @@ mod tests {
     }
 
     #[test]
-    fn a_device_link_shows_its_error_rate_in_health() {
-        let mut robot = Robot {
-            gps: Some(Box::new(Silent)),
-            ..Robot::default()
+    fn a_taken_device_is_absent_until_installed_again() {
+        let mut robot = Robot::default().with(Device::Gps(Box::new(Silent)));
+        let status = |robot: &mut Robot| {
+            robot
+                .health(1.0)
+                .into_iter()
+                .find(|h| h.kind == DeviceKind::Gps)
+                .map(|h| h.status)
         };
+        assert_eq!(status(&mut robot), Some(DeviceStatus::Stale));
+        let gps = robot.take(DeviceKind::Gps).expect("a gps was installed");
+        assert_eq!(gps.kind(), DeviceKind::Gps);
+        assert!(!robot.has(DeviceKind::Gps));
+        assert_eq!(status(&mut robot), Some(DeviceStatus::Absent));
+        assert!(robot.take(DeviceKind::Gps).is_none());
+        robot.install(gps);
+        assert_eq!(robot.present(), vec![DeviceKind::Gps]);
+        assert_eq!(status(&mut robot), Some(DeviceStatus::Stale));
+    }
+
+    #[test]
+    fn a_device_link_shows_its_error_rate_in_health() {
+        let mut robot = Robot::default().with(Device::Gps(Box::new(Silent)));
         let stats = Arc::new(LinkStats::new());
         robot.attach_link_stats(DeviceKind::Gps, Arc::clone(&stats));
         for _ in 0..3 {

@@ -52,7 +52,7 @@ pub use serial::{LineDefaults, SerialSettings};
 pub use registry::{DeviceEntry, Driver};
 
 use crate::devices::{
-    Arm, Beacon, Compass, DeviceError, DeviceErrorKind, DeviceKind, Drive, Gps, Robot,
+    Arm, Beacon, Compass, Device, DeviceError, DeviceErrorKind, DeviceKind, Drive, Gps, Robot,
 };
 use crate::vision::{CameraBlobfinder, SharedCameraBlobfinder, VisionConfig};
 use std::fmt;
@@ -97,33 +97,19 @@ impl Opened {
     /// A camera blobfinder's other handle is returned, for the run loop.
     pub fn install(self, robot: &mut Robot) -> Option<SharedCameraBlobfinder> {
         let mut camera = None;
-        let kind = match self.device {
-            OpenedDevice::Drive(d) => {
-                robot.drive = Some(d);
-                DeviceKind::Drive
-            }
-            OpenedDevice::Gps(d) => {
-                robot.gps = Some(d);
-                DeviceKind::Gps
-            }
-            OpenedDevice::Compass(d) => {
-                robot.compass = Some(d);
-                DeviceKind::Compass
-            }
-            OpenedDevice::Beacon(d) => {
-                robot.beacon = Some(d);
-                DeviceKind::Beacon
-            }
-            OpenedDevice::Arm(d) => {
-                robot.arm = Some(d);
-                DeviceKind::Arm
-            }
+        let device = match self.device {
+            OpenedDevice::Drive(d) => Device::Drive(d),
+            OpenedDevice::Gps(d) => Device::Gps(d),
+            OpenedDevice::Compass(d) => Device::Compass(d),
+            OpenedDevice::Beacon(d) => Device::Beacon(d),
+            OpenedDevice::Arm(d) => Device::Arm(d),
             OpenedDevice::Blobfinder(d) => {
-                robot.blobfinder = Some(Box::new(d.clone()));
-                camera = Some(d);
-                DeviceKind::Blobfinder
+                camera = Some(d.clone());
+                Device::Blobfinder(Box::new(d))
             }
         };
+        let kind = device.kind();
+        robot.install(device);
         if let Some(link) = self.link {
             robot.attach_link_stats(kind, link);
         }
@@ -392,22 +378,23 @@ mod tests {
             opened.description
         );
         let stats = Arc::clone(opened.link.as_ref().unwrap());
-        let mut robot = Robot::default();
-        opened.install(&mut robot);
-        let read = |robot: &mut Robot| robot.gps.as_mut().unwrap().read(1.0);
+        // The GPS itself, not through a robot: the test wants each read's
+        // error, which a robot turns into health.
+        let OpenedDevice::Gps(mut gps) = opened.device else {
+            panic!("nmea_gps opens a GPS");
+        };
+        let mut read = || gps.read(1.0);
 
         master.write_all(&gga()).unwrap();
-        let fix: Reading<_> = wait_for("the first fix", || read(&mut robot).ok().flatten());
+        let fix: Reading<_> = wait_for("the first fix", || read().ok().flatten());
         assert!(fix.valid && (fix.value.position.lat - 39.790657).abs() < 1e-6);
 
         // Unplugged: the port hangs up, the device fails.
         drop(master);
         drop(slave);
-        let e = wait_for("the failure", || read(&mut robot).err());
+        let e = wait_for("the failure", || read().err());
         assert_eq!(e.kind(), DeviceErrorKind::Io, "{e}");
-        let health = robot.health(2.0);
-        let gps = health.iter().find(|h| h.kind == DeviceKind::Gps).unwrap();
-        assert!(gps.link.as_ref().unwrap().io_errors >= 1);
+        assert!(stats.snapshot().io_errors >= 1);
 
         // Plugged in again as another pty: the symlink follows it.
         let (mut master, slave) = TTYPort::pair().unwrap();
@@ -416,11 +403,11 @@ mod tests {
         std::fs::rename(&tmp, &link).unwrap();
         let fix = wait_for("a fix after the replug", || {
             let _ = master.write_all(&gga());
-            read(&mut robot).ok().flatten()
+            read().ok().flatten()
         });
         assert!(fix.valid);
         assert!(stats.snapshot().reopens >= 1);
-        drop(robot);
+        drop(gps);
         drop(slave);
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -460,7 +447,7 @@ mod tests {
         });
         let fix = wait_for("a fix after the flood", || {
             let _ = master.write_all(&gga());
-            robot.gps.as_mut().unwrap().read(1.0).ok().flatten()
+            robot.sense(1.0).gps
         });
         assert!(fix.valid, "seed {seed}");
         let health = robot.health(1.0);
@@ -526,7 +513,7 @@ mod tests {
         let stats = Arc::clone(opened.link.as_ref().unwrap());
         let mut robot = Robot::default();
         opened.install(&mut robot);
-        assert!(robot.drive(
+        assert!(robot.command_drive(
             DriveCommand {
                 speed: 0.5,
                 turn: 0.0

@@ -9,7 +9,7 @@ use crate::controller::config::RoverConfig;
 use crate::controller::outcome::{Outcome, Reason};
 use crate::controller::telemetry::{LoopFacts, LoopState, SimTelemetry, Telemetry};
 use crate::controller::EndReason;
-use crate::devices::DeviceKind;
+use crate::devices::{Device, DeviceKind};
 use crate::event::Event;
 use crate::geo::{Point, UtmZone};
 use crate::record::tick::TickRecorder;
@@ -156,9 +156,9 @@ pub(super) fn run_loop(
         let hold = state != LoopState::Running;
         let report = tick_budget::time(Stage::Behaviours, || s.controller.tick(&sensors, &health));
         let out = &report.output;
-        s.robot.drive(out.drive, now);
+        s.robot.command_drive(out.drive, now);
         if let Some(cmd) = out.arm {
-            s.robot.arm(cmd, now);
+            s.robot.command_arm(cmd, now);
         }
         s.robot.want_blobfinder(out.wants_camera);
         if let Some(dog) = &watchdog {
@@ -226,7 +226,7 @@ pub(super) fn run_loop(
     };
     let mission_time_s = ticks.saturating_sub(1) as f64 * dt;
     s.robot
-        .drive(crate::devices::DriveCommand::STOP, mission_time_s);
+        .command_drive(crate::devices::DriveCommand::STOP, mission_time_s);
     let end = match s.world.clone() {
         Some(world) => {
             let end = sim_end(&mut s, world.clone(), mission_time_s);
@@ -295,9 +295,11 @@ pub(super) fn start_watchdog(s: &mut MissionSetup) -> Option<Arc<crate::watchdog
     if s.world.is_some() {
         return None;
     }
-    let drive = s.robot.drive.take()?;
+    let Some(Device::Drive(drive)) = s.robot.take(DeviceKind::Drive) else {
+        return None;
+    };
     let (dog, watched) = TickWatchdog::new(drive, Arc::new(SystemClock::default()));
-    s.robot.drive = Some(Box::new(watched));
+    s.robot.install(Device::Drive(Box::new(watched)));
     if let Err(e) = TickWatchdog::spawn(&dog) {
         tracing::error!(target: "mission", error = %e, "cannot start the control-loop watchdog");
     }

@@ -7,7 +7,7 @@ use super::*;
 use crate::controller::config::RoverConfig;
 use crate::controller::self_config::{self, Resources};
 use crate::controller::{Controller, MissionBrief};
-use crate::devices::{DeviceKind, Robot};
+use crate::devices::{Device, DeviceKind, Robot};
 use crate::geo::{LatLon, Point, UtmZone};
 use crate::planner::Map;
 use crate::sim::{render_scene, Scenario, SimWorld};
@@ -30,16 +30,16 @@ pub(super) fn open_sim_robot(world: &SimWorld, config: &RoverConfig) -> OpenedRo
             continue;
         }
         match kind {
-            DeviceKind::Drive => robot.drive = Some(world.open_drive()),
-            DeviceKind::Gps => robot.gps = Some(world.open_gps()),
-            DeviceKind::Compass => robot.compass = Some(world.open_compass()),
-            DeviceKind::Beacon => robot.beacon = Some(world.open_beacon()),
-            DeviceKind::Sonar => robot.sonar = Some(world.open_sonar()),
-            DeviceKind::Arm => robot.arm = Some(world.open_arm()),
-            DeviceKind::Basket => robot.basket = Some(world.open_basket()),
+            DeviceKind::Drive => robot.install(Device::Drive(world.open_drive())),
+            DeviceKind::Gps => robot.install(Device::Gps(world.open_gps())),
+            DeviceKind::Compass => robot.install(Device::Compass(world.open_compass())),
+            DeviceKind::Beacon => robot.install(Device::Beacon(world.open_beacon())),
+            DeviceKind::Sonar => robot.install(Device::Sonar(world.open_sonar())),
+            DeviceKind::Arm => robot.install(Device::Arm(world.open_arm())),
+            DeviceKind::Basket => robot.install(Device::Basket(world.open_basket())),
             DeviceKind::Blobfinder => match sim_blobfinder(world, config) {
                 Ok(b) => {
-                    robot.blobfinder = Some(Box::new(b.clone()));
+                    robot.install(Device::Blobfinder(Box::new(b.clone())));
                     camera = Some(b);
                 }
                 Err(e) => problems.push(format!("blobfinder: {e}")),

@@ -56,7 +56,7 @@ pub(super) fn sim_end(s: &mut MissionSetup, world: SimWorld, mission_time_s: f64
     for k in 1..=30 {
         let t = mission_time_s + f64::from(k) * 0.1;
         world.step_to(t);
-        s.robot.drive(crate::devices::DriveCommand::STOP, t);
+        s.robot.command_drive(crate::devices::DriveCommand::STOP, t);
     }
     let truth = world.truth();
     if let Some(pose) = s.controller.pose() {

@@ -13,8 +13,8 @@ use crate::controller::self_config::{self, Resources};
 use crate::controller::{Controller, MissionBrief};
 use crate::devices::{
     Arm, ArmCommand, ArmPosition, Basket, Beacon, BeaconReport, BlobFrame, Blobfinder, Compass,
-    CompassReading, DeviceError, DeviceHealth, DeviceKind, Drive, DriveCommand, Gps, GpsFix,
-    MissionTime, Reading, Robot, Sensors, Sonar, SonarScan,
+    CompassReading, Device, DeviceError, DeviceHealth, DeviceKind, Drive, DriveCommand, Gps,
+    GpsFix, MissionTime, Reading, Robot, Sensors, Sonar, SonarScan,
 };
 use crate::planner::Map;
 use serde::Serialize;
@@ -89,16 +89,17 @@ impl ReplayRobot {
         let mut robot = Robot::default();
         let c = || Arc::clone(&current);
         for kind in devices {
-            match kind {
-                DeviceKind::Drive => robot.drive = Some(Box::new(ReplayDrive(Arc::clone(&drive)))),
-                DeviceKind::Gps => robot.gps = Some(Box::new(ReplayGps(c()))),
-                DeviceKind::Compass => robot.compass = Some(Box::new(ReplayCompass(c()))),
-                DeviceKind::Beacon => robot.beacon = Some(Box::new(ReplayBeacon(c()))),
-                DeviceKind::Blobfinder => robot.blobfinder = Some(Box::new(ReplayBlobfinder(c()))),
-                DeviceKind::Sonar => robot.sonar = Some(Box::new(ReplaySonar(c()))),
-                DeviceKind::Arm => robot.arm = Some(Box::new(ReplayArm(c()))),
-                DeviceKind::Basket => robot.basket = Some(Box::new(ReplayBasket(c()))),
-            }
+            let device = match kind {
+                DeviceKind::Drive => Device::Drive(Box::new(ReplayDrive(Arc::clone(&drive)))),
+                DeviceKind::Gps => Device::Gps(Box::new(ReplayGps(c()))),
+                DeviceKind::Compass => Device::Compass(Box::new(ReplayCompass(c()))),
+                DeviceKind::Beacon => Device::Beacon(Box::new(ReplayBeacon(c()))),
+                DeviceKind::Blobfinder => Device::Blobfinder(Box::new(ReplayBlobfinder(c()))),
+                DeviceKind::Sonar => Device::Sonar(Box::new(ReplaySonar(c()))),
+                DeviceKind::Arm => Device::Arm(Box::new(ReplayArm(c()))),
+                DeviceKind::Basket => Device::Basket(Box::new(ReplayBasket(c()))),
+            };
+            robot.install(device);
         }
         Self {
             robot,
@@ -124,9 +125,9 @@ impl ReplayRobot {
 
     /// Sends the tick's commands, as the control loop does.
     pub fn act(&mut self, out: &crate::controller::TickOutput, now: MissionTime) {
-        self.robot.drive(out.drive, now);
+        self.robot.command_drive(out.drive, now);
         if let Some(cmd) = out.arm {
-            self.robot.arm(cmd, now);
+            self.robot.command_arm(cmd, now);
         }
         self.robot.want_blobfinder(out.wants_camera);
     }

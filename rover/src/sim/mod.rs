@@ -44,7 +44,7 @@ pub use scenario::{
 pub use sonar::SimSonar;
 pub use world::DT;
 
-use crate::devices::{Arm, Beacon, Camera, Compass, Drive, Gps, Robot, Sonar};
+use crate::devices::{Arm, Beacon, Camera, Compass, Device, Drive, Gps, Robot, Sonar};
 use crate::geo::{Point, UtmZone};
 use serde::Serialize;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -198,14 +198,13 @@ impl SimWorld {
     /// arm, for tests. No basket, and no blobfinder: that is the vision
     /// pipeline over `open_camera` (`mission::open_sim_robot` builds it).
     pub fn open_robot(&self) -> Robot {
-        let mut robot = Robot::default();
-        robot.drive = Some(self.open_drive());
-        robot.gps = Some(self.open_gps());
-        robot.compass = Some(self.open_compass());
-        robot.beacon = Some(self.open_beacon());
-        robot.sonar = Some(self.open_sonar());
-        robot.arm = Some(self.open_arm());
-        robot
+        Robot::default()
+            .with(Device::Drive(self.open_drive()))
+            .with(Device::Gps(self.open_gps()))
+            .with(Device::Compass(self.open_compass()))
+            .with(Device::Beacon(self.open_beacon()))
+            .with(Device::Sonar(self.open_sonar()))
+            .with(Device::Arm(self.open_arm()))
     }
 
     pub fn truth(&self) -> Truth {
@@ -302,7 +301,7 @@ mod tests {
         for k in 0..3000 {
             let now = k as f64 * 0.1;
             let turn = if (k / 50) % 2 == 0 { 0.3 } else { -0.5 };
-            robot.drive(DriveCommand { speed: 0.8, turn }, now);
+            robot.command_drive(DriveCommand { speed: 0.8, turn }, now);
             let s = robot.sense(now);
             log.push(format!("{:?} {:?} {:?}", s.gps, s.compass, s.beacon));
         }
