@@ -12,7 +12,17 @@
 //! misses exceeds `blob_zero_exceeded`, which also delays the search.
 //! Search: a spiral, from turning on the spot to ever wider circles, timed
 //! from `spiral_starttime`, which resets when the search has not run for
-//! `spiral_reset_s`. The approach speed falls as the blob grows, so the
+//! `spiral_reset_s`.
+//!
+//! Observing and searching are apart (thesis 3.2.1: every primitive
+//! behaviour updates each tick). `update` observes: the tracking state,
+//! the history and the trajectory (the approach, or the search direction
+//! the spiral's clock gives now), and it may run on every tick, whatever
+//! abstract behaviour is active. It never moves the spiral's clock: the
+//! spiral is a plan of motion, so only the time the short game spends
+//! searching may open it up (`advance_search`). Otherwise the clock would
+//! run through the whole long game and the short game would begin its
+//! search at the spiral's widest. The approach speed falls as the blob grows, so the
 //! rover does not overrun the parachute (a 2007 field failure).
 
 use crate::devices::{Blob, Sensors};
@@ -161,6 +171,8 @@ impl CameraAttract {
 
     /// Updates from this tick's blobfinder data. `None` data (no frame this
     /// tick) keeps the state; a frame without a usable blob counts a miss.
+    /// Without a blob the output is the search direction, from the spiral's
+    /// clock as it stands (see `advance_search`).
     pub fn update(&mut self, sensors: &Sensors) -> Vector2 {
         let now = sensors.now;
         if let Some(frame) = sensors.blobs.as_ref().filter(|r| r.valid) {
@@ -245,21 +257,40 @@ impl CameraAttract {
         Vector2::new(1.0, direction)
     }
 
+    /// The search trajectory: the spiral's direction at `now`. A search
+    /// that would start over (`spiral_start`) points where a new spiral
+    /// begins.
     fn search(&mut self, now: f64) -> Vector2 {
-        let idle = self
-            .last_search_at
-            .is_none_or(|t| now - t > self.cfg.spiral_reset_s);
-        if idle || self.spiral_starttime.is_none() {
-            tracing::info!(target: "camera_attract", "no blob: starting the spiral search");
-            self.spiral_starttime = Some(now);
-        }
-        self.last_search_at = Some(now);
         self.searching = true;
         self.speed_limit = 1.0;
-        let elapsed = now - self.spiral_starttime.unwrap_or(now);
+        let elapsed = now - self.spiral_start(now);
         let deg = (self.cfg.spiral_start_deg - self.cfg.spiral_rate_dps * elapsed)
             .max(self.cfg.spiral_min_deg);
         Vector2::new(self.cfg.search_magnitude, deg.to_radians())
+    }
+
+    /// When the spiral searched at `now` started: `now` itself when there
+    /// was none, or the search has not run for `spiral_reset_s`.
+    fn spiral_start(&self, now: f64) -> f64 {
+        let idle = self
+            .last_search_at
+            .is_none_or(|t| now - t > self.cfg.spiral_reset_s);
+        match self.spiral_starttime {
+            Some(start) if !idle => start,
+            _ => now,
+        }
+    }
+
+    /// The short game searches with this tick's output: the spiral's clock
+    /// runs (starting now if the search was idle). Called after `update`,
+    /// on each tick the short game is active while no blob is tracked.
+    pub fn advance_search(&mut self, now: f64) {
+        let start = self.spiral_start(now);
+        if self.spiral_starttime != Some(start) {
+            tracing::info!(target: "camera_attract", "no blob: starting the spiral search");
+            self.spiral_starttime = Some(start);
+        }
+        self.last_search_at = Some(now);
     }
 
     fn set_state(&mut self, state: TrackingState, now: f64) {
@@ -367,6 +398,9 @@ mod tests {
             let mut t = from;
             while t <= to + 1e-9 {
                 last = c.update(&frame(t, vec![])).direction;
+                if c.searching() {
+                    c.advance_search(t);
+                }
                 t += 0.1;
             }
             last
@@ -399,6 +433,32 @@ mod tests {
             restarted > much_later + 0.5,
             "starts over near the start angle: {restarted}"
         );
+    }
+
+    #[test]
+    fn observing_without_searching_leaves_the_spiral_where_it_was() {
+        let cfg = CameraAttractConfig::default();
+        let mut c = CameraAttract::new(cfg.clone());
+        // Observed for a long time (the long game), never searched with.
+        for i in 0..3000 {
+            let v = c.update(&frame(f64::from(i) * 0.1, vec![]));
+            assert!(c.searching());
+            assert!((v.direction - cfg.spiral_start_deg.to_radians()).abs() < 1e-9);
+        }
+        // The short game searches from t = 300 s: a new spiral, opening up
+        // from then on.
+        let mut t = 300.0;
+        let first = c.update(&frame(t, vec![])).direction;
+        c.advance_search(t);
+        while t < 330.0 {
+            t += 0.1;
+            c.update(&frame(t, vec![]));
+            c.advance_search(t);
+        }
+        let later = c.update(&frame(t, vec![])).direction;
+        assert!((first - cfg.spiral_start_deg.to_radians()).abs() < 1e-9);
+        let opened = (cfg.spiral_rate_dps * 30.0).to_radians();
+        assert!((first - later - opened).abs() < 1e-3, "{first} {later}");
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! What abstract behaviours 1 and 3 share, the long game: plan to the goal
 //! around the no-go zones, attract along the route, fuse with the sonar's
-//! wander. `LongGameOut` and `LongGameHome` each own one.
+//! wander. `LongGameOut` and `LongGameHome` each own one. A tick has two
+//! steps, around the controller's update of the observing behaviours:
+//! `aim` (plan, set the route) before it, `update` (fuse) after it.
 
 use super::abstract_behaviors::AbstractBehavior;
 use super::config::Weights;
@@ -18,11 +20,23 @@ pub(super) enum RouteSource {
     Direct,
 }
 
+/// How far the long game got toward a route this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Aim {
+    /// No goal yet (behaviour 1 before the beacon is GOOD): hold still.
+    NoGoal,
+    /// The planner found no path: hold while it re-plans.
+    NoPath,
+    /// `waypoint_attract` follows a route to the goal.
+    Route,
+}
+
 /// The long game of one abstract behaviour (1 or 3).
 #[derive(Debug)]
 pub(super) struct LongGame {
     behavior: AbstractBehavior,
     route_source: RouteSource,
+    aim: Aim,
 }
 
 impl LongGame {
@@ -30,6 +44,7 @@ impl LongGame {
         Self {
             behavior,
             route_source: RouteSource::None,
+            aim: Aim::NoGoal,
         }
     }
 
@@ -37,19 +52,16 @@ impl LongGame {
         self.route_source
     }
 
-    /// Plan to the goal, attract to the route, hold still without a goal
-    /// or while waiting at the CanSat.
-    pub fn update(&mut self, goal: Option<Point>, ctx: &mut TickContext) -> Vector2 {
-        let wander = if ctx.tasks.sonar_avoidance {
-            ctx.sonar_wander.update(ctx.sensors)
-        } else {
-            Vector2::ZERO
-        };
+    /// Before the observing behaviours update: plan to the goal (a new A*
+    /// search costs, so only the active long game asks for one) and give
+    /// `waypoint_attract` the route it follows this tick.
+    pub fn aim(&mut self, goal: Option<Point>, ctx: &mut TickContext) {
         let Some(goal) = goal else {
             // Behaviour 1 before the beacon is GOOD: hold still.
             ctx.waypoint_attract.clear_route();
             self.set_route_source(RouteSource::None, ctx);
-            return Vector2::ZERO;
+            self.aim = Aim::NoGoal;
+            return;
         };
         if ctx.tasks.planner {
             let (pose, now) = (ctx.pose, ctx.now);
@@ -58,7 +70,8 @@ impl LongGame {
             if ctx.astar.failing() {
                 ctx.waypoint_attract.clear_route();
                 ctx.requests.no_path = true;
-                return Vector2::ZERO;
+                self.aim = Aim::NoPath;
+                return;
             }
             if ctx.no_path_since.take().is_some() {
                 tracing::info!(target: "controller", event = crate::event::Event::PathFound.name(), "the planner found a path again");
@@ -75,13 +88,27 @@ impl LongGame {
                 ctx.waypoint_attract.set_route(vec![goal]);
             }
         }
-        let attract = ctx.waypoint_attract.update(ctx.pose);
+        self.aim = Aim::Route;
+    }
+
+    /// After the observing behaviours updated: fuse the attract along the
+    /// route with the sonar's wander; hold still without a route or while
+    /// waiting at the CanSat.
+    pub fn update(&mut self, ctx: &mut TickContext) -> Vector2 {
         let waiting = self.behavior == AbstractBehavior::LongGameOut && ctx.dwelling;
-        if waiting {
+        if self.aim != Aim::Route || waiting {
             return Vector2::ZERO;
         }
-        ctx.outputs.attract = attract;
-        ctx.outputs.wander = wander;
+        let attract = ctx.outputs.attract;
+        // sonar_wander observes on every tick; it steers only a rover whose
+        // tasks include sonar avoidance.
+        let wander = if ctx.tasks.sonar_avoidance {
+            ctx.outputs.wander
+        } else {
+            Vector2::ZERO
+        };
+        ctx.outputs.fused.attract = true;
+        ctx.outputs.fused.wander = ctx.tasks.sonar_avoidance;
         let fused = abstract_fuse(
             &[("waypoint_attract", attract), ("sonar_wander", wander)],
             weights_for(ctx.weights, self.behavior),

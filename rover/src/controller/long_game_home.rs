@@ -26,8 +26,13 @@ impl LongGameHome {
         ctx.reset_route();
     }
 
+    /// Plans toward the goal and sets the route (see `LongGame::aim`).
+    pub fn aim(&mut self, ctx: &mut TickContext) {
+        let goal = ctx.flag;
+        self.game.aim(goal, ctx);
+    }
+
     pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
-        let flag = ctx.flag;
-        BehaviorOutput::Trajectory(self.game.update(flag, ctx))
+        BehaviorOutput::Trajectory(self.game.update(ctx))
     }
 }

@@ -27,8 +27,13 @@ impl LongGameOut {
         ctx.reset_route();
     }
 
-    pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
+    /// Plans toward the goal and sets the route (see `LongGame::aim`).
+    pub fn aim(&mut self, ctx: &mut TickContext) {
         let goal = ctx.tracker.goal().map(|e| e.position);
-        BehaviorOutput::Trajectory(self.game.update(goal, ctx))
+        self.game.aim(goal, ctx);
+    }
+
+    pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
+        BehaviorOutput::Trajectory(self.game.update(ctx))
     }
 }

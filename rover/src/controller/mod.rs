@@ -1,13 +1,22 @@
 //! The controller (thesis 3.2.1): each tick the estimators (pose, beacon
 //! tracker) update, beliefs and preconditions are computed from them, the
-//! first abstract behaviour whose preconditions hold runs its primitive
-//! behaviours and fuses their trajectories, the fence guard vets the
-//! command, and the command is adjusted for the actuator. It never knows
-//! whether the robot is simulated or real; time comes in as a value.
+//! first abstract behaviour whose preconditions hold is chosen and aims
+//! (plans, sets the route), every observing primitive behaviour updates,
+//! the chosen abstract behaviour fuses their trajectories, the fence guard
+//! vets the command, and the command is adjusted for the actuator. It
+//! never knows whether the robot is simulated or real; time comes in as a
+//! value.
 //!
-//! Unlike the thesis, the driving behaviours (attract, wander, camera, the
-//! arm) update only inside the active abstract behaviour; the tick's
-//! report marks the others inactive.
+//! As in the thesis, the primitive behaviours that observe (the
+//! estimators, `camera_attract` reading the blobs, `sonar_wander` reading
+//! the sonar, `waypoint_attract` along its route) update on every tick, in
+//! one place (`observe`), whichever abstract behaviour is active and while
+//! held; the tick's report marks the outputs the active abstract behaviour
+//! did not fuse inactive. What acts on the world (`arm_pickup`) or costs
+//! much (a new A* search) runs only inside its abstract behaviour. The
+//! camera's frames are still read only while the short game wants them
+//! (rendering or capturing one costs), so outside it `camera_attract`
+//! keeps its tracking state.
 //!
 //! `tick` is here; the rest of one tick lives beside it: `beliefs` (the
 //! CanSat acquired or lost) and `preconditions` (computed from them by a
@@ -77,7 +86,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use telemetry::*;
 use tick_context::{Requests, TickContext};
-use tick_report::PrimitiveOutputs;
+use tick_report::{Fused, PrimitiveOutputs};
 
 /// What the active abstract behaviour asks of the drive this tick.
 enum BehaviorOutput {
@@ -85,6 +94,25 @@ enum BehaviorOutput {
     Trajectory(Vector2),
     /// A command fusion cannot express (backing straight up).
     Direct(DriveCommand),
+}
+
+/// How far `Controller::choose` got: a stop (held, ended, or the mission
+/// ends now), or an abstract behaviour to run once the observing
+/// behaviours updated.
+enum Chosen {
+    Stop(TickOutput),
+    Run { behavior: AbstractBehavior, dt: f64 },
+}
+
+/// The two steps of an abstract behaviour's tick, around the observing
+/// behaviours' update (`Controller::observe`).
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    /// `enter` when it just became active, then `aim`: what the observing
+    /// behaviours follow this tick (the route), and a new A* search.
+    Aim { entering: bool },
+    /// `update`: the phase machine and fusion, from the observed outputs.
+    Update,
 }
 
 /// What telemetry shows of an abstract behaviour that ran to a command.
@@ -336,7 +364,12 @@ impl Controller {
     /// One control tick: the decision and what telemetry shows of it.
     pub fn tick(&mut self, sensors: &Sensors, health: &[DeviceHealth]) -> TickReport {
         let mut outputs = PrimitiveOutputs::default();
-        let (output, ran) = self.decide(sensors, health, &mut outputs);
+        let chosen = self.choose(sensors, health, &mut outputs);
+        self.observe(sensors, &mut outputs);
+        let (output, ran) = match chosen {
+            Chosen::Stop(output) => (output, None),
+            Chosen::Run { behavior, dt } => self.act(behavior, dt, sensors, &mut outputs),
+        };
         let (behaviors, fused) = match ran {
             Some(ran) => (ran.behaviors, ran.fused),
             // No abstract behaviour ran (held, ended): every output inactive.
@@ -350,14 +383,38 @@ impl Controller {
         }
     }
 
-    /// The tick's decision; `Some(Ran)` when an abstract behaviour ran
-    /// through to a command.
-    fn decide(
+    /// Thesis 3.2.1, in this one place: every primitive behaviour that
+    /// observes updates on every tick, whichever abstract behaviour is
+    /// active, held or not, so its output (and telemetry) is never stale.
+    /// The estimators (pose, beacon tracker) ran in `choose`; here the
+    /// blob reader (`camera_attract`), the sonar reader (`sonar_wander`)
+    /// and `waypoint_attract` along the route it was given. What acts on
+    /// the world (the arm) or costs much (a new A* search) is not here: the
+    /// active abstract behaviour runs it.
+    ///
+    /// Two of them keep state that is more than an observation.
+    /// `camera_attract`'s spiral search is a plan of motion: observing
+    /// never moves its clock, only the short game's ticks do
+    /// (`CameraAttract::advance_search`). `sonar_wander` breaks a tie
+    /// between equal open regions with its seeded generator; the draw is
+    /// part of its output, so it draws on every tick it sees a tie: the
+    /// stream then follows what the sonar saw, not which abstract
+    /// behaviour happened to be active.
+    fn observe(&mut self, sensors: &Sensors, outputs: &mut PrimitiveOutputs) {
+        outputs.camera = self.camera_attract.update(sensors);
+        outputs.wander = self.sonar_wander.update(sensors);
+        outputs.attract = self.waypoint_attract.update(self.pose);
+    }
+
+    /// The tick up to the observing behaviours: the estimators, the giving
+    /// up checks, the beliefs and preconditions, the choice of an abstract
+    /// behaviour, its `enter` when it just became active and its `aim`.
+    fn choose(
         &mut self,
         sensors: &Sensors,
         health: &[DeviceHealth],
         outputs: &mut PrimitiveOutputs,
-    ) -> (TickOutput, Option<Ran>) {
+    ) -> Chosen {
         let now = sensors.now;
         self.now = now;
         let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
@@ -369,7 +426,7 @@ impl Controller {
         self.pose_estimator.update(sensors, self.last_cmd);
         self.pose = self.pose_estimator.pose(now);
         if let Some(end) = self.end {
-            return (TickOutput::stop(Some(end)), None);
+            return Chosen::Stop(TickOutput::stop(Some(end)));
         }
         if let Some(p) = self.pose {
             self.last_position = Some(p.position);
@@ -385,7 +442,7 @@ impl Controller {
 
         // Degradation (thesis 3.2.3): if what the mission needs stays gone.
         if let Some(reason) = self.check_devices(health, now) {
-            return (self.finish(reason, now), None);
+            return Chosen::Stop(self.finish(reason, now));
         }
         if self.aborted {
             let reason = if self.estop {
@@ -393,19 +450,19 @@ impl Controller {
             } else {
                 EndReason::Aborted
             };
-            return (self.finish(reason, now), None);
+            return Chosen::Stop(self.finish(reason, now));
         }
         if self.holding() {
             self.last_cmd = DriveCommand::STOP;
-            return (TickOutput::stop(None), None);
+            return Chosen::Stop(TickOutput::stop(None));
         }
 
         let selection = abstract_behaviors::select(&self.pre, &self.tasks);
         let behavior = match selection {
-            Selection::Finished => return (self.finish(EndReason::Completed, now), None),
+            Selection::Finished => return Chosen::Stop(self.finish(EndReason::Completed, now)),
             Selection::NoBehavior => {
                 tracing::error!(target: "controller", holding = %self.pre.holding(), "no abstract behaviour's preconditions hold");
-                return (self.finish(EndReason::NoBehavior, now), None);
+                return Chosen::Stop(self.finish(EndReason::NoBehavior, now));
             }
             Selection::Active(b) => b,
         };
@@ -418,7 +475,24 @@ impl Controller {
             });
             self.active = Some(behavior);
         }
-        let output = self.run_abstract(behavior, entering, sensors, outputs);
+        self.run_abstract(behavior, Step::Aim { entering }, sensors, outputs);
+        Chosen::Run { behavior, dt }
+    }
+
+    /// The active abstract behaviour's `update` with the observed outputs,
+    /// then fusion, the fence guard and the actuator; `Some(Ran)` when it
+    /// ran through to a command.
+    fn act(
+        &mut self,
+        behavior: AbstractBehavior,
+        dt: f64,
+        sensors: &Sensors,
+        outputs: &mut PrimitiveOutputs,
+    ) -> (TickOutput, Option<Ran>) {
+        let now = self.now;
+        let output = self
+            .run_abstract(behavior, Step::Update, sensors, outputs)
+            .expect("update gives an output");
         if self.home_unreachable {
             return (self.finish(EndReason::FlagUnreachable, now), None);
         }
@@ -470,15 +544,15 @@ impl Controller {
         (output, Some(ran))
     }
 
-    /// The active abstract behaviour's tick (`enter` first when it just
-    /// became active), then what it asked of the beliefs.
+    /// One step of the active abstract behaviour, then what it asked of
+    /// the beliefs. Only `Step::Update` gives an output.
     fn run_abstract(
         &mut self,
         behavior: AbstractBehavior,
-        entering: bool,
+        step: Step,
         sensors: &Sensors,
         outputs: &mut PrimitiveOutputs,
-    ) -> BehaviorOutput {
+    ) -> Option<BehaviorOutput> {
         let now = self.now;
         let mut ctx = TickContext {
             now,
@@ -491,7 +565,6 @@ impl Controller {
             tracker: &self.waypoint_tracker,
             astar: &mut self.astar,
             waypoint_attract: &mut self.waypoint_attract,
-            sonar_wander: &mut self.sonar_wander,
             camera_attract: &mut self.camera_attract,
             arm_pickup: &mut self.arm_pickup,
             dwelling: self.dwell_since.is_some(),
@@ -499,24 +572,34 @@ impl Controller {
             outputs,
             requests: Requests::default(),
         };
-        let output = match behavior {
-            AbstractBehavior::LongGameOut => {
+        let output = match (behavior, step) {
+            (AbstractBehavior::LongGameOut, Step::Aim { entering }) => {
                 if entering {
                     self.long_game_out.enter(&mut ctx);
                 }
-                self.long_game_out.update(&mut ctx)
+                self.long_game_out.aim(&mut ctx);
+                None
             }
-            AbstractBehavior::ShortGame => {
+            (AbstractBehavior::ShortGame, Step::Aim { entering }) => {
                 if entering {
                     self.short_game.enter(&mut ctx);
                 }
-                self.short_game.update(&mut ctx)
+                self.short_game.aim(&mut ctx);
+                None
             }
-            AbstractBehavior::LongGameHome => {
+            (AbstractBehavior::LongGameHome, Step::Aim { entering }) => {
                 if entering {
                     self.long_game_home.enter(&mut ctx);
                 }
-                self.long_game_home.update(&mut ctx)
+                self.long_game_home.aim(&mut ctx);
+                None
+            }
+            (AbstractBehavior::LongGameOut, Step::Update) => {
+                Some(self.long_game_out.update(&mut ctx))
+            }
+            (AbstractBehavior::ShortGame, Step::Update) => Some(self.short_game.update(&mut ctx)),
+            (AbstractBehavior::LongGameHome, Step::Update) => {
+                Some(self.long_game_home.update(&mut ctx))
             }
         };
         let requests = ctx.requests;
@@ -932,6 +1015,45 @@ mod tests {
         assert!(c.end.is_some(), "aborted");
         assert_eq!(tick(&mut c), 0.0, "ended");
         assert_eq!(tick(&mut c), 0.0, "and stays so");
+    }
+
+    #[test]
+    fn observing_behaviours_report_every_tick_and_are_inactive_while_held() {
+        let o = origin();
+        let mut c = controller(o);
+        let cansat = Point::new(o.x + 300.0, o.y);
+        c.tick(&sensors(0.0, o, 90.0, Some((cansat, 10.0))), &[]);
+        let attract_of = |report: &TickReport| {
+            report
+                .behaviors
+                .iter()
+                .find(|b| b.name == "waypoint_attract")
+                .cloned()
+                .expect("reported")
+        };
+        let mut t = 0.1;
+        let driving = c.tick(&sensors(t, o, 90.0, None), &[]);
+        let attract = attract_of(&driving);
+        assert!(attract.active && attract.weight > 0.0, "{attract:?}");
+        assert_eq!(attract.magnitude, 1.0);
+        c.set_estop(true);
+        // Held: waypoint_attract still updates and reports its output
+        // while nothing is fused: observed every tick, used or not.
+        t += 0.1;
+        let held = c.tick(&sensors(t, o, 90.0, None), &[]);
+        assert_eq!(held.output, TickOutput::stop(None));
+        let attract = attract_of(&held);
+        assert!(!attract.active, "held: nothing is fused");
+        assert_eq!(attract.weight, 0.0);
+        assert_eq!(attract.magnitude, 1.0, "observed while held");
+        assert_eq!(attract.state, "TRACKING");
+        assert!(
+            held.behaviors
+                .iter()
+                .all(|b| !b.active || b.name == "waypoint_tracker"),
+            "only the tracker counts as active: {:?}",
+            held.behaviors
+        );
     }
 
     #[test]

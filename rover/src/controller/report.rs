@@ -9,7 +9,10 @@ impl Controller {
     /// What each primitive behaviour said this tick, with its weight in the
     /// active abstract behaviour (thesis 3.2.2.2 compositions). `behavior`
     /// is the abstract behaviour that ran this tick (none: held or ended,
-    /// and every driving behaviour is inactive).
+    /// and every driving behaviour is inactive). The observing behaviours
+    /// report their output on every tick (`Controller::observe`); one is
+    /// marked active, with its weight, only when the active abstract
+    /// behaviour fused it, and inactive (weight 0) otherwise.
     pub(super) fn behavior_reports(
         &self,
         behavior: Option<AbstractBehavior>,
@@ -18,6 +21,12 @@ impl Controller {
         let weights = behavior.map(|b| self.weights_for(b));
         let in_2 = behavior == Some(AbstractBehavior::ShortGame);
         let in_1_or_3 = behavior.is_some() && !in_2;
+        // Without an abstract behaviour that ran to a command, nothing was
+        // fused, whatever an update that ended the mission had marked.
+        let fused = match behavior {
+            Some(_) => outputs.fused,
+            None => Fused::default(),
+        };
         let report =
             |name: &'static str, active: bool, v: Vector2, state: &str| BehaviorTelemetry {
                 name,
@@ -48,24 +57,25 @@ impl Controller {
         vec![
             report(
                 "waypoint_attract",
-                behavior.is_some(),
+                fused.attract,
                 outputs.attract,
                 attract_state,
             ),
+            report("sonar_wander", fused.wander, outputs.wander, wander_state),
             report(
-                "sonar_wander",
-                in_1_or_3 && self.tasks.sonar_avoidance,
-                outputs.wander,
-                wander_state,
+                "camera_attract",
+                fused.camera,
+                outputs.camera,
+                &camera_state,
             ),
-            report("camera_attract", in_2, outputs.camera, &camera_state),
             report(
                 "arm_pickup",
                 in_2 && self.tasks.pickup_with_arm,
                 Vector2::ZERO,
                 self.arm_pickup.state().name(),
             ),
-            // The tracker updates on every tick (thesis 3.2.1).
+            // The tracker updates on every tick (thesis 3.2.1) and is used
+            // by every abstract behaviour.
             report(
                 "waypoint_tracker",
                 true,

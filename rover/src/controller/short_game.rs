@@ -79,24 +79,31 @@ impl ShortGame {
         ctx.arm_pickup.reset();
     }
 
+    /// Before the observing behaviours update: `waypoint_attract` heads
+    /// for the beacon's estimate, so the search leans the right way.
+    pub fn aim(&mut self, ctx: &mut TickContext) {
+        match ctx.tracker.goal() {
+            Some(estimate) => ctx.waypoint_attract.set_route(vec![estimate.position]),
+            None => ctx.waypoint_attract.clear_route(),
+        }
+    }
+
     pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
         let now = ctx.now;
-        let camera = if ctx.tasks.acquisition == Acquisition::ArmInPlace {
-            Vector2::ZERO
+        // A rover without a camera (arm in place) has no blob to search for.
+        let has_camera = ctx.tasks.acquisition != Acquisition::ArmInPlace;
+        if has_camera && ctx.camera_attract.searching() {
+            // The spiral's clock is the short game's: it runs on each of
+            // its ticks without a blob, whatever the phase, so a pickup
+            // or a back-off does not start the spiral over.
+            ctx.camera_attract.advance_search(now);
+        }
+        let camera = if has_camera {
+            ctx.outputs.camera
         } else {
-            ctx.camera_attract.update(ctx.sensors)
+            Vector2::ZERO
         };
-        // Toward the beacon's estimate, so the search leans the right way.
-        let estimate = ctx.tracker.goal().map(|e| e.position);
-        let attract = match (estimate, ctx.pose) {
-            (Some(goal), Some(_)) => {
-                ctx.waypoint_attract.set_route(vec![goal]);
-                ctx.waypoint_attract.update(ctx.pose)
-            }
-            _ => Vector2::ZERO,
-        };
-        ctx.outputs.camera = camera;
-        ctx.outputs.attract = attract;
+        let attract = ctx.outputs.attract;
         let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
         let c = ctx.params;
         match self.phase {
@@ -112,6 +119,8 @@ impl ShortGame {
                     if !ctx.tasks.short_game {
                         return hold; // no drive: tracking only
                     }
+                    ctx.outputs.fused.camera = has_camera;
+                    ctx.outputs.fused.attract = true;
                     let fused = abstract_fuse(
                         &[("camera_attract", camera), ("waypoint_attract", attract)],
                         weights_for(ctx.weights, AbstractBehavior::ShortGame),

@@ -1,6 +1,7 @@
 //! What an abstract behaviour sees and may change during one tick
 //! (`TickContext`): the sensors, the estimates, the primitive behaviours it
-//! drives, the tick's outputs, and the requests it makes of the
+//! drives, the tick's outputs (the observing behaviours' trajectories,
+//! filled between its `aim` and its `update`), and the requests it makes of the
 //! controller's beliefs, which the controller applies once the behaviour
 //! has run (an abstract behaviour never writes a belief itself).
 
@@ -12,7 +13,6 @@ use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
 use crate::behaviors::pose_estimator::Pose;
-use crate::behaviors::sonar_wander::SonarWander;
 use crate::behaviors::waypoint_attract::WaypointAttract;
 use crate::behaviors::waypoint_tracker::WaypointTracker;
 use crate::devices::Sensors;
@@ -31,13 +31,15 @@ pub(super) struct TickContext<'a> {
     pub tracker: &'a WaypointTracker,
     pub astar: &'a mut AStarSearchMap,
     pub waypoint_attract: &'a mut WaypointAttract,
-    pub sonar_wander: &'a mut SonarWander,
     pub camera_attract: &'a mut CameraAttract,
     pub arm_pickup: &'a mut ArmPickup,
     /// The rover waits at the CanSat estimate (the dwell belief).
     pub dwelling: bool,
     /// Since when the planner has found no path (cleared on a path).
     pub no_path_since: &'a mut Option<f64>,
+    /// The observing behaviours' outputs (set before `update`, not yet
+    /// during `aim`); the behaviour marks what it fused and sets the arm's
+    /// command.
     pub outputs: &'a mut PrimitiveOutputs,
     pub requests: Requests,
 }
