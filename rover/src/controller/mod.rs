@@ -23,7 +23,8 @@
 //! pure function), `giving_up` (the 2007 failures: lost devices, no path,
 //! the time budget), `degradation` (a needed device gone too long), one
 //! file per abstract behaviour, each a struct owning its state with
-//! `enter` and `update` (`long_game_out`, `short_game`, `long_game_home`;
+//! `enter`, `aim` and `update` (`long_game_out`, `short_game`,
+//! `long_game_home`, run by `abstract_steps`;
 //! `long_game` is what 1 and 3 share; `tick_context` is what they see and
 //! ask of the beliefs), `fence` (never into a no-go cell), `tick_report`
 //! and `report` (what a tick reports, and telemetry built from it),
@@ -31,6 +32,7 @@
 //! and `outcome` (how a mission ended).
 
 pub mod abstract_behaviors;
+mod abstract_steps;
 pub mod actuator;
 mod beliefs;
 mod brief;
@@ -71,6 +73,7 @@ use crate::geo::{heading_to_bearing_deg, Point, UtmZone, Vector2};
 use crate::planner::Map;
 use crate::tick_budget::{self, Stage};
 use abstract_behaviors::{AbstractBehavior, Selection};
+use abstract_steps::Step;
 use actuator::{adjust_actuator_cmd, trajectory_to_drive, ActuatorConfig};
 use config::{ControllerParams, RoverConfig, TaskRequest, Weights};
 use fence::FenceGuard;
@@ -102,17 +105,6 @@ enum BehaviorOutput {
 enum Chosen {
     Stop(TickOutput),
     Run { behavior: AbstractBehavior, dt: f64 },
-}
-
-/// The two steps of an abstract behaviour's tick, around the observing
-/// behaviours' update (`Controller::observe`).
-#[derive(Debug, Clone, Copy)]
-enum Step {
-    /// `enter` when it just became active, then `aim`: what the observing
-    /// behaviours follow this tick (the route), and a new A* search.
-    Aim { entering: bool },
-    /// `update`: the phase machine and fusion, from the observed outputs.
-    Update,
 }
 
 /// What telemetry shows of an abstract behaviour that ran to a command.
@@ -542,77 +534,6 @@ impl Controller {
             fused: trajectory,
         };
         (output, Some(ran))
-    }
-
-    /// One step of the active abstract behaviour, then what it asked of
-    /// the beliefs. Only `Step::Update` gives an output.
-    fn run_abstract(
-        &mut self,
-        behavior: AbstractBehavior,
-        step: Step,
-        sensors: &Sensors,
-        outputs: &mut PrimitiveOutputs,
-    ) -> Option<BehaviorOutput> {
-        let now = self.now;
-        let mut ctx = TickContext {
-            now,
-            sensors,
-            pose: self.pose,
-            tasks: &self.tasks,
-            params: &self.params,
-            weights: &self.weights,
-            flag: self.mission.flag,
-            tracker: &self.waypoint_tracker,
-            astar: &mut self.astar,
-            waypoint_attract: &mut self.waypoint_attract,
-            camera_attract: &mut self.camera_attract,
-            arm_pickup: &mut self.arm_pickup,
-            dwelling: self.dwell_since.is_some(),
-            no_path_since: &mut self.no_path_since,
-            outputs,
-            requests: Requests::default(),
-        };
-        let output = match (behavior, step) {
-            (AbstractBehavior::LongGameOut, Step::Aim { entering }) => {
-                if entering {
-                    self.long_game_out.enter(&mut ctx);
-                }
-                self.long_game_out.aim(&mut ctx);
-                None
-            }
-            (AbstractBehavior::ShortGame, Step::Aim { entering }) => {
-                if entering {
-                    self.short_game.enter(&mut ctx);
-                }
-                self.short_game.aim(&mut ctx);
-                None
-            }
-            (AbstractBehavior::LongGameHome, Step::Aim { entering }) => {
-                if entering {
-                    self.long_game_home.enter(&mut ctx);
-                }
-                self.long_game_home.aim(&mut ctx);
-                None
-            }
-            (AbstractBehavior::LongGameOut, Step::Update) => {
-                Some(self.long_game_out.update(&mut ctx))
-            }
-            (AbstractBehavior::ShortGame, Step::Update) => Some(self.short_game.update(&mut ctx)),
-            (AbstractBehavior::LongGameHome, Step::Update) => {
-                Some(self.long_game_home.update(&mut ctx))
-            }
-        };
-        let requests = ctx.requests;
-        if requests.no_path {
-            self.hold_for_a_path(behavior, now);
-        }
-        if let Some(why) = requests.acquired {
-            self.believe_acquired(now, why);
-        }
-        if let Some(reason) = requests.give_up {
-            self.give_up(reason, now);
-        }
-        output
     }
 
     /// How the active long game gets its route (none outside one).
