@@ -218,25 +218,40 @@ impl ShortGame {
         self.phase = ShortGamePhase::Picking;
     }
 
+    /// Before the observing behaviours update: `waypoint_attract` heads
+    /// for the stand-off point while the rover drives round to it, else for
+    /// the beacon's estimate, so the search leans the right way.
+    pub fn aim(&mut self, ctx: &mut TickContext) {
+        if let ShortGamePhase::StandingOff {
+            standoff, detour, ..
+        } = self.phase
+        {
+            ctx.waypoint_attract
+                .set_route(vec![detour.unwrap_or(standoff)]);
+            return;
+        }
+        match ctx.tracker.goal() {
+            Some(estimate) => ctx.waypoint_attract.set_route(vec![estimate.position]),
+            None => ctx.waypoint_attract.clear_route(),
+        }
+    }
+
     pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {
         let now = ctx.now;
-        let camera = if ctx.tasks.acquisition == Acquisition::ArmInPlace {
-            Vector2::ZERO
+        // A rover without a camera (arm in place) has no blob to search for.
+        let has_camera = ctx.tasks.acquisition != Acquisition::ArmInPlace;
+        if has_camera && ctx.camera_attract.searching() {
+            // The spiral's clock is the short game's: it runs on each of
+            // its ticks without a blob, whatever the phase, so a pickup
+            // or a back-off does not start the spiral over.
+            ctx.camera_attract.advance_search(now);
+        }
+        let camera = if has_camera {
+            ctx.outputs.camera
         } else {
-            ctx.camera_attract.update(ctx.sensors)
+            Vector2::ZERO
         };
-        // Toward the beacon's estimate, so the search leans the right way.
-        let estimate = ctx.tracker.goal().map(|e| e.position);
-        let tracking = matches!(self.phase, ShortGamePhase::Tracking { .. });
-        let attract = match (estimate, ctx.pose) {
-            (Some(goal), Some(_)) if tracking => {
-                ctx.waypoint_attract.set_route(vec![goal]);
-                ctx.waypoint_attract.update(ctx.pose)
-            }
-            _ => Vector2::ZERO,
-        };
-        ctx.outputs.camera = camera;
-        ctx.outputs.attract = attract;
+        let attract = ctx.outputs.attract;
         let hold = BehaviorOutput::Trajectory(Vector2::ZERO);
         let c = ctx.params;
         match self.phase {
@@ -260,6 +275,8 @@ impl ShortGame {
                     if !ctx.tasks.short_game {
                         return hold; // no drive: tracking only
                     }
+                    ctx.outputs.fused.camera = has_camera;
+                    ctx.outputs.fused.attract = true;
                     let fused = abstract_fuse(
                         &[("camera_attract", camera), ("waypoint_attract", attract)],
                         weights_for(ctx.weights, AbstractBehavior::ShortGame),
@@ -406,13 +423,12 @@ impl ShortGame {
             self.phase = ShortGamePhase::Facing { since: ctx.now };
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
-        let target = detour.unwrap_or(standoff);
         if let ShortGamePhase::StandingOff { detour: d, .. } = &mut self.phase {
             *d = detour;
         }
-        ctx.waypoint_attract.set_route(vec![target]);
-        let attract = ctx.waypoint_attract.update(ctx.pose);
-        ctx.outputs.attract = attract;
+        // `aim` gave waypoint_attract the stand-off point (or the detour).
+        let attract = ctx.outputs.attract;
+        ctx.outputs.fused.attract = true;
         // Never slower than the creep, even at the waypoint's edge.
         BehaviorOutput::Trajectory(Vector2::new(
             attract.magnitude.max(a.sweep_speed),
@@ -497,6 +513,7 @@ impl ShortGame {
         // Steer by the blob while it shows (its centroid is good even when
         // the frame cuts it); straight on when it does not.
         let hfov = ctx.camera_attract.hfov_deg();
+        ctx.outputs.fused.camera = fresh.is_some();
         let steer = fresh.map_or(0.0, |t| can_approach::bearing_rad(&t, hfov));
         BehaviorOutput::Trajectory(Vector2::new(self.approach.sweep_speed, steer))
     }
