@@ -5,15 +5,16 @@
 //!
 //! Speed matters because the controller re-plans during a run. The search
 //! reads the grid's padded byte map (its blocked border removes bounds
-//! checks) and keeps its own per-cell state in one flat array of 16-byte
-//! nodes laid out in 16×16-cell tiles. Profiling the open 4000×4000 grid
-//! showed the old row-major arrays spent the search in cache and TLB misses:
-//! every diagonal step landed on a new page of each of four arrays, and on a
-//! fresh workspace every such page had to be faulted in. With tiles, the
-//! eight neighbours of a cell almost always share its 4 KiB tile, a
-//! diagonal path faults in one tile per 16 steps, and the node array is
-//! allocated zeroed so the kernel hands out only the pages a search touches
-//! (a cold search costs what it visits, not the grid's size). Node state is
+//! checks) and keeps its own per-cell state in 16-byte nodes grouped in
+//! 16×16-cell tiles of 4 KiB, so the eight neighbours of a cell almost always
+//! share its tile. Tiles get a slot in a pool only when the search first
+//! reaches them: measuring the open grids showed that a node array sized to
+//! the whole grid made a cold search (a fresh workspace) pay for mapping and
+//! clearing memory it never used — 3.9× the `pathfinding` crate on the open
+//! 1000×1000 grid, whose hash map holds only what it visits. The best
+//! successor of each expansion skips the open list when it is still the best
+//! open node, which on open ground is nearly every step (see `pending`).
+//! Node state is
 //! reused between searches through a generation stamp instead of clearing.
 //! Costs are fixed-point integers (see [`STRAIGHT`]), so priority ties are
 //! exact and can be broken towards the larger `g` — which on open ground
@@ -45,6 +46,9 @@ const F_MAX: u64 = (1 << (64 - TIE_BITS)) - 1;
 /// are exactly one 4 KiB page.
 const TILE_SHIFT: usize = 4;
 const TILE_MASK: usize = (1 << TILE_SHIFT) - 1;
+
+/// Tiles the pool has room for after a reset (4 MiB of nodes).
+const RESERVED_TILES: usize = 1024;
 
 /// Heap priority: `f` in the high bits, then (inverted) `g`, so that one
 /// integer comparison orders by smaller `f`, then larger `g`. The tie-break
@@ -189,56 +193,104 @@ impl OpenList {
     }
 }
 
-/// Where a padded cell's node lives: 16×16 tiles in row-major tile order,
-/// row-major inside a tile. A row of tiles is a power of two long, so a
-/// node's coordinates come back from its index with shifts and masks (no
-/// division in the search loop); the tiles past the grid's right edge are
-/// never touched, so their pages are never mapped.
-#[derive(Debug, Clone, Copy)]
+/// Where the nodes live: 16×16-cell tiles, each given a 4 KiB slot of
+/// the pool the first time the search reaches it, in the order it reaches
+/// them. A search therefore allocates and clears only the tiles it visits
+/// (a cold search on a 16-million-cell grid that walks one diagonal touches a
+/// few hundred KiB, not the 256 MiB a node per cell would take), the tiles of
+/// one path sit next to each other in memory, and a reused workspace keeps
+/// its tiles where they were. `dir` holds, per tile of the grid, 1 + its
+/// slot (0: not reached since the layout was last reset).
+#[derive(Debug, Default)]
 struct Tiles {
-    /// log2 of the tiles per row.
-    across_shift: u32,
+    dir: Vec<u32>,
+    /// Tiles per row of the layout `dir` is for.
+    across: usize,
+    /// Padded coordinates of each slot's top-left cell.
+    origin: Vec<(u32, u32)>,
+    pool: Vec<Node>,
 }
 
 impl Tiles {
-    fn of(grid: &Grid) -> Self {
-        let across = grid.padded_width().div_ceil(1 << TILE_SHIFT);
-        Self {
-            across_shift: across.next_power_of_two().trailing_zeros(),
+    /// Makes `dir` fit `grid`'s padded size. Returns true when the layout
+    /// was reset (every tile forgotten, the pool emptied), which the caller
+    /// must treat as fresh, zeroed node state.
+    fn fit(&mut self, grid: &Grid) -> bool {
+        let pw = grid.padded_width();
+        let ph = grid.padded_cells().len() / pw;
+        let across = pw.div_ceil(1 << TILE_SHIFT);
+        let n = across * ph.div_ceil(1 << TILE_SHIFT);
+        if across == self.across && n == self.dir.len() {
+            return false;
         }
+        self.reset(across, n);
+        true
     }
 
-    /// Nodes needed for every padded cell of `grid`.
-    fn len(&self, grid: &Grid) -> usize {
-        let rows = (grid.padded_cells().len() / grid.padded_width()).div_ceil(1 << TILE_SHIFT);
-        (rows << self.across_shift) << (2 * TILE_SHIFT)
+    fn reset(&mut self, across: usize, n: usize) {
+        self.dir.clear();
+        self.dir.resize(n, 0);
+        self.across = across;
+        self.origin.clear();
+        self.pool.clear();
+        // Room for the first tiles without copying the pool as it grows
+        // (reserved, not touched: a search still pays only for what it
+        // reaches).
+        self.pool.reserve(n.min(RESERVED_TILES) << (2 * TILE_SHIFT));
     }
 
+    /// Node index of padded cell `(px, py)`, giving its tile a zeroed slot
+    /// if the search has not reached the tile yet.
     #[inline(always)]
-    fn index(&self, px: usize, py: usize) -> usize {
-        let tile = ((py >> TILE_SHIFT) << self.across_shift) | (px >> TILE_SHIFT);
-        (tile << (2 * TILE_SHIFT)) | ((py & TILE_MASK) << TILE_SHIFT) | (px & TILE_MASK)
+    fn node(&mut self, px: usize, py: usize) -> usize {
+        let t = (py >> TILE_SHIFT) * self.across + (px >> TILE_SHIFT);
+        let mut slot = self.dir[t];
+        if slot == 0 {
+            slot = self.add_tile(t, px, py);
+        }
+        (((slot - 1) as usize) << (2 * TILE_SHIFT))
+            | ((py & TILE_MASK) << TILE_SHIFT)
+            | (px & TILE_MASK)
+    }
+
+    /// Gives tile `t` (holding padded cell `px, py`) the next slot, zeroed.
+    /// Out of line: it runs once per tile, the look-up once per neighbour.
+    #[cold]
+    #[inline(never)]
+    fn add_tile(&mut self, t: usize, px: usize, py: usize) -> u32 {
+        self.pool
+            .resize(self.pool.len() + (1 << (2 * TILE_SHIFT)), [0, 0]);
+        self.origin
+            .push(((px & !TILE_MASK) as u32, (py & !TILE_MASK) as u32));
+        let slot = self.origin.len() as u32;
+        self.dir[t] = slot;
+        slot
+    }
+
+    /// Node index of a cell whose tile the search has reached.
+    fn reached(&self, px: usize, py: usize) -> usize {
+        let slot = self.dir[(py >> TILE_SHIFT) * self.across + (px >> TILE_SHIFT)] as usize;
+        debug_assert!(slot > 0, "tile of ({px}, {py}) not reached");
+        ((slot - 1) << (2 * TILE_SHIFT)) | ((py & TILE_MASK) << TILE_SHIFT) | (px & TILE_MASK)
     }
 
     /// Padded coordinates of node `n`.
     #[inline(always)]
     fn coords(&self, n: usize) -> (usize, usize) {
-        let tile = n >> (2 * TILE_SHIFT);
-        let tx = tile & ((1 << self.across_shift) - 1);
-        let ty = tile >> self.across_shift;
+        let (ox, oy) = self.origin[n >> (2 * TILE_SHIFT)];
         (
-            (tx << TILE_SHIFT) | (n & TILE_MASK),
-            (ty << TILE_SHIFT) | ((n >> TILE_SHIFT) & TILE_MASK),
+            ox as usize | (n & TILE_MASK),
+            oy as usize | ((n >> TILE_SHIFT) & TILE_MASK),
         )
     }
 }
 
 /// Reusable memory for searches. Keep one per planner and pass it to every
 /// search: after the first search on a grid size, searching allocates only
-/// the returned path.
+/// the returned path (and the tiles of cells no earlier search reached).
 #[derive(Debug, Default)]
 pub struct SearchWorkspace {
-    nodes: Vec<Node>,
+    tiles: Tiles,
     heap: OpenList,
     search: u32,
 }
@@ -255,6 +307,17 @@ const OFFSETS: [(i64, i64); 8] = [
     (1, -1),
     (-1, -1),
 ];
+
+/// [`OFFSETS`] as node index offsets within one tile.
+const NODE_OFFSETS: [isize; 8] = {
+    let mut o = [0isize; 8];
+    let mut k = 0;
+    while k < 8 {
+        o[k] = (OFFSETS[k].0 + (OFFSETS[k].1 << TILE_SHIFT)) as isize;
+        k += 1;
+    }
+    o
+};
 
 /// Stamps live in 29 bits of [`Node`]'s meta word.
 const STAMP_LIMIT: u32 = (1 << 28) - 1;
@@ -298,8 +361,7 @@ impl SearchWorkspace {
             return Err(PlanError::BudgetExhausted { expanded: 0 });
         }
 
-        let tiles = Tiles::of(grid);
-        let (open, closed) = self.begin(tiles.len(grid));
+        let (open, closed) = self.begin(grid);
         let cells = grid.padded_cells();
         let pw = grid.padded_width();
         let off: [isize; 8] = OFFSETS.map(|(dx, dy)| (dx + dy * pw as i64) as isize);
@@ -315,38 +377,96 @@ impl SearchWorkspace {
         let s = grid.padded_index(start);
         let t = grid.padded_index(goal);
         let (sx, sy) = (start.x as usize + 1, start.y as usize + 1);
-        let sn = tiles.index(sx, sy);
-        let nodes = &mut self.nodes[..];
+        let tiles = &mut self.tiles;
         let heap = &mut self.heap;
-        nodes[sn] = [0, u64::from(open << 3)];
-        heap.push_or_decrease(
-            nodes,
-            Entry {
-                priority: priority(heuristic(sx as i64, sy as i64), 0),
-                cell: s as u32,
-                node: sn as u32,
-            },
-            false,
-        );
+        let sn = tiles.node(sx, sy);
+        tiles.pool[sn] = [0, u64::from(open << 3)];
+        // The best successor of the node just expanded waits here instead of
+        // going through the heap: when it is still the best open node (on
+        // open ground almost always: the next cell on the optimal line) it
+        // is expanded next with no push and no pop. It is compared with the
+        // heap's top by the same priority, so the search order, and with it
+        // optimality, is that of plain A*. Its node is open but has no heap
+        // slot; nothing can lower its cost before it is expanded or pushed,
+        // since that happens at the very next selection.
+        let mut pending = Some(Entry {
+            priority: priority(heuristic(sx as i64, sy as i64), 0),
+            cell: s as u32,
+            node: sn as u32,
+        });
+
+        // Relaxes move `k` from the node being expanded (cost so far `ge`,
+        // padded cell `i`, coordinates `px, py`) into padded cell `j`.
+        // (A macro, not a closure: a shared closure measured 25% slower on
+        // the 1000x1000 wall.)
+        macro_rules! relax {
+            ($k:expr, $j:expr, $step:expr, $ge:expr, $px:expr, $py:expr, $node:expr, $inner:expr) => {{
+                let (dx, dy) = OFFSETS[$k];
+                let (nx, ny) = (($px as i64 + dx) as usize, ($py as i64 + dy) as usize);
+                // Inside a tile's border ring all eight neighbours share
+                // its slot (most expansions): no directory look-up.
+                let nj = if $inner {
+                    ($node as isize + NODE_OFFSETS[$k]) as usize
+                } else {
+                    tiles.node(nx, ny)
+                };
+                let ng = $ge + $step;
+                let n = &mut tiles.pool[nj];
+                let sj = stamp_of(n);
+                if !(sj == closed || (sj == open && n[0] <= ng)) {
+                    n[0] = ng;
+                    n[1] = (n[1] & !0xFFFF_FFFF) | u64::from((open << 3) | $k as u32);
+                    let e = Entry {
+                        priority: priority(ng + heuristic(nx as i64, ny as i64), ng),
+                        cell: $j as u32,
+                        node: nj as u32,
+                    };
+                    if sj == open {
+                        heap.push_or_decrease(&mut tiles.pool, e, true);
+                    } else {
+                        match pending {
+                            None => pending = Some(e),
+                            Some(p) if e.priority < p.priority => {
+                                heap.push_or_decrease(&mut tiles.pool, p, false);
+                                pending = Some(e);
+                            }
+                            Some(_) => heap.push_or_decrease(&mut tiles.pool, e, false),
+                        }
+                    }
+                }
+            }};
+        }
 
         let mut expanded = 0usize;
-        while let Some(Entry { cell, node, .. }) = heap.pop(nodes) {
+        loop {
+            let next = match pending.take() {
+                Some(p) if heap.v.first().is_none_or(|top| p.priority <= top.priority) => p,
+                Some(p) => {
+                    heap.push_or_decrease(&mut tiles.pool, p, false);
+                    heap.pop(&mut tiles.pool).expect("just pushed")
+                }
+                None => match heap.pop(&mut tiles.pool) {
+                    Some(e) => e,
+                    None => break,
+                },
+            };
+            let Entry { cell, node, .. } = next;
             let i = cell as usize;
             if expanded == budget {
                 return Err(PlanError::BudgetExhausted { expanded });
             }
-            let here = &mut nodes[node as usize];
+            let here = &mut tiles.pool[node as usize];
             here[1] = u64::from((closed << 3) | (here[1] as u32 & 7));
             let ge = here[0];
             expanded += 1;
             if i == t {
-                return Ok(reconstruct(grid, &tiles, nodes, s, t, expanded));
+                return Ok(reconstruct(grid, tiles, s, t, expanded));
             }
             let (px, py) = tiles.coords(node as usize);
+            let (tx, ty) = (px & TILE_MASK, py & TILE_MASK);
+            let inner = tx != 0 && tx != TILE_MASK && ty != 0 && ty != TILE_MASK;
 
             // Straight moves; remember which are free for the diagonals.
-            // (The relax step is written out in both loops on purpose: a
-            // shared closure measured 25% slower on the 1000x1000 wall.)
             let mut free = [false; 4];
             for k in 0..4 {
                 let j = (i as isize + off[k]) as usize;
@@ -354,26 +474,7 @@ impl SearchWorkspace {
                     continue;
                 }
                 free[k] = true;
-                let (dx, dy) = OFFSETS[k];
-                let (nx, ny) = ((px as i64 + dx) as usize, (py as i64 + dy) as usize);
-                let nj = tiles.index(nx, ny);
-                let ng = ge + STRAIGHT;
-                let n = &mut nodes[nj];
-                let sj = stamp_of(n);
-                if sj == closed || (sj == open && n[0] <= ng) {
-                    continue;
-                }
-                n[0] = ng;
-                n[1] = (n[1] & !0xFFFF_FFFF) | u64::from((open << 3) | k as u32);
-                heap.push_or_decrease(
-                    nodes,
-                    Entry {
-                        priority: priority(ng + heuristic(nx as i64, ny as i64), ng),
-                        cell: j as u32,
-                        node: nj as u32,
-                    },
-                    sj == open,
-                );
+                relax!(k, j, STRAIGHT, ge, px, py, node, inner);
             }
             // Diagonals (k = 4..8): both orthogonal cells beside the move
             // must be free — no corner cutting.
@@ -387,41 +488,22 @@ impl SearchWorkspace {
                 if cells[j] != 0 {
                     continue;
                 }
-                let (dx, dy) = OFFSETS[k];
-                let (nx, ny) = ((px as i64 + dx) as usize, (py as i64 + dy) as usize);
-                let nj = tiles.index(nx, ny);
-                let ng = ge + DIAGONAL;
-                let n = &mut nodes[nj];
-                let sj = stamp_of(n);
-                if sj == closed || (sj == open && n[0] <= ng) {
-                    continue;
-                }
-                n[0] = ng;
-                n[1] = (n[1] & !0xFFFF_FFFF) | u64::from((open << 3) | k as u32);
-                heap.push_or_decrease(
-                    nodes,
-                    Entry {
-                        priority: priority(ng + heuristic(nx as i64, ny as i64), ng),
-                        cell: j as u32,
-                        node: nj as u32,
-                    },
-                    sj == open,
-                );
+                relax!(k, j, DIAGONAL, ge, px, py, node, inner);
             }
         }
         Err(PlanError::NoPath { expanded })
     }
 
-    /// Sizes the node array and starts a new generation; returns its open
-    /// and closed stamps.
-    fn begin(&mut self, n: usize) -> (u32, u32) {
-        if self.nodes.len() < n || self.search >= STAMP_LIMIT / 2 - 1 {
-            // A fresh zeroed array, not `resize`: the kernel maps zero pages
-            // lazily, so a search touches (and pays for) only what it visits.
-            // Stamps restart with it (every 2^27 searches they would wrap).
-            let len = n.max(self.nodes.len());
-            self.nodes = Vec::new();
-            self.nodes = vec![[0u64; 2]; len];
+    /// Fits the tile layout to `grid` and starts a new generation; returns
+    /// its open and closed stamps.
+    fn begin(&mut self, grid: &Grid) -> (u32, u32) {
+        if self.tiles.fit(grid) || self.search >= STAMP_LIMIT / 2 - 1 {
+            // Fresh node state; stamps restart with it (every 2^27 searches
+            // they would wrap).
+            if self.search >= STAMP_LIMIT / 2 - 1 {
+                let (across, n) = (self.tiles.across, self.tiles.dir.len());
+                self.tiles.reset(across, n);
+            }
             self.search = 0;
         }
         self.heap.v.clear();
@@ -432,14 +514,7 @@ impl SearchWorkspace {
 
 /// Walks the parent moves back from the goal and counts straight and diagonal
 /// moves for an exact `f64` cost.
-fn reconstruct(
-    grid: &Grid,
-    tiles: &Tiles,
-    nodes: &[Node],
-    s: usize,
-    t: usize,
-    expanded: usize,
-) -> GridPath {
+fn reconstruct(grid: &Grid, tiles: &Tiles, s: usize, t: usize, expanded: usize) -> GridPath {
     let pw = grid.padded_width();
     let (mut px, mut py) = (t % pw, t / pw);
     let mut cells = Vec::new();
@@ -448,7 +523,7 @@ fn reconstruct(
     // Padded coordinates minus one = grid coordinates.
     cells.push(Cell::new(px as u32 - 1, py as u32 - 1));
     while i != s {
-        let k = (nodes[tiles.index(px, py)][1] & 7) as usize;
+        let k = (tiles.pool[tiles.reached(px, py)][1] & 7) as usize;
         if k < 4 {
             straight += 1;
         } else {
