@@ -33,9 +33,17 @@ const FACING_TIMEOUT_S: f64 = 20.0;
 const FACING_TOLERANCE_RAD: f64 = 0.06;
 /// A bearing this large gets the full turn command.
 const FACING_FULL_TURN_RAD: f64 = 0.6;
+/// At the stand-off point, a canopy this far off the line's heading sends
+/// the rover round to the line again (at most `MAX_REALIGNS` times).
+const ALIGN_TOLERANCE_RAD: f64 = 0.14;
+const MAX_REALIGNS: u32 = 2;
+/// The sweep starts at least this far beyond its first grab range, m.
+const BACK_UP_MARGIN_M: f64 = 0.5;
 /// The sweep's last grab is made at this range from the canopy's centre, m
 /// (the arm reaches 0.8 m: a can under the canopy's near half).
 const FINAL_GRAB_M: f64 = 0.7;
+/// Creeping to the next grab this long ends the sweep (no grab range came), s.
+const SWEEP_STAGE_TIMEOUT_S: f64 = 60.0;
 /// The canopy out of sight this long ends the sweep, s.
 const SWEEP_LOST_S: f64 = 5.0;
 
@@ -95,6 +103,11 @@ pub(super) struct ShortGame {
     canopy: Option<Point>,
     /// The heading of the current sweep's line (toward the canopy).
     sweep_heading: f64,
+    /// Times the current line was driven round to again, its canopy
+    /// measured off it from the stand-off point.
+    realigns: u32,
+    /// When the current sweep stage (creeping to the next grab) began.
+    stage_started: f64,
     /// The sweep range of the grab under way, and the blob's area then.
     sweep_grab: Option<(f64, u32)>,
     /// Distance driven while sweeping, m (for reckoning the range).
@@ -113,6 +126,8 @@ impl ShortGame {
             canopy: None,
             sweep_heading: 0.0,
             sweep_grab: None,
+            realigns: 0,
+            stage_started: 0.0,
             odometer_m: 0.0,
             range_fix: None,
         }
@@ -184,10 +199,8 @@ impl ShortGame {
         };
         self.sweep_heading =
             can_approach::sweep_heading(wind.downwind_heading(), self.failures, &self.approach);
-        let standoff = can_approach::standoff_point(canopy, self.sweep_heading, &self.approach);
-        let route =
-            can_approach::route_to_standoff(pose.position, canopy, standoff, &self.approach);
-        let detour = (route.len() > 1).then(|| route[0]);
+        self.realigns = 0;
+        self.go_round(ctx, canopy, pose.position);
         tracing::info!(
             target: "controller",
             sweep = self.failures + 1,
@@ -195,9 +208,17 @@ impl ShortGame {
             canopy_y = canopy.y,
             line_bearing_deg = crate::geo::heading_to_bearing_deg(self.sweep_heading),
             wind_mps = wind.speed_mps(),
-            detour = detour.is_some(),
             "coming at the can from upwind of its canopy"
         );
+        true
+    }
+
+    /// Off to the stand-off point of the current line, round the canopy
+    /// when it is in the way.
+    fn go_round(&mut self, ctx: &mut TickContext, canopy: Point, rover: Point) {
+        let standoff = can_approach::standoff_point(canopy, self.sweep_heading, &self.approach);
+        let route = can_approach::route_to_standoff(rover, canopy, standoff, &self.approach);
+        let detour = (route.len() > 1).then(|| route[0]);
         ctx.camera_attract.reset();
         self.range_fix = None;
         self.phase = ShortGamePhase::StandingOff {
@@ -205,7 +226,6 @@ impl ShortGame {
             detour,
             since: ctx.now,
         };
-        true
     }
 
     /// Starts an arm cycle (`sweep`: the sweep range it is made at).
@@ -354,6 +374,7 @@ impl ShortGame {
                         match self.sweep_grab.take() {
                             // The sweep goes on, one step nearer.
                             Some((range, _)) if range > 0.0 => {
+                                self.stage_started = now;
                                 self.phase = ShortGamePhase::Sweeping {
                                     next_grab_m: self.approach.next_grab(range).unwrap_or(0.0),
                                     since: now,
@@ -438,11 +459,17 @@ impl ShortGame {
 
     /// At the stand-off point: turn in place until the canopy is ahead.
     fn face(&mut self, ctx: &mut TickContext, since: f64) -> BehaviorOutput {
+        if ctx.now - since > FACING_TIMEOUT_S {
+            tracing::warn!(target: "controller", "canopy not faced from the stand-off point in time: tracking the blob again");
+            self.restart(ctx);
+            return BehaviorOutput::Trajectory(Vector2::ZERO);
+        }
         let hfov = ctx.camera_attract.hfov_deg();
         let blob = ctx.camera_attract.current().filter(|t| t.fresh);
+        let mut range = None;
         let off = match (blob, ctx.pose) {
             (Some(t), _) => {
-                self.measure_canopy(ctx);
+                range = self.measure_canopy(ctx);
                 can_approach::bearing_rad(&t, hfov)
             }
             // Not in view yet: turn toward where it was measured.
@@ -452,15 +479,30 @@ impl ShortGame {
             (None, None) => 0.0,
         };
         if blob.is_some() && off.abs() <= FACING_TOLERANCE_RAD {
+            // Seen from here, at a few metres, the canopy's place is better
+            // known than from where the line was planned (its range then
+            // was read off a few dozen pixels, and the pose has moved on).
+            if let (Some(r), Some(pose), Some(canopy)) = (range, ctx.pose, self.canopy) {
+                let off_line = wrap_angle(pose.position.heading_to(canopy) - self.sweep_heading);
+                if off_line.abs() > ALIGN_TOLERANCE_RAD && self.realigns < MAX_REALIGNS {
+                    self.realigns += 1;
+                    tracing::info!(target: "controller", off_line_deg = off_line.to_degrees(), range_m = r, "off the sweep's line: driving round to it again");
+                    self.go_round(ctx, canopy, pose.position);
+                    return BehaviorOutput::Trajectory(Vector2::ZERO);
+                }
+                if r < self.approach.sweep_start_m + BACK_UP_MARGIN_M {
+                    // Too near to start the sweep: the can may be behind.
+                    return BehaviorOutput::Direct(DriveCommand {
+                        speed: -self.approach.sweep_speed,
+                        turn: 0.0,
+                    });
+                }
+            }
             self.phase = ShortGamePhase::Sweeping {
                 next_grab_m: self.approach.sweep_start_m,
                 since: ctx.now,
             };
-            return BehaviorOutput::Trajectory(Vector2::ZERO);
-        }
-        if ctx.now - since > FACING_TIMEOUT_S {
-            tracing::warn!(target: "controller", "canopy not found from the stand-off point: tracking the blob again");
-            self.restart(ctx);
+            self.stage_started = ctx.now;
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
         BehaviorOutput::Direct(DriveCommand {
@@ -499,7 +541,26 @@ impl ShortGame {
             self.pickup_failed(ctx);
             return hold;
         }
-        let Some(range) = range else { return hold };
+        if ctx.now - self.stage_started > SWEEP_STAGE_TIMEOUT_S {
+            tracing::warn!(target: "controller", next_grab_m, "sweep stalled: giving this line up");
+            self.pickup_failed(ctx);
+            return hold;
+        }
+        let hfov = ctx.camera_attract.hfov_deg();
+        let range = match (range, fresh) {
+            (Some(r), _) => r,
+            // Cut by the bottom of the frame before any reading: as near as
+            // the camera can tell.
+            (None, Some(t)) if t.blob.bottom + 1 >= t.height => 0.0,
+            // Cut by a side: turn toward it until the whole canopy shows.
+            (None, Some(t)) => {
+                return BehaviorOutput::Trajectory(Vector2::new(
+                    self.approach.sweep_speed,
+                    can_approach::bearing_rad(&t, hfov),
+                ));
+            }
+            (None, None) => return hold,
+        };
         let grab_at = if next_grab_m > 0.0 {
             next_grab_m
         } else {
@@ -512,7 +573,6 @@ impl ShortGame {
         }
         // Steer by the blob while it shows (its centroid is good even when
         // the frame cuts it); straight on when it does not.
-        let hfov = ctx.camera_attract.hfov_deg();
         ctx.outputs.fused.camera = fresh.is_some();
         let steer = fresh.map_or(0.0, |t| can_approach::bearing_rad(&t, hfov));
         BehaviorOutput::Trajectory(Vector2::new(self.approach.sweep_speed, steer))

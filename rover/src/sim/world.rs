@@ -257,6 +257,16 @@ impl WorldState {
                 {
                     self.arm.gripping = true;
                     tracing::info!(target: "sim", "arm closed on the cansat");
+                } else if self.cansat.landed {
+                    // The truth a team debugging a pickup wants (the
+                    // controller never reads it).
+                    let c = self.cansat.position;
+                    tracing::debug!(
+                        target: "sim",
+                        distance_m = pos.distance(c),
+                        off_axis_deg = crate::geo::wrap_angle(pos.heading_to(c) - heading).to_degrees(),
+                        "arm closed on nothing"
+                    );
                 }
             }
             ArmEvent::ReachedUp => {
