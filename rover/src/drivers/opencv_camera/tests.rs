@@ -6,7 +6,7 @@
 use super::controls::{self, EXPOSURE_APERTURE_PRIORITY, EXPOSURE_AUTO, EXPOSURE_MANUAL};
 use super::convert::testing::to_bgr;
 use super::*;
-use crate::devices::{Blobfinder, Device, DeviceKind, DeviceStatus, Robot};
+use crate::devices::{Blobfinder, Device as RobotDevice, DeviceKind, DeviceStatus, Robot};
 use crate::sim::{render_scene, RenderTruth, SceneSetup};
 use crate::vision::{sample_patch, CameraBlobfinder, ChannelMargin, VisionConfig};
 use opencv::core::Mat;
@@ -476,7 +476,7 @@ fn a_silent_camera_times_out_and_a_busy_one_takes_controls_later() {
 #[test]
 fn the_robot_shows_the_blobfinder_failed_while_the_camera_is_gone() {
     let (cam, d) = fake_camera(to_bgr(&rendered()), quick());
-    let mut robot = Robot::default().with(Device::Blobfinder(Box::new(
+    let mut robot = Robot::default().with(RobotDevice::Blobfinder(Box::new(
         CameraBlobfinder::new(Box::new(cam), VisionConfig::default()).expect("config"),
     )));
     robot.want_blobfinder(true);
