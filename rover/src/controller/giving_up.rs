@@ -112,8 +112,21 @@ impl Controller {
         if self.cansat_acquired || self.given_up.is_some() || !self.tasks.long_game_home {
             return;
         }
-        let need =
-            pose.position.distance(flag) / self.params.home_speed_mps + self.params.home_margin_s;
+        // The drive out shows what the rover makes over this ground: the
+        // drive home is reckoned at 80% of it, never below the configured
+        // speed (a rover that has barely moved has shown nothing).
+        if self.active == Some(AbstractBehavior::LongGameOut) && pose.speed_mps > 0.5 {
+            let dt = 1.0 / self.params.tick_hz;
+            self.cruise.0 += pose.speed_mps * dt;
+            self.cruise.1 += dt;
+        }
+        let shown = if self.cruise.1 >= 60.0 {
+            0.8 * self.cruise.0 / self.cruise.1
+        } else {
+            0.0
+        };
+        let home_speed = self.params.home_speed_mps.max(shown);
+        let need = pose.position.distance(flag) / home_speed + self.params.home_margin_s;
         if limit - now <= need {
             tracing::warn!(target: "controller", time_left_s = limit - now, needed_s = need, "time budget: the time left is what the drive home needs");
             self.give_up(Reason::TimeBudget, now);

@@ -125,6 +125,8 @@ pub struct Controller {
     waypoint_attract: WaypointAttract,
     waypoint_tracker: WaypointTracker,
     descent_wind: DescentWind,
+    /// Metres and seconds driven on the way out (the time budget's speed).
+    cruise: (f64, f64),
     astar: AStarSearchMap,
     sonar_wander: SonarWander,
     camera_attract: CameraAttract,
@@ -204,6 +206,7 @@ impl Controller {
                 mission.ground_alt_m,
             ),
             descent_wind: DescentWind::new(cfg.descent_wind.clone()),
+            cruise: (0.0, 0.0),
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
             camera_attract: CameraAttract::new(cfg.camera_attract.clone()),
             arm_pickup: ArmPickup::new(cfg.arm_pickup.clone()),

@@ -158,13 +158,16 @@ impl ShortGame {
 
     pub fn enter(&mut self, ctx: &mut TickContext) {
         ctx.reset_route();
+        // A new entry may be for a CanSat dropped somewhere else.
+        self.canopy = None;
         self.restart(ctx);
     }
 
     /// Tracking again from the start, the camera and arm reset.
     fn restart(&mut self, ctx: &mut TickContext) {
         self.phase = ShortGamePhase::Tracking { since: ctx.now };
-        self.canopy = None;
+        // The canopy's place is kept: it does not move, and a rover on top
+        // of it cannot range it again.
         self.sweep_grab = None;
         self.range_fix = None;
         ctx.camera_attract.reset();
@@ -286,7 +289,9 @@ impl ShortGame {
                 if self.upwind_possible(ctx) {
                     let range = self.measure_canopy(ctx);
                     tracing::trace!(target: "controller", range_m = range, "canopy range while tracking");
-                    let near = range.is_some_and(|r| r <= self.approach.plan_within_m);
+                    // Near, or too near to range but already placed.
+                    let near =
+                        range.map_or(self.canopy.is_some(), |r| r <= self.approach.plan_within_m);
                     if near && self.plan_sweep(ctx) {
                         return hold;
                     }
@@ -460,8 +465,8 @@ impl ShortGame {
     /// At the stand-off point: turn in place until the canopy is ahead.
     fn face(&mut self, ctx: &mut TickContext, since: f64) -> BehaviorOutput {
         if ctx.now - since > FACING_TIMEOUT_S {
-            tracing::warn!(target: "controller", "canopy not faced from the stand-off point in time: tracking the blob again");
-            self.restart(ctx);
+            tracing::warn!(target: "controller", "canopy not faced from the stand-off point in time: trying another line");
+            self.pickup_failed(ctx);
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
         let hfov = ctx.camera_attract.hfov_deg();
