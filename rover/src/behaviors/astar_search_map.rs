@@ -318,6 +318,7 @@ mod tests {
             position: map.from_cell_coords((cx, cy)),
             heading: 0.0,
             speed_mps: 0.0,
+            odometry: Point::new(0.0, 0.0),
         })
     }
 
@@ -365,6 +366,7 @@ mod tests {
                 position: off,
                 heading: 0.0,
                 speed_mps: 0.0,
+                odometry: Point::new(0.0, 0.0),
             }),
             Some(goal),
             0.0,
@@ -381,6 +383,7 @@ mod tests {
                 position: off,
                 heading: 0.0,
                 speed_mps: 0.0,
+                odometry: Point::new(0.0, 0.0),
             }),
             Some(near),
             0.0,

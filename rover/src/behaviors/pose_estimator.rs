@@ -58,6 +58,13 @@ pub struct Pose {
     pub heading: f64,
     /// Estimated ground speed, m/s.
     pub speed_mps: f64,
+    /// Where dead reckoning alone puts the rover (the predicted motion,
+    /// never pulled by a fix), in a frame of its own. Between two nearby
+    /// places it is good to centimetres where the fixes are off by metres
+    /// (multipath, a jump after an outage): the short game steers by it
+    /// round the canopy. Over minutes it drifts.
+    #[serde(skip)]
+    pub odometry: Point,
 }
 
 #[derive(Debug, Clone)]
@@ -71,6 +78,7 @@ pub struct PoseEstimator {
     last_compass: Option<f64>,
     last_update: Option<f64>,
     speed_mps: f64,
+    odometry: Point,
     heading_check: HeadingCheck,
 }
 
@@ -90,6 +98,7 @@ impl PoseEstimator {
             last_compass: None,
             last_update: None,
             speed_mps: 0.0,
+            odometry: Point::new(0.0, 0.0),
         }
     }
 
@@ -140,6 +149,8 @@ impl PoseEstimator {
             let (vx, vy) = (v * h.cos() + cx * moving, v * h.sin() + cy * moving);
             p.x += vx * dt;
             p.y += vy * dt;
+            self.odometry.x += vx * dt;
+            self.odometry.y += vy * dt;
             self.speed_mps = vx.hypot(vy);
         }
         let Some(fix) = sensors
@@ -201,6 +212,7 @@ impl PoseEstimator {
                 position,
                 heading,
                 speed_mps: self.speed_mps,
+                odometry: self.odometry,
             }),
             _ => None,
         }

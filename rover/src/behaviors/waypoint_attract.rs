@@ -171,6 +171,7 @@ mod tests {
             position: Point::new(x, y),
             heading,
             speed_mps: 0.0,
+            odometry: Point::new(0.0, 0.0),
         })
     }
 

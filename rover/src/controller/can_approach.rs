@@ -62,9 +62,9 @@ impl Default for ApproachConfig {
         Self {
             upwind: true,
             canopy_diameter_m: 1.2,
-            plan_within_m: 15.0,
+            plan_within_m: 8.0,
             standoff_m: 6.0,
-            standoff_radius_m: 1.0,
+            standoff_radius_m: 0.5,
             clearance_m: 2.5,
             sweep_start_m: 3.6,
             sweep_step_m: 0.6,
@@ -147,7 +147,9 @@ pub fn bearing_rad(t: &TrackedBlob, hfov_deg: f64) -> f64 {
     -(dx / focal_px(t, hfov_deg)).atan()
 }
 
-/// Where the canopy lies in the mission frame, seen from `pose`.
+/// Where the canopy lies in the odometry frame (`Pose::odometry`), seen
+/// from `pose`. The approach is driven in that frame: the fixes wander by
+/// a metre or more, which at a 6 m stand-off is 10° off the line.
 pub fn canopy_position(
     pose: &Pose,
     t: &TrackedBlob,
@@ -156,8 +158,17 @@ pub fn canopy_position(
 ) -> Option<Point> {
     let r = range_m(t, hfov_deg, cfg.canopy_diameter_m)?;
     Some(
-        pose.position
+        pose.odometry
             .offset(pose.heading + bearing_rad(t, hfov_deg), r),
+    )
+}
+
+/// A point of the odometry frame in the mission frame, as seen from `pose`
+/// (for the waypoint behaviour, which steers by the mission frame).
+pub fn to_mission(pose: &Pose, odometry_point: Point) -> Point {
+    Point::new(
+        pose.position.x + odometry_point.x - pose.odometry.x,
+        pose.position.y + odometry_point.y - pose.odometry.y,
     )
 }
 

@@ -322,6 +322,7 @@ mod tests {
             position: map.from_cell_coords(cell),
             heading: heading_deg.to_radians(),
             speed_mps: speed,
+            odometry: Point::new(0.0, 0.0),
         }
     }
 

@@ -36,7 +36,11 @@ const FACING_FULL_TURN_RAD: f64 = 0.6;
 /// At the stand-off point, a canopy this far off the line's heading sends
 /// the rover round to the line again (at most `MAX_REALIGNS` times).
 const ALIGN_TOLERANCE_RAD: f64 = 0.14;
-const MAX_REALIGNS: u32 = 2;
+const MAX_REALIGNS: u32 = 3;
+/// Driving round to the stand-off point: at most this share of top speed...
+const STANDOFF_SPEED: f64 = 0.4;
+/// ...slowing over this last distance to it, m.
+const STANDOFF_SLOWDOWN_M: f64 = 4.0;
 /// The sweep starts at least this far beyond its first grab range, m.
 const BACK_UP_MARGIN_M: f64 = 0.5;
 /// The sweep's last grab is made at this range from the canopy's centre, m
@@ -61,7 +65,7 @@ pub enum ShortGamePhase {
     /// No arm: stopped at the blob, waiting before assuming it acquired.
     Dwelling { since: f64 },
     /// Driving round to the stand-off point upwind of the canopy, by way
-    /// of `detour` when the canopy is in the way.
+    /// of `detour` when the canopy is in the way (both odometry frame).
     StandingOff {
         standoff: Point,
         detour: Option<Point>,
@@ -99,7 +103,7 @@ pub(super) struct ShortGame {
     attempts: u32,
     /// Tries that failed (an arm cycle, or a whole sweep of them).
     failures: u32,
-    /// The canopy's last measured place, mission frame.
+    /// The canopy's last measured place, odometry frame (`Pose::odometry`).
     canopy: Option<Point>,
     /// The heading of the current sweep's line (toward the canopy).
     sweep_heading: f64,
@@ -203,12 +207,13 @@ impl ShortGame {
         self.sweep_heading =
             can_approach::sweep_heading(wind.downwind_heading(), self.failures, &self.approach);
         self.realigns = 0;
-        self.go_round(ctx, canopy, pose.position);
+        self.go_round(ctx, canopy, pose.odometry);
+        let seen_at = can_approach::to_mission(&pose, canopy);
         tracing::info!(
             target: "controller",
             sweep = self.failures + 1,
-            canopy_x = canopy.x,
-            canopy_y = canopy.y,
+            canopy_x = seen_at.x,
+            canopy_y = seen_at.y,
             line_bearing_deg = crate::geo::heading_to_bearing_deg(self.sweep_heading),
             wind_mps = wind.speed_mps(),
             "coming at the can from upwind of its canopy"
@@ -245,12 +250,15 @@ impl ShortGame {
     /// for the stand-off point while the rover drives round to it, else for
     /// the beacon's estimate, so the search leans the right way.
     pub fn aim(&mut self, ctx: &mut TickContext) {
-        if let ShortGamePhase::StandingOff {
-            standoff, detour, ..
-        } = self.phase
+        if let (
+            ShortGamePhase::StandingOff {
+                standoff, detour, ..
+            },
+            Some(pose),
+        ) = (self.phase, ctx.pose)
         {
-            ctx.waypoint_attract
-                .set_route(vec![detour.unwrap_or(standoff)]);
+            let goal = can_approach::to_mission(&pose, detour.unwrap_or(standoff));
+            ctx.waypoint_attract.set_route(vec![goal]);
             return;
         }
         match ctx.tracker.goal() {
@@ -444,22 +452,23 @@ impl ShortGame {
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
         let a = &self.approach;
-        let detour = detour.filter(|d| pose.position.distance(*d) > a.standoff_radius_m);
-        if detour.is_none() && pose.position.distance(standoff) <= a.standoff_radius_m {
+        let detour = detour.filter(|d| pose.odometry.distance(*d) > a.standoff_radius_m);
+        if detour.is_none() && pose.odometry.distance(standoff) <= a.standoff_radius_m {
             self.phase = ShortGamePhase::Facing { since: ctx.now };
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
         if let ShortGamePhase::StandingOff { detour: d, .. } = &mut self.phase {
             *d = detour;
         }
-        // `aim` gave waypoint_attract the stand-off point (or the detour).
-        let attract = ctx.outputs.attract;
-        ctx.outputs.fused.attract = true;
-        // Never slower than the creep, even at the waypoint's edge.
-        BehaviorOutput::Trajectory(Vector2::new(
-            attract.magnitude.max(a.sweep_speed),
-            attract.direction,
-        ))
+        // Steered here in the odometry frame, not by waypoint_attract: its
+        // arrival circle (1.5 m) is wider than the stand-off point's, and
+        // its fixes wander by more than the point's size. `aim` still
+        // gives it the point, so the console shows where the rover goes.
+        let target = detour.unwrap_or(standoff);
+        let direction = wrap_angle(pose.odometry.heading_to(target) - pose.heading);
+        let magnitude = (pose.odometry.distance(target) / STANDOFF_SLOWDOWN_M)
+            .clamp(a.sweep_speed, STANDOFF_SPEED);
+        BehaviorOutput::Trajectory(Vector2::new(magnitude, direction))
     }
 
     /// At the stand-off point: turn in place until the canopy is ahead.
@@ -479,7 +488,7 @@ impl ShortGame {
             }
             // Not in view yet: turn toward where it was measured.
             (None, Some(pose)) => self.canopy.map_or(0.0, |k| {
-                wrap_angle(pose.position.heading_to(k) - pose.heading)
+                wrap_angle(pose.odometry.heading_to(k) - pose.heading)
             }),
             (None, None) => 0.0,
         };
@@ -488,20 +497,26 @@ impl ShortGame {
             // known than from where the line was planned (its range then
             // was read off a few dozen pixels, and the pose has moved on).
             if let (Some(r), Some(pose), Some(canopy)) = (range, ctx.pose, self.canopy) {
-                let off_line = wrap_angle(pose.position.heading_to(canopy) - self.sweep_heading);
+                let off_line = wrap_angle(pose.odometry.heading_to(canopy) - self.sweep_heading);
                 if off_line.abs() > ALIGN_TOLERANCE_RAD && self.realigns < MAX_REALIGNS {
                     self.realigns += 1;
                     tracing::info!(target: "controller", off_line_deg = off_line.to_degrees(), range_m = r, "off the sweep's line: driving round to it again");
-                    self.go_round(ctx, canopy, pose.position);
+                    self.go_round(ctx, canopy, pose.odometry);
                     return BehaviorOutput::Trajectory(Vector2::ZERO);
                 }
-                if r < self.approach.sweep_start_m + BACK_UP_MARGIN_M {
-                    // Too near to start the sweep: the can may be behind.
-                    return BehaviorOutput::Direct(DriveCommand {
-                        speed: -self.approach.sweep_speed,
-                        turn: 0.0,
-                    });
-                }
+            }
+            // Too near to start the sweep (the can may be behind the
+            // gripper already): back up. A canopy the bottom of the frame
+            // cuts is too near to range at all.
+            let cut_by_bottom = blob.is_some_and(|t| t.blob.bottom + 1 >= t.height);
+            let too_near = range.map_or(cut_by_bottom, |r| {
+                r < self.approach.sweep_start_m + BACK_UP_MARGIN_M
+            });
+            if too_near {
+                return BehaviorOutput::Direct(DriveCommand {
+                    speed: -self.approach.sweep_speed,
+                    turn: 0.0,
+                });
             }
             self.phase = ShortGamePhase::Sweeping {
                 next_grab_m: self.approach.sweep_start_m,
