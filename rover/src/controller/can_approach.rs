@@ -67,11 +67,11 @@ impl Default for ApproachConfig {
             standoff_radius_m: 0.5,
             clearance_m: 2.5,
             sweep_start_m: 3.6,
-            sweep_step_m: 0.6,
-            sweep_end_m: 1.2,
+            sweep_step_m: 0.35,
+            sweep_end_m: 1.1,
             sweep_speed: 0.08,
-            side_step_deg: 10.0,
-            max_side_steps: 4,
+            side_step_deg: 8.0,
+            max_side_steps: 5,
         }
     }
 }
