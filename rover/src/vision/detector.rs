@@ -1,6 +1,9 @@
 //! The per-frame pipeline: patch → drift check → thresholds → mask →
-//! morphology → components → blobs. The detector owns every buffer it needs
-//! and reuses them, so a frame allocates only its result.
+//! morphology → components → blobs. When the patch has drifted from its
+//! reference, both colour boxes (the live patch's and the reference's) are
+//! run and the scene decides between them (see `detect`). The detector owns
+//! every buffer it needs and reuses them, so a frame allocates only its
+//! result.
 
 use super::config::VisionConfig;
 use super::label::{Component, Labeler};
@@ -25,7 +28,10 @@ pub struct Detection {
     /// no reference to fall back to (then there are no blobs either).
     pub thresholds: Option<Thresholds>,
     /// True when the live patch was rejected (shaded, occluded, too dark)
-    /// and the thresholds came from the reference.
+    /// and the thresholds came from the reference. A drift above the bound
+    /// without a fallback means the patch drifted but the scene bore it out
+    /// (the parachute is in the patch's light, e.g. both in the rover's
+    /// shade with the sun ahead).
     pub fallback: bool,
     /// The cleaned mask, when `keep_mask` is set (for overlays).
     #[serde(skip)]
@@ -38,6 +44,8 @@ pub struct Detector {
     config: VisionConfig,
     segmenter: Segmenter,
     mask: Mask,
+    /// A second mask for when two colour boxes are tried on one frame.
+    spare: Mask,
     morphologist: Morphologist,
     labeler: Labeler,
     /// Whether the previous frame fell back, to log changes only.
@@ -51,6 +59,7 @@ impl Detector {
             config,
             segmenter: Segmenter::default(),
             mask: Mask::default(),
+            spare: Mask::default(),
             morphologist: Morphologist::default(),
             labeler: Labeler::default(),
             was_fallback: false,
@@ -91,13 +100,66 @@ impl Detector {
         }
         let live = patch::sample(frame, cfg);
         let usable = live.valid_fraction() >= cfg.min_patch_valid_fraction;
-        let drift = cfg.reference.as_ref().map(|r| patch::drift(&live, r));
-        let (source, fallback) = match (&cfg.reference, drift) {
-            (Some(reference), Some(d)) if !usable || d > cfg.max_patch_drift => {
-                (Some(patch::predict(reference, &live)), true)
+        let reference = cfg.reference;
+        let drift = reference.as_ref().map(|r| patch::drift(&live, r));
+        let live_box = usable.then(|| Thresholds::from_stats(&live, cfg));
+        let expected = reference.map(|r| patch::predict(&r, &live));
+        let predicted = expected.map(|e| Thresholds::from_stats(&e, cfg));
+        let max_drift = cfg.max_patch_drift;
+        let (thresholds, fallback, blobs) = match (predicted, expected, drift, live_box) {
+            (Some(predicted), Some(expected), Some(d), _)
+                if live_box.is_none() || d > max_drift =>
+            {
+                let from_reference = self.find(frame, &predicted);
+                // The patch moved against the ground. A shadow or something
+                // over the patch does that, and so does the sun coming round
+                // to the other side of the rover: the patch faces the camera,
+                // so heading into a low sun leaves it in its own shade (and a
+                // rover calibrated facing the sun turns it into full sun),
+                // and the side of the canopy that the camera sees is lit the
+                // same way. The patch's colour cannot tell these apart: shade
+                // on the fabric is skylight without sun, whatever casts it.
+                // The scene can. Both boxes are tried, and the largest blob
+                // either finds is the parachute's best view in this frame;
+                // its own mean colour says whose light it is in. The live
+                // patch is kept only when that colour is nearer the live
+                // patch's than the reference's (carried through the change of
+                // light): a patch in its own shade measures the canopy it
+                // stands for, a shadow over the patch alone does not. Nothing
+                // found either way keeps the reference.
+                match live_box.filter(|b| !b.contains(ground_colour(&live))) {
+                    Some(live_box) => {
+                        std::mem::swap(&mut self.mask, &mut self.spare);
+                        let from_live = self.find(frame, &live_box);
+                        let largest = [from_live.first(), from_reference.first()]
+                            .into_iter()
+                            .flatten()
+                            .max_by_key(|b| b.area);
+                        let nearer_live = largest.is_some_and(|b| {
+                            chroma_distance(b.color, &live) < chroma_distance(b.color, &expected)
+                        });
+                        if nearer_live {
+                            (Some(live_box), false, from_live)
+                        } else {
+                            std::mem::swap(&mut self.mask, &mut self.spare);
+                            (Some(predicted), true, from_reference)
+                        }
+                    }
+                    // Too dark to measure, or the colour of the ground (the
+                    // fabric is covered, or a box from it would take the
+                    // playa): nothing to try.
+                    None => (Some(predicted), true, from_reference),
+                }
             }
-            _ if usable => (Some(live), false),
-            _ => (None, false),
+            (_, _, _, Some(t)) => {
+                let blobs = self.find(frame, &t);
+                (Some(t), false, blobs)
+            }
+            _ => {
+                tracing::debug!(target: "vision", "no usable patch and no reference: no detection");
+                self.mask.reset(frame.width(), frame.height());
+                (None, false, Vec::new())
+            }
         };
         // Logged when it starts and ends, not every frame; the start is a
         // warning so every console viewer hears of it.
@@ -110,35 +172,6 @@ impl Detector {
             }
             self.was_fallback = fallback;
         }
-        let thresholds = source.map(|s| Thresholds::from_stats(&s, cfg));
-
-        let mut blobs = Vec::new();
-        match &thresholds {
-            Some(t) => {
-                self.segmenter.set_thresholds(t);
-                let top = cfg.ignore_above_row.unwrap_or(0);
-                self.segmenter
-                    .segment(frame, top, &cfg.patch, &mut self.mask);
-                self.morphologist.apply(cfg.morphology, &mut self.mask);
-                self.labeler.label(&self.mask);
-                let (lo, hi) = (cfg.min_area, cfg.max_area);
-                let keep = move |c: &Component| c.area >= lo && c.area <= hi;
-                self.labeler.measure_colour(frame, keep);
-                blobs.extend(
-                    self.labeler
-                        .components()
-                        .iter()
-                        .filter(|c| keep(c))
-                        .map(to_blob),
-                );
-                // Stable: equal areas keep raster order, so output is repeatable.
-                blobs.sort_by_key(|b: &Blob| std::cmp::Reverse(b.area));
-            }
-            None => {
-                tracing::debug!(target: "vision", "no usable patch and no reference: no detection");
-                self.mask.reset(frame.width(), frame.height());
-            }
-        }
         Ok(Detection {
             blobs: BlobFrame {
                 width: frame.width(),
@@ -149,9 +182,47 @@ impl Detector {
             drift,
             thresholds,
             fallback,
-            mask: cfg.keep_mask.then(|| self.mask.clone()),
+            mask: self.config.keep_mask.then(|| self.mask.clone()),
         })
     }
+
+    /// Segments, cleans and labels `frame` with `t` into `self.mask`; the
+    /// blobs that pass the area filter, largest first.
+    fn find(&mut self, frame: &Frame, t: &Thresholds) -> Vec<Blob> {
+        let cfg = &self.config;
+        self.segmenter.set_thresholds(t);
+        let top = cfg.ignore_above_row.unwrap_or(0);
+        self.segmenter
+            .segment(frame, top, &cfg.patch, &mut self.mask);
+        self.morphologist.apply(cfg.morphology, &mut self.mask);
+        self.labeler.label(&self.mask);
+        let (lo, hi) = (cfg.min_area, cfg.max_area);
+        let keep = move |c: &Component| c.area >= lo && c.area <= hi;
+        self.labeler.measure_colour(frame, keep);
+        let mut blobs: Vec<Blob> = self
+            .labeler
+            .components()
+            .iter()
+            .filter(|c| keep(c))
+            .map(to_blob)
+            .collect();
+        // Stable: equal areas keep raster order, so output is repeatable.
+        blobs.sort_by_key(|b: &Blob| std::cmp::Reverse(b.area));
+        blobs
+    }
+}
+
+/// Distance in chromaticity (r, g) between a blob's mean colour (packed
+/// 0xRRGGBB) and a patch's mean.
+fn chroma_distance(colour: u32, s: &PatchStats) -> f64 {
+    let [r, g, b] = [colour >> 16, (colour >> 8) & 0xff, colour & 0xff].map(f64::from);
+    let sum = (r + g + b).max(1.0);
+    (r / sum - s.mean_r).hypot(g / sum - s.mean_g)
+}
+
+/// The ground's median colour beside the patch, as a pixel.
+fn ground_colour(s: &PatchStats) -> [u8; 3] {
+    s.scene_rgb.map(|v| v.round().clamp(0.0, 255.0) as u8)
 }
 
 fn to_blob(c: &Component) -> Blob {
