@@ -438,6 +438,8 @@ mod tests {
         assert!(err <= 1.5, "median centroid error {err} px; {msg}");
     }
 
-    const PRECISION_FLOOR: f64 = 0.9;
-    const RECALL_FLOOR: f64 = 0.8;
+    // The sample measures 1.0 and 1.0 (25 of 25 found) since a drifted
+    // patch is judged by the scene; the full set 0.998 and 0.94.
+    const PRECISION_FLOOR: f64 = 0.95;
+    const RECALL_FLOOR: f64 = 0.9;
 }

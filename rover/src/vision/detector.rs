@@ -262,6 +262,8 @@ pub(crate) mod testing {
         pub gains: [f64; 3],
         /// Extra gain on the sample patch only (a shadow of the arm).
         pub patch_gains: [f64; 3],
+        /// Extra gain on the parachute only (its visible side in shade).
+        pub chute_gains: [f64; 3],
         /// Sensor noise, standard deviation per channel, 8-bit units.
         pub noise: f64,
         pub hill_blob: bool,
@@ -273,6 +275,7 @@ pub(crate) mod testing {
             Self {
                 gains: [1.0; 3],
                 patch_gains: [1.0; 3],
+                chute_gains: [1.0; 3],
                 noise: 3.0,
                 hill_blob: false,
                 seed: 1,
@@ -309,9 +312,10 @@ pub(crate) mod testing {
         for y in 0..h {
             for x in 0..w {
                 let in_patch = (560..620).contains(&x) && (400..460).contains(&y);
+                let on_chute = !in_patch && inside(CHUTE, x, y);
                 let (base, shade) = if in_patch {
                     (ORANGE, 1.0)
-                } else if inside(CHUTE, x, y) {
+                } else if on_chute {
                     // Folds: the fabric is brighter on one side, same colour.
                     (
                         ORANGE,
@@ -330,6 +334,9 @@ pub(crate) mod testing {
                     let mut v = b * shade * s.gains[c];
                     if in_patch {
                         v *= s.patch_gains[c];
+                    }
+                    if on_chute {
+                        v *= s.chute_gains[c];
                     }
                     if s.noise > 0.0 {
                         v += rng.sample(normal);
@@ -501,6 +508,30 @@ mod tests {
         let d = det.detect(&render(&Scene::default())).unwrap();
         assert!(!d.fallback);
         assert_chute(&d, "after the shadow");
+    }
+
+    #[test]
+    fn patch_and_parachute_in_the_same_shade_keep_the_live_patch() {
+        // A low sun ahead: the patch (facing the camera) and the canopy's
+        // side the camera sees are both in skylight only, the ground in sun.
+        // The patch drifts exactly as under the arm's shadow above, but this
+        // time it measures the parachute's light and the reference does not.
+        let shade = [0.3, 0.35, 0.5];
+        let f = render(&Scene {
+            patch_gains: shade,
+            chute_gains: shade,
+            ..Scene::default()
+        });
+        let cfg = calibrated();
+        let d = Detector::new(cfg.clone()).unwrap().detect(&f).unwrap();
+        assert!(d.drift.unwrap() > cfg.max_patch_drift, "{:?}", d.drift);
+        assert!(!d.fallback);
+        assert_chute(&d, "patch and parachute in shade");
+        // The reference alone would have lost it: the point of the check.
+        let live = patch::sample(&f, &cfg);
+        let frozen = Thresholds::from_stats(&patch::predict(&cfg.reference.unwrap(), &live), &cfg);
+        let (cx, cy) = (CHUTE.0 as u32, CHUTE.1 as u32);
+        assert!(!frozen.contains(f.get(cx, cy).unwrap()));
     }
 
     #[test]
