@@ -20,6 +20,21 @@ impl Controller {
             .zip(self.mission.flag)
             .map(|(p, f)| p.position.distance(f));
         let at_cansat = preconditions::at_cansat(to_cansat, &self.params);
+        // The flag's re-check: arrived within `at_flag_m`, the estimate must
+        // then stay near for `flag_settle_s`.
+        let near_flag = |radius: f64| to_flag.is_some_and(|d| d <= radius);
+        match self.at_flag_since {
+            None if near_flag(self.params.at_flag_m) => self.at_flag_since = Some(now),
+            Some(since)
+                if !near_flag(self.params.flag_settle_radius_m.max(self.params.at_flag_m)) =>
+            {
+                if self.cansat_acquired || self.given_up.is_some() {
+                    tracing::info!(target: "controller", held_s = now - since, to_flag_m = to_flag, "the estimate left the flag's circle: driving back to it");
+                }
+                self.at_flag_since = None;
+            }
+            _ => {}
+        }
 
         // Acquisition without camera or arm (thesis 3.2.3): stop within range
         // of the estimate, wait a few seconds, assume it is acquired.
@@ -47,6 +62,8 @@ impl Controller {
             beacon_good: self.waypoint_tracker.state() == DataState::Good,
             to_cansat_m: to_cansat,
             to_flag_m: to_flag,
+            at_flag_since: self.at_flag_since,
+            now,
             abandoned: self.given_up.is_some(),
         };
         let pre = preconditions::compute(&observed, &self.pre, &self.params, &self.tasks);

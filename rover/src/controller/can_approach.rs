@@ -257,17 +257,22 @@ mod tests {
     fn sweeps_turn_to_alternate_sides_and_grabs_step_in_to_the_end() {
         let c = ApproachConfig::default();
         let deg = |n| sweep_heading(0.0, n, &c).to_degrees().round();
-        let lines: Vec<f64> = (0..11).map(deg).collect();
+        let lines: Vec<f64> = (0..13).map(deg).collect();
         assert_eq!(
             lines,
-            [0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0, 40.0, -40.0, 0.0, 10.0]
+            [0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, 0.0, 8.0]
         );
         let mut grabs = vec![c.sweep_start_m];
         while let Some(n) = c.next_grab(*grabs.last().unwrap()) {
             grabs.push(n);
         }
-        assert_eq!(grabs.len(), 5, "{grabs:?}");
-        assert!((grabs[4] - c.sweep_end_m).abs() < 1e-9);
+        // 3.6, 3.25, ... 1.15: every 0.35 m, the last no nearer than the end.
+        assert_eq!(grabs.len(), 8, "{grabs:?}");
+        let last = grabs[7];
+        assert!(
+            last >= c.sweep_end_m && last < c.sweep_end_m + c.sweep_step_m,
+            "{grabs:?}"
+        );
         assert!(c.check().is_ok());
         let bad = ApproachConfig {
             standoff_m: 2.0,

@@ -133,6 +133,15 @@ pub struct ControllerParams {
     pub tick_hz: f64,
     /// The flag counts as reached within this distance (estimated position).
     pub at_flag_m: f64,
+    /// ...and once the estimate has stayed within it this long, the rover
+    /// holding there: the re-check of the flag. A fix off by a multipath
+    /// jump when the rover arrives jumps back within a minute or so (the
+    /// 2007 rover stopped where a bad fix said the flag was).
+    pub flag_settle_s: f64,
+    /// While it settles, the estimate may wander this far from the flag
+    /// (a stopped rover's fixes scatter by a metre); beyond, the fix has
+    /// jumped and the rover drives back and settles again, m.
+    pub flag_settle_radius_m: f64,
     /// Without a camera or arm: stop within this distance of the CanSat
     /// estimate, wait `acquire_dwell_s`, and assume it acquired (thesis 3.2.3).
     pub acquire_radius_m: f64,
@@ -177,6 +186,8 @@ impl Default for ControllerParams {
         Self {
             tick_hz: 10.0,
             at_flag_m: 2.0,
+            flag_settle_s: 40.0,
+            flag_settle_radius_m: 2.5,
             acquire_radius_m: 5.0,
             acquire_dwell_s: 5.0,
             short_game_range_m: 25.0,
@@ -301,6 +312,13 @@ impl RoverConfig {
         let positive = [
             ("controller.tick_hz", c.tick_hz, 0.5, 200.0),
             ("controller.at_flag_m", c.at_flag_m, 0.1, 100.0),
+            ("controller.flag_settle_s", c.flag_settle_s, 0.0, 600.0),
+            (
+                "controller.flag_settle_radius_m",
+                c.flag_settle_radius_m,
+                0.1,
+                100.0,
+            ),
             ("controller.acquire_radius_m", c.acquire_radius_m, 0.1, 10.0),
             ("controller.acquire_dwell_s", c.acquire_dwell_s, 0.0, 600.0),
             (

@@ -126,7 +126,9 @@ impl Controller {
             0.0
         };
         let home_speed = self.params.home_speed_mps.max(shown);
-        let need = pose.position.distance(flag) / home_speed + self.params.home_margin_s;
+        let need = pose.position.distance(flag) / home_speed
+            + self.params.flag_settle_s
+            + self.params.home_margin_s;
         if limit - now <= need {
             tracing::warn!(target: "controller", time_left_s = limit - now, needed_s = need, "time budget: the time left is what the drive home needs");
             self.give_up(Reason::TimeBudget, now);

@@ -139,6 +139,8 @@ pub struct Controller {
     pre: Preconditions,
     cansat_acquired: bool,
     dwell_since: Option<f64>,
+    /// Since when the estimate has been within `at_flag_m` of the flag.
+    at_flag_since: Option<f64>,
     active: Option<AbstractBehavior>,
     last_cmd: DriveCommand,
     last_tick: Option<f64>,
@@ -224,6 +226,7 @@ impl Controller {
             pre: Preconditions::default(),
             cansat_acquired,
             dwell_since: None,
+            at_flag_since: None,
             active: None,
             last_cmd: DriveCommand::STOP,
             last_tick: None,
@@ -751,12 +754,33 @@ mod tests {
         tick(&mut c, o, None);
         tick(&mut c, o, None);
         assert!(c.cansat_acquired(), "assumed after the dwell");
-        // The rover is at the flag already: the next tick finishes.
-        let out = tick(&mut c, o, None);
-        assert_eq!(out.end, Some(EndReason::Completed));
+        // The rover is at the flag already, and has been since the first
+        // tick: it finishes once its estimate has stayed there for the
+        // settle time (the re-check), holding still until then.
+        let settle_ticks = (config().controller.flag_settle_s * 10.0).round() as usize;
+        let mut ended_at = None;
+        for i in 52..settle_ticks + 10 {
+            let out = tick(&mut c, o, None);
+            if let Some(end) = out.end {
+                assert_eq!(end, EndReason::Completed);
+                ended_at = Some(i);
+                break;
+            }
+            assert_eq!(
+                out.drive,
+                DriveCommand::STOP,
+                "settling at the flag holds still"
+            );
+        }
+        let ended_at = ended_at.expect("finishes after settling");
+        assert!(
+            (settle_ticks - 1..=settle_ticks + 1).contains(&ended_at),
+            "finished at tick {ended_at}, settle {settle_ticks} ticks"
+        );
+        // Behaviour 3 (home) holds the rover at the flag while it settles.
         assert_eq!(
             c.phases().iter().map(|p| p.behavior).collect::<Vec<_>>(),
-            vec![1]
+            vec![1, 3]
         );
     }
 
@@ -841,10 +865,16 @@ mod tests {
             c.tick(&sensors(t, start, 90.0, None), &[]);
         }
         assert_eq!(c.given_up(), Some(Reason::CansatUnreachable));
-        // At the flag already: home at once, without the CanSat.
-        t += 0.1;
-        let out = c.tick(&sensors(t, start, 90.0, None), &[]).output;
-        assert_eq!(out.end, Some(EndReason::Completed));
+        // At the flag already: home at once, without the CanSat, once the
+        // estimate has stayed there the settle time (counted from the start).
+        let settle = config().controller.flag_settle_s;
+        let mut end = None;
+        while end.is_none() && t < settle + 1.0 {
+            t += 0.1;
+            end = c.tick(&sensors(t, start, 90.0, None), &[]).output.end;
+        }
+        assert_eq!(end, Some(EndReason::Completed), "ended by {t} s");
+        assert!(t >= settle, "not before the flag's re-check: {t} s");
         let v = c.verdict().expect("ended");
         assert_eq!(
             (v.outcome, v.reason),
@@ -892,8 +922,11 @@ mod tests {
                 time_limit_s: Some(1000.0),
             },
         );
-        // 500 m from the flag at 2.5 m/s is 200 s, plus 30 s of margin.
-        let need = 500.0 / cfg.controller.home_speed_mps + cfg.controller.home_margin_s;
+        // 500 m from the flag at 2.5 m/s is 200 s, plus 40 s settling at
+        // the flag and 30 s of margin.
+        let need = 500.0 / cfg.controller.home_speed_mps
+            + cfg.controller.flag_settle_s
+            + cfg.controller.home_margin_s;
         let mut t = 0.0;
         while t < 1000.0 - need - 1.0 {
             c.tick(&sensors(t, o, 90.0, None), &[]);

@@ -20,6 +20,11 @@ pub struct Observed {
     pub to_cansat_m: Option<f64>,
     /// From the estimated position to the flag, metres.
     pub to_flag_m: Option<f64>,
+    /// Since when the estimate has stayed near the flag (within `at_flag_m`
+    /// when it came, within `flag_settle_radius_m` since).
+    pub at_flag_since: Option<f64>,
+    /// This tick's time, s.
+    pub now: f64,
     /// The CanSat was given up.
     pub abandoned: bool,
 }
@@ -46,7 +51,10 @@ pub fn compute(
             }
         }),
         at_cansat: at_cansat(observed.to_cansat_m, params),
-        at_flag: observed.to_flag_m.is_some_and(|d| d <= params.at_flag_m),
+        // Came within the circle and settled there (the re-check of the flag).
+        at_flag: observed
+            .at_flag_since
+            .is_some_and(|t| observed.now - t >= params.flag_settle_s),
         abandoned: observed.abandoned,
         finished: false,
     };
