@@ -41,6 +41,12 @@ const MAX_REALIGNS: u32 = 3;
 const STANDOFF_SPEED: f64 = 0.4;
 /// ...slowing over this last distance to it, m.
 const STANDOFF_SLOWDOWN_M: f64 = 4.0;
+/// The basket must read full this long to confirm a pickup, s.
+const BASKET_CONFIRM_S: f64 = 0.5;
+/// Re-entered within this distance of the canopy last measured, the short
+/// game keeps it (the same CanSat: a bounce of the basket switch, or a
+/// CanSat fallen out just after the pickup), m.
+const CANOPY_KEPT_WITHIN_M: f64 = 20.0;
 /// The sweep starts at least this far beyond its first grab range, m.
 const BACK_UP_MARGIN_M: f64 = 0.5;
 /// The sweep's last grab is made at this range from the canopy's centre, m
@@ -118,6 +124,8 @@ pub(super) struct ShortGame {
     odometer_m: f64,
     /// The canopy's last measured range, and the odometer then.
     range_fix: Option<(f64, f64)>,
+    /// Since when the basket has read full while verifying.
+    basket_full_since: Option<f64>,
 }
 
 impl ShortGame {
@@ -134,6 +142,7 @@ impl ShortGame {
             stage_started: 0.0,
             odometer_m: 0.0,
             range_fix: None,
+            basket_full_since: None,
         }
     }
 
@@ -162,8 +171,16 @@ impl ShortGame {
 
     pub fn enter(&mut self, ctx: &mut TickContext) {
         ctx.reset_route();
-        // A new entry may be for a CanSat dropped somewhere else.
-        self.canopy = None;
+        // A new entry may be for a CanSat dropped somewhere else; near the
+        // canopy already measured it is the same one (and the rover may be
+        // too near it to range it again).
+        let near = self
+            .canopy
+            .zip(ctx.pose)
+            .is_some_and(|(k, p)| p.odometry.distance(k) <= CANOPY_KEPT_WITHIN_M);
+        if !near {
+            self.canopy = None;
+        }
         self.restart(ctx);
     }
 
@@ -303,6 +320,19 @@ impl ShortGame {
                     if near && self.plan_sweep(ctx) {
                         return hold;
                     }
+                    // Too near to range, and nowhere known: back up until
+                    // its width shows (grabbing here would be the thesis's
+                    // grab at the fabric).
+                    let cut_by_bottom = ctx
+                        .camera_attract
+                        .current()
+                        .is_some_and(|t| t.fresh && t.blob.bottom + 1 >= t.height);
+                    if range.is_none() && self.canopy.is_none() && cut_by_bottom {
+                        return BehaviorOutput::Direct(DriveCommand {
+                            speed: -self.approach.sweep_speed,
+                            turn: 0.0,
+                        });
+                    }
                 }
                 if !begin {
                     if !ctx.tasks.short_game {
@@ -332,6 +362,7 @@ impl ShortGame {
                 match ctx.arm_pickup.state() {
                     PickupState::Done => {
                         ctx.camera_attract.reset();
+                        self.basket_full_since = None;
                         self.phase = ShortGamePhase::Verifying {
                             since: now,
                             parachute_seen: false,
@@ -369,9 +400,23 @@ impl ShortGame {
                     .as_ref()
                     .filter(|r| r.valid)
                     .map(|r| r.value);
+                // A switch that bounces reads "full" for a moment now and
+                // then (a field run confirmed a grab on nothing that way,
+                // then found the basket empty a second later): full must
+                // hold for a while.
+                match (basket == Some(true), self.basket_full_since) {
+                    (true, None) => self.basket_full_since = Some(now),
+                    (false, Some(_)) => self.basket_full_since = None,
+                    _ => {}
+                }
+                let basket_full = self
+                    .basket_full_since
+                    .is_some_and(|t| now - t >= BASKET_CONFIRM_S);
                 let decided = match ctx.tasks.verification {
-                    Verification::Basket if basket == Some(true) => Some(true),
-                    Verification::Basket => (now - since >= c.verify_s).then_some(false),
+                    Verification::Basket if basket_full => Some(true),
+                    Verification::Basket => {
+                        (now - since >= c.verify_s + BASKET_CONFIRM_S).then_some(false)
+                    }
                     Verification::Camera => (now - since >= c.verify_s).then_some(!seen),
                     Verification::TrustArm => Some(true),
                 };
