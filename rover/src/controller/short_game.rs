@@ -22,6 +22,7 @@ use super::tick_context::TickContext;
 use super::BehaviorOutput;
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
+use crate::behaviors::pose_estimator::Pose;
 use crate::devices::DriveCommand;
 use crate::geo::{wrap_angle, Point, Vector2};
 
@@ -41,6 +42,12 @@ const MAX_REALIGNS: u32 = 3;
 const STANDOFF_SPEED: f64 = 0.4;
 /// ...slowing over this last distance to it, m.
 const STANDOFF_SLOWDOWN_M: f64 = 4.0;
+/// A blob ranged farther than this from the beacon's estimate is not the
+/// canopy (the estimate is good to a few metres), m.
+const CANOPY_FROM_BEACON_M: f64 = 15.0;
+/// Stand-off points in a row without facing the canopy that end the
+/// upwind approach for this entry.
+const MAX_FACING_TIMEOUTS: u32 = 3;
 /// The basket must read full this long to confirm a pickup, s.
 const BASKET_CONFIRM_S: f64 = 0.5;
 /// Re-entered within this distance of the canopy last measured, the short
@@ -126,6 +133,12 @@ pub(super) struct ShortGame {
     range_fix: Option<(f64, f64)>,
     /// Since when the basket has read full while verifying.
     basket_full_since: Option<f64>,
+    /// Stand-off points in a row from which the canopy was not faced.
+    facing_timeouts: u32,
+    /// The upwind approach was given up for this entry: the canopy could
+    /// not be faced from its stand-off points (a blobfinder whose ranges
+    /// are off), so the rover drives at the blob as the thesis did.
+    upwind_given_up: bool,
 }
 
 impl ShortGame {
@@ -143,6 +156,8 @@ impl ShortGame {
             odometer_m: 0.0,
             range_fix: None,
             basket_full_since: None,
+            facing_timeouts: 0,
+            upwind_given_up: false,
         }
     }
 
@@ -181,6 +196,8 @@ impl ShortGame {
         if !near {
             self.canopy = None;
         }
+        self.facing_timeouts = 0;
+        self.upwind_given_up = false;
         self.restart(ctx);
     }
 
@@ -199,6 +216,7 @@ impl ShortGame {
     /// drive and a pose, and the descent showed a wind.
     fn upwind_possible(&self, ctx: &TickContext) -> bool {
         self.approach.upwind
+            && !self.upwind_given_up
             && ctx.tasks.pickup_with_arm
             && ctx.tasks.short_game
             && ctx.tasks.acquisition != Acquisition::ArmInPlace
@@ -211,8 +229,33 @@ impl ShortGame {
         let (pose, t) = (ctx.pose?, ctx.camera_attract.current().filter(|t| t.fresh)?);
         let hfov = ctx.camera_attract.hfov_deg();
         let range = can_approach::range_m(&t, hfov, self.approach.canopy_diameter_m)?;
-        self.canopy = can_approach::canopy_position(&pose, &t, &self.approach, hfov);
+        let at = can_approach::canopy_position(&pose, &t, &self.approach, hfov)?;
+        if self.far_from_beacon(ctx, &pose, at) {
+            return None;
+        }
+        self.canopy = Some(at);
         Some(range)
+    }
+
+    /// Whether a blob placed at `at` (odometry frame) lies too far from the
+    /// CanSat's beacon to be its canopy: orange hills ranged as a canopy
+    /// come out tens of metres off (the hard world's distractor, ranged at
+    /// 8 m, sent the rover to stand off from a point 100 m from the can).
+    fn far_from_beacon(&self, ctx: &TickContext, pose: &Pose, at: Point) -> bool {
+        ctx.tracker.goal().is_some_and(|beacon| {
+            can_approach::to_mission(pose, at).distance(beacon.position) > CANOPY_FROM_BEACON_M
+        })
+    }
+
+    /// A fresh blob that ranges to far from the beacon: not the canopy.
+    fn sees_a_distractor(&self, ctx: &TickContext) -> bool {
+        let (Some(pose), Some(t)) = (ctx.pose, ctx.camera_attract.current().filter(|t| t.fresh))
+        else {
+            return false;
+        };
+        let hfov = ctx.camera_attract.hfov_deg();
+        can_approach::canopy_position(&pose, &t, &self.approach, hfov)
+            .is_some_and(|at| self.far_from_beacon(ctx, &pose, at))
     }
 
     /// Plans the next sweep (the `failures`th line) at the known canopy:
@@ -519,12 +562,22 @@ impl ShortGame {
     /// At the stand-off point: turn in place until the canopy is ahead.
     fn face(&mut self, ctx: &mut TickContext, since: f64) -> BehaviorOutput {
         if ctx.now - since > FACING_TIMEOUT_S {
-            tracing::warn!(target: "controller", "canopy not faced from the stand-off point in time: trying another line");
-            self.pickup_failed(ctx);
+            self.facing_timeouts += 1;
+            if self.facing_timeouts >= MAX_FACING_TIMEOUTS {
+                tracing::warn!(target: "controller", stand_offs = self.facing_timeouts, "canopy not faced from its stand-off points: driving at the blob instead");
+                self.upwind_given_up = true;
+                self.restart(ctx);
+            } else {
+                tracing::warn!(target: "controller", "canopy not faced from the stand-off point in time: trying another line");
+                self.pickup_failed(ctx);
+            }
             return BehaviorOutput::Trajectory(Vector2::ZERO);
         }
         let hfov = ctx.camera_attract.hfov_deg();
-        let blob = ctx.camera_attract.current().filter(|t| t.fresh);
+        let blob = ctx
+            .camera_attract
+            .current()
+            .filter(|t| t.fresh && !self.sees_a_distractor(ctx));
         let mut range = None;
         let off = match (blob, ctx.pose) {
             (Some(t), _) => {
@@ -563,6 +616,7 @@ impl ShortGame {
                     turn: 0.0,
                 });
             }
+            self.facing_timeouts = 0;
             self.phase = ShortGamePhase::Sweeping {
                 next_grab_m: self.approach.sweep_start_m,
                 since: ctx.now,
