@@ -134,11 +134,17 @@ fn focal_px(t: &TrackedBlob, hfov_deg: f64) -> f64 {
 /// enough, the bottom cuts the canopy's widest part off).
 pub fn range_m(t: &TrackedBlob, hfov_deg: f64, canopy_diameter_m: f64) -> Option<f64> {
     let b = &t.blob;
-    if b.left == 0 || b.right + 1 >= t.width || b.bottom + 1 >= t.height || b.right < b.left {
+    if b.left == 0 || b.right + 1 >= t.width || cut_by_bottom(t) || b.right < b.left {
         return None;
     }
     let width_px = f64::from(b.right - b.left + 1);
     Some(focal_px(t, hfov_deg) * canopy_diameter_m / width_px)
+}
+
+/// Whether the bottom of the frame cuts the blob: the canopy is too near
+/// for its widest part to show.
+pub fn cut_by_bottom(t: &TrackedBlob) -> bool {
+    t.blob.bottom + 1 >= t.height
 }
 
 /// Bearing of the blob off the rover's heading, radians, left positive.

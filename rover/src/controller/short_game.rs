@@ -369,12 +369,9 @@ impl ShortGame {
                     let cut_by_bottom = ctx
                         .camera_attract
                         .current()
-                        .is_some_and(|t| t.fresh && t.blob.bottom + 1 >= t.height);
+                        .is_some_and(|t| t.fresh && can_approach::cut_by_bottom(&t));
                     if range.is_none() && self.canopy.is_none() && cut_by_bottom {
-                        return BehaviorOutput::Direct(DriveCommand {
-                            speed: -self.approach.sweep_speed,
-                            turn: 0.0,
-                        });
+                        return self.back_up();
                     }
                 }
                 if !begin {
@@ -606,15 +603,12 @@ impl ShortGame {
             // Too near to start the sweep (the can may be behind the
             // gripper already): back up. A canopy the bottom of the frame
             // cuts is too near to range at all.
-            let cut_by_bottom = blob.is_some_and(|t| t.blob.bottom + 1 >= t.height);
+            let cut_by_bottom = blob.is_some_and(|t| can_approach::cut_by_bottom(&t));
             let too_near = range.map_or(cut_by_bottom, |r| {
                 r < self.approach.sweep_start_m + BACK_UP_MARGIN_M
             });
             if too_near {
-                return BehaviorOutput::Direct(DriveCommand {
-                    speed: -self.approach.sweep_speed,
-                    turn: 0.0,
-                });
+                return self.back_up();
             }
             self.facing_timeouts = 0;
             self.phase = ShortGamePhase::Sweeping {
@@ -670,7 +664,7 @@ impl ShortGame {
             (Some(r), _) => r,
             // Cut by the bottom of the frame before any reading: as near as
             // the camera can tell.
-            (None, Some(t)) if t.blob.bottom + 1 >= t.height => 0.0,
+            (None, Some(t)) if can_approach::cut_by_bottom(&t) => 0.0,
             // Cut by a side: turn toward it until the whole canopy shows.
             (None, Some(t)) => {
                 return BehaviorOutput::Trajectory(Vector2::new(
@@ -695,6 +689,14 @@ impl ShortGame {
         ctx.outputs.fused.camera = fresh.is_some();
         let steer = fresh.map_or(0.0, |t| can_approach::bearing_rad(&t, hfov));
         BehaviorOutput::Trajectory(Vector2::new(self.approach.sweep_speed, steer))
+    }
+
+    /// Straight back at the creeping speed, to see the canopy whole again.
+    fn back_up(&self) -> BehaviorOutput {
+        BehaviorOutput::Direct(DriveCommand {
+            speed: -self.approach.sweep_speed,
+            turn: 0.0,
+        })
     }
 
     /// A pickup that did not take: back off and try again from another
