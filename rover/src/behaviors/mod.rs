@@ -11,6 +11,7 @@ pub mod astar_search_map;
 pub mod camera_attract;
 pub mod descent_wind;
 pub mod heading_check;
+pub mod landing_forecast;
 pub mod pose_estimator;
 pub mod sonar_wander;
 pub mod waypoint_attract;

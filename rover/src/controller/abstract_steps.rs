@@ -37,6 +37,7 @@ impl Controller {
             flag: self.mission.flag,
             tracker: &self.waypoint_tracker,
             wind: self.descent_wind.estimate(),
+            landing: self.landing_forecast.forecast(),
             astar: &mut self.astar,
             waypoint_attract: &mut self.waypoint_attract,
             camera_attract: &mut self.camera_attract,

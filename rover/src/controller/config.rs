@@ -179,6 +179,14 @@ pub struct ControllerParams {
     /// for `lost_after_s` x 10 means it fell out (the check without a
     /// basket sensor, and the re-check before declaring success).
     pub aboard_radius_m: f64,
+    /// Before the beacon is GOOD, drive toward where the falling CanSat is
+    /// forecast to land (false: hold at the start, as the thesis did).
+    pub follow_descent: bool,
+    /// ...holding once within this distance of the forecast, m...
+    pub follow_descent_hold_m: f64,
+    /// ...plus this much per second the CanSat still has to fall (the
+    /// wind below it may not be the wind at it), m/s.
+    pub follow_descent_hold_per_s: f64,
 }
 
 impl Default for ControllerParams {
@@ -203,6 +211,9 @@ impl Default for ControllerParams {
             home_margin_s: 30.0,
             landed_agl_m: 10.0,
             aboard_radius_m: 15.0,
+            follow_descent: true,
+            follow_descent_hold_m: 100.0,
+            follow_descent_hold_per_s: 0.2,
         }
     }
 }
@@ -346,6 +357,18 @@ impl RoverConfig {
             ("controller.home_margin_s", c.home_margin_s, 0.0, 3600.0),
             ("controller.landed_agl_m", c.landed_agl_m, 0.0, 1000.0),
             ("controller.aboard_radius_m", c.aboard_radius_m, 1.0, 1000.0),
+            (
+                "controller.follow_descent_hold_m",
+                c.follow_descent_hold_m,
+                0.0,
+                10_000.0,
+            ),
+            (
+                "controller.follow_descent_hold_per_s",
+                c.follow_descent_hold_per_s,
+                0.0,
+                100.0,
+            ),
             (
                 "pose_estimator.compass_offset_deg",
                 self.pose_estimator.compass_offset_deg,

@@ -23,12 +23,23 @@ pub(super) enum RouteSource {
 /// How far the long game got toward a route this tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Aim {
-    /// No goal yet (behaviour 1 before the beacon is GOOD): hold still.
+    /// No goal (behaviour 1 before the beacon is GOOD, holding): hold still.
     NoGoal,
     /// The planner found no path: hold while it re-plans.
     NoPath,
     /// `waypoint_attract` follows a route to the goal.
     Route,
+}
+
+/// What the goal handed to `LongGame::aim` is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum GoalKind {
+    /// The CanSat's estimate or the flag: no path to it, held long enough,
+    /// gives it up.
+    Destination,
+    /// The point under the falling CanSat (behaviour 1 before the beacon
+    /// is GOOD): no path to it only holds the rover still.
+    UnderDescent,
 }
 
 /// The long game of one abstract behaviour (1 or 3).
@@ -55,9 +66,10 @@ impl LongGame {
     /// Before the observing behaviours update: plan to the goal (a new A*
     /// search costs, so only the active long game asks for one) and give
     /// `waypoint_attract` the route it follows this tick.
-    pub fn aim(&mut self, goal: Option<Point>, ctx: &mut TickContext) {
+    pub fn aim(&mut self, goal: Option<Point>, kind: GoalKind, ctx: &mut TickContext) {
         let Some(goal) = goal else {
-            // Behaviour 1 before the beacon is GOOD: hold still.
+            // Behaviour 1 before the beacon is GOOD, not following the
+            // descent or near enough the point under it: hold still.
             ctx.waypoint_attract.clear_route();
             self.set_route_source(RouteSource::None, ctx);
             self.aim = Aim::NoGoal;
@@ -69,7 +81,7 @@ impl LongGame {
             tick_budget::time(Stage::Planner, || astar.update(pose, Some(goal), now));
             if ctx.astar.failing() {
                 ctx.waypoint_attract.clear_route();
-                ctx.requests.no_path = true;
+                ctx.requests.no_path = kind == GoalKind::Destination;
                 self.aim = Aim::NoPath;
                 return;
             }

@@ -2,7 +2,7 @@
 //! flag, with the CanSat or without it once it was given up.
 
 use super::abstract_behaviors::AbstractBehavior;
-use super::long_game::{LongGame, RouteSource};
+use super::long_game::{GoalKind, LongGame, RouteSource};
 use super::tick_context::TickContext;
 use super::BehaviorOutput;
 
@@ -29,7 +29,7 @@ impl LongGameHome {
     /// Plans toward the goal and sets the route (see `LongGame::aim`).
     pub fn aim(&mut self, ctx: &mut TickContext) {
         let goal = ctx.flag;
-        self.game.aim(goal, ctx);
+        self.game.aim(goal, GoalKind::Destination, ctx);
     }
 
     pub fn update(&mut self, ctx: &mut TickContext) -> BehaviorOutput {

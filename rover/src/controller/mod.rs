@@ -65,6 +65,7 @@ use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
 use crate::behaviors::descent_wind::DescentWind;
+use crate::behaviors::landing_forecast::LandingForecast;
 use crate::behaviors::pose_estimator::{Pose, PoseEstimator};
 use crate::behaviors::sonar_wander::SonarWander;
 use crate::behaviors::waypoint_attract::WaypointAttract;
@@ -125,6 +126,7 @@ pub struct Controller {
     waypoint_attract: WaypointAttract,
     waypoint_tracker: WaypointTracker,
     descent_wind: DescentWind,
+    landing_forecast: LandingForecast,
     /// Metres and seconds driven on the way out (the time budget's speed).
     cruise: (f64, f64),
     astar: AStarSearchMap,
@@ -208,6 +210,7 @@ impl Controller {
                 mission.ground_alt_m,
             ),
             descent_wind: DescentWind::new(cfg.descent_wind.clone()),
+            landing_forecast: LandingForecast::new(),
             cruise: (0.0, 0.0),
             astar: AStarSearchMap::new(cfg.astar_search_map.clone(), planner_map),
             camera_attract: CameraAttract::new(cfg.camera_attract.clone()),
@@ -436,6 +439,8 @@ impl Controller {
         self.waypoint_tracker.update(sensors);
         self.descent_wind
             .observe(self.waypoint_tracker.last_known());
+        self.landing_forecast
+            .observe(self.waypoint_tracker.last_known());
         if !self.holding() && self.end.is_none() {
             self.check_lost_devices(health, now);
             self.check_time_budget(now);
@@ -605,7 +610,10 @@ mod tests {
 
     /// A long-game rover (drive, GPS, compass, beacon) with the shipped config.
     fn controller_with(flag: Point, map: Option<Arc<Map>>) -> Controller {
-        let cfg = config();
+        controller_from(config(), flag, map)
+    }
+
+    fn controller_from(cfg: RoverConfig, flag: Point, map: Option<Arc<Map>>) -> Controller {
         let tasks = infer(&Resources {
             devices: [
                 DeviceKind::Drive,
@@ -687,9 +695,46 @@ mod tests {
     }
 
     #[test]
+    fn behaviour_1_follows_the_descent_toward_its_forecast_and_holds_near_it() {
+        let o = origin();
+        // Released 2 km east, drifting east at 8 m/s, sinking at 5 m/s
+        // from 2500 m: forecast to land about 6 km east. The rover, facing
+        // north, sets off turning right (negative) toward it.
+        let mut c = controller(o);
+        let mut last = None;
+        for i in 0..100 {
+            let t = i as f64 * 0.1;
+            let at = Point::new(o.x + 2000.0 + 8.0 * t, o.y);
+            last = Some(c.tick(&sensors(t, o, 0.0, Some((at, 2500.0 - 5.0 * t))), &[]));
+        }
+        let last = last.expect("ticked");
+        let drive = last.output.drive;
+        assert_eq!(c.tracker().state(), DataState::Tentative);
+        assert!(!c.preconditions().beacon_good);
+        assert!(drive.speed > 0.0 && drive.turn < 0.0, "{drive:?}");
+        let status = c.telemetry(&last, Vec::new(), LoopFacts::default()).status;
+        assert_eq!(status.code, "following_descent", "{}", status.text);
+        assert!(status.text.contains("forecast to land"), "{}", status.text);
+        // Sinking straight down 50 m away: the forecast is within the hold
+        // distance, and the rover holds still.
+        let mut c = controller(o);
+        for i in 0..100 {
+            let t = i as f64 * 0.1;
+            let at = Point::new(o.x + 50.0, o.y);
+            let out = c
+                .tick(&sensors(t, o, 0.0, Some((at, 1000.0 - 5.0 * t))), &[])
+                .output;
+            assert_eq!(out.drive, DriveCommand::STOP, "tick {i}");
+        }
+    }
+
+    #[test]
     fn behaviour_1_holds_still_until_the_beacon_is_good() {
         let o = origin();
-        let mut c = controller(o);
+        // The thesis's rover: no following of the descent.
+        let mut cfg = config();
+        cfg.controller.follow_descent = false;
+        let mut c = controller_from(cfg, o, None);
         let cansat = Point::new(o.x + 500.0, o.y + 500.0);
         for i in 0..100 {
             let out = c

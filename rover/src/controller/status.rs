@@ -80,6 +80,19 @@ impl Controller {
 
     fn long_game_status(&self, out: bool) -> StatusTelemetry {
         let mut st = StatusTelemetry::default();
+        let forecast = self.landing_forecast.forecast();
+        if let Some(f) = forecast.filter(|_| out && self.long_game_out.following_descent()) {
+            st.code = "following_descent";
+            let away = self.pose.map_or(String::new(), |p| {
+                format!(" {:.0} m away", p.position.distance(f.landing))
+            });
+            st.text = format!(
+                "following the descent: the CanSat is forecast to land{away} in {:.0} s (beacon TENTATIVE until it is below {:.0} m)",
+                f.seconds_ahead,
+                self.waypoint_tracker.config().good_alt_agl_m
+            );
+            return st;
+        }
         if out && self.waypoint_tracker.state() != DataState::Good {
             st.code = "waiting_for_beacon";
             st.text = self.beacon_wait_words();

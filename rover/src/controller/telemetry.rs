@@ -118,7 +118,7 @@ pub struct Telemetry {
 /// The status line (see controller/status.rs).
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct StatusTelemetry {
-    /// Stable name: waiting_for_beacon, planning, following_path,
+    /// Stable name: waiting_for_beacon, following_descent, planning, following_path,
     /// driving_direct, no_path, dwelling, short_game, returning,
     /// holding_estop, holding_paused, holding_device, starting, ended.
     pub code: &'static str,

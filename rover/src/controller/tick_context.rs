@@ -13,6 +13,7 @@ use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
 use crate::behaviors::descent_wind::WindEstimate;
+use crate::behaviors::landing_forecast::Forecast;
 use crate::behaviors::pose_estimator::Pose;
 use crate::behaviors::waypoint_attract::WaypointAttract;
 use crate::behaviors::waypoint_tracker::WaypointTracker;
@@ -32,6 +33,8 @@ pub(super) struct TickContext<'a> {
     pub tracker: &'a WaypointTracker,
     /// The wind the CanSat's descent showed (where its canopy lies).
     pub wind: Option<WindEstimate>,
+    /// Where the falling CanSat is forecast to land.
+    pub landing: Option<Forecast>,
     pub astar: &'a mut AStarSearchMap,
     pub waypoint_attract: &'a mut WaypointAttract,
     pub camera_attract: &'a mut CameraAttract,
