@@ -43,9 +43,15 @@ pub struct HeadingCheckConfig {
     pub agree_deg: f64,
     /// Share of each agreeing window's offset learned while trusted.
     pub learn_rate: f64,
-    /// Two readings this far apart within `jump_window_s` cannot be a turn.
+    /// Two readings this far apart within `jump_window_s` cannot be a turn
+    /// (beyond what the turn commanded could do)...
     pub jump_deg: f64,
     pub jump_window_s: f64,
+    /// ...and with no turn commanded for the last half second (the rover
+    /// at rest or driving straight), this far apart already: the compass
+    /// and the rover disagree at rest, a reset (thesis 4.1: the CMPS03
+    /// reset itself while the rover waited).
+    pub rest_jump_deg: f64,
     /// Turn rate at turn command 1.0, degrees/s (carries the GPS course
     /// between fixes).
     pub turn_rate_dps: f64,
@@ -66,6 +72,7 @@ impl Default for HeadingCheckConfig {
             learn_rate: 0.15,
             jump_deg: 35.0,
             jump_window_s: 0.25,
+            rest_jump_deg: 15.0,
             turn_rate_dps: 90.0,
             slow_turn: 0.2,
         }
@@ -132,7 +139,14 @@ pub struct HeadingCheck {
     /// Since when (and from which compass heading) the rover has been
     /// told to turn hard: a compass that does not follow is frozen.
     turning_since: Option<(f64, f64)>,
+    /// The largest turn command of about the last half second (0..1).
+    turn_peak: f64,
 }
+
+/// The time constant the recent turn command peak decays with, s.
+const TURN_PEAK_TAU_S: f64 = 0.5;
+/// Below this recent turn command peak, no turn was commanded.
+const NO_TURN_CMD: f64 = 0.05;
 
 impl HeadingCheck {
     pub fn new(cfg: HeadingCheckConfig, configured_offset_deg: f64) -> Self {
@@ -149,6 +163,7 @@ impl HeadingCheck {
             last_update: None,
             windows: 0,
             turning_since: None,
+            turn_peak: 0.0,
         }
     }
 
@@ -219,13 +234,21 @@ impl HeadingCheck {
         let dt = self.last_update.map_or(0.0, |t| (now - t).max(0.0));
         self.last_update = Some(now);
         let corrected = |h: f64, off: f64| wrap(h + off);
-        // Jumps no turn can explain.
+        self.turn_peak = turn_cmd
+            .abs()
+            .max(self.turn_peak * (-dt / TURN_PEAK_TAU_S).exp());
+        // Jumps no commanded turn can explain.
         if let (Some(h), Some((t0, h0))) = (compass, self.last_raw) {
-            let max_turn = self.cfg.turn_rate_dps.to_radians() * (now - t0).max(0.0) * 1.5;
+            let commanded = self.turn_peak.min(1.0);
+            let max_turn =
+                self.cfg.turn_rate_dps.to_radians() * commanded * (now - t0).max(0.0) * 1.5;
+            let base = if commanded < NO_TURN_CMD {
+                self.cfg.rest_jump_deg
+            } else {
+                self.cfg.jump_deg
+            };
             let jump = wrap(h - h0).abs();
-            if now - t0 <= self.cfg.jump_window_s
-                && jump > self.cfg.jump_deg.to_radians() + max_turn
-            {
+            if now - t0 <= self.cfg.jump_window_s && jump > base.to_radians() + max_turn {
                 let before = Some(corrected(h0, self.offset));
                 self.distrust(now, "compass jumped", before.or(self.course));
             }
@@ -484,5 +507,32 @@ mod tests {
         assert_eq!(c.windows(), 0);
         assert_eq!(c.source(), HeadingSource::Compass);
         assert!((c.offset_deg() - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_reset_at_rest_is_caught_and_the_heading_carried_but_a_turn_is_not_a_reset() {
+        // 20 degrees between two readings 0.1 s apart: within what a rover
+        // turning at full command does, beyond what one at rest can.
+        let cfg = HeadingCheckConfig::default();
+        let mut at_rest = HeadingCheck::new(cfg.clone(), 0.0);
+        for k in 0..50 {
+            at_rest.update(k as f64 * 0.1, Some(1.0), None, 0.0, 0.0);
+        }
+        let h = at_rest.update(5.0, Some(1.0 + 20f64.to_radians()), None, 0.0, 0.0);
+        assert_eq!(at_rest.source(), HeadingSource::GpsCourse, "reset at rest");
+        assert!((h.expect("carried") - 1.0).abs() < 1e-6, "{h:?}");
+        let mut turning = HeadingCheck::new(cfg, 0.0);
+        for k in 0..50 {
+            let t = k as f64 * 0.1;
+            turning.update(t, Some(1.0 + t * 1.5), None, 0.0, 1.0);
+        }
+        turning.update(
+            5.0,
+            Some(1.0 + 4.9 * 1.5 + 20f64.to_radians()),
+            None,
+            0.0,
+            1.0,
+        );
+        assert_eq!(turning.source(), HeadingSource::Compass, "a turn");
     }
 }

@@ -31,6 +31,7 @@ impl Controller {
             now,
             sensors,
             pose: self.pose,
+            heading_distrusted: self.pose_estimator.heading_source() == HeadingSource::GpsCourse,
             tasks: &self.tasks,
             params: &self.params,
             weights: &self.weights,

@@ -20,6 +20,10 @@ use super::tick_context::TickContext;
 use super::BehaviorOutput;
 use crate::geo::Point;
 
+/// Holding near the forecast, the rover sets off again beyond this many
+/// times the hold distance.
+const RESUME_FACTOR: f64 = 1.3;
+
 #[derive(Debug)]
 pub(super) struct LongGameOut {
     game: LongGame,
@@ -76,7 +80,11 @@ impl LongGameOut {
         let pose = ctx.pose?;
         let hold_m = ctx.params.follow_descent_hold_m
             + ctx.params.follow_descent_hold_per_s * forecast.seconds_ahead;
-        (pose.position.distance(forecast.landing) > hold_m).then_some(forecast.landing)
+        // Hysteresis: a holding rover sets off again only once the
+        // forecast has moved well away (it wanders by metres a second with
+        // the gusts, and the rover would stop and go with it).
+        let factor = if self.following { 1.0 } else { RESUME_FACTOR };
+        (pose.position.distance(forecast.landing) > hold_m * factor).then_some(forecast.landing)
     }
 
     fn set_following(&mut self, following: bool, under: Option<Point>) {
@@ -85,7 +93,7 @@ impl LongGameOut {
         }
         self.following = following;
         if let Some(p) = under.filter(|_| following) {
-            tracing::info!(target: "controller", x = p.x, y = p.y, "following the descending CanSat downwind");
+            tracing::info!(target: "controller", x = p.x, y = p.y, "following the descent toward its landing forecast");
         }
     }
 }

@@ -65,6 +65,7 @@ use crate::behaviors::arm_pickup::ArmPickup;
 use crate::behaviors::astar_search_map::AStarSearchMap;
 use crate::behaviors::camera_attract::CameraAttract;
 use crate::behaviors::descent_wind::DescentWind;
+use crate::behaviors::heading_check::HeadingSource;
 use crate::behaviors::landing_forecast::LandingForecast;
 use crate::behaviors::pose_estimator::{Pose, PoseEstimator};
 use crate::behaviors::sonar_wander::SonarWander;

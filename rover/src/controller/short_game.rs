@@ -63,6 +63,15 @@ const FINAL_GRAB_M: f64 = 0.7;
 const SWEEP_STAGE_TIMEOUT_S: f64 = 60.0;
 /// The canopy out of sight this long ends the sweep, s.
 const SWEEP_LOST_S: f64 = 5.0;
+/// Relearning the compass: turning away from the canopy this long at the
+/// distrusted compass's slow turn (about 180 degrees)...
+const RELEARN_TURN_S: f64 = 10.0;
+/// ...then straight on at this share of top speed...
+const RELEARN_SPEED: f64 = 0.5;
+/// ...for at most this long in all, s (three agreeing windows of 5 s).
+const RELEARN_TIMEOUT_S: f64 = 45.0;
+/// Relearning the compass is tried this many times per short game entry.
+const MAX_RELEARNS: u32 = 2;
 
 /// Where the short game is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,6 +98,11 @@ pub enum ShortGamePhase {
     /// Creeping at the canopy, to grab when it is `next_grab_m` away
     /// (0: where it counts as reached).
     Sweeping { next_grab_m: f64, since: f64 },
+    /// The compass is distrusted: turning away, then driving straight,
+    /// until `heading_check` trusts it again. The upwind approach places
+    /// the canopy by the heading, and a heading carried through minutes of
+    /// creeping and turning in place drifts by tens of degrees.
+    RelearningCompass { since: f64 },
 }
 
 impl ShortGamePhase {
@@ -102,6 +116,7 @@ impl ShortGamePhase {
             ShortGamePhase::StandingOff { .. } => "STANDING_OFF",
             ShortGamePhase::Facing { .. } => "FACING",
             ShortGamePhase::Sweeping { .. } => "SWEEPING",
+            ShortGamePhase::RelearningCompass { .. } => "RELEARNING_COMPASS",
         }
     }
 }
@@ -135,6 +150,8 @@ pub(super) struct ShortGame {
     basket_full_since: Option<f64>,
     /// Stand-off points in a row from which the canopy was not faced.
     facing_timeouts: u32,
+    /// Compass relearning drives made this entry.
+    relearns: u32,
     /// The upwind approach was given up for this entry: the canopy could
     /// not be faced from its stand-off points (a blobfinder whose ranges
     /// are off), so the rover drives at the blob as the thesis did.
@@ -157,6 +174,7 @@ impl ShortGame {
             range_fix: None,
             basket_full_since: None,
             facing_timeouts: 0,
+            relearns: 0,
             upwind_given_up: false,
         }
     }
@@ -176,6 +194,7 @@ impl ShortGame {
                 | ShortGamePhase::BackingOff { .. }
                 | ShortGamePhase::StandingOff { .. }
                 | ShortGamePhase::Dwelling { .. }
+                | ShortGamePhase::RelearningCompass { .. }
         )
     }
 
@@ -197,6 +216,7 @@ impl ShortGame {
             self.canopy = None;
         }
         self.facing_timeouts = 0;
+        self.relearns = 0;
         self.upwind_given_up = false;
         self.restart(ctx);
     }
@@ -354,6 +374,15 @@ impl ShortGame {
                     Acquisition::TrackInPlace => reached || out_of_time,
                     _ => reached,
                 };
+                if self.upwind_possible(ctx)
+                    && ctx.heading_distrusted
+                    && self.relearns < MAX_RELEARNS
+                {
+                    self.relearns += 1;
+                    tracing::info!(target: "controller", attempt = self.relearns, "the compass is distrusted: driving away straight to relearn it before the upwind approach");
+                    self.phase = ShortGamePhase::RelearningCompass { since: now };
+                    return hold;
+                }
                 if self.upwind_possible(ctx) {
                     let range = self.measure_canopy(ctx);
                     tracing::trace!(target: "controller", range_m = range, "canopy range while tracking");
@@ -516,6 +545,18 @@ impl ShortGame {
             } => self.stand_off(ctx, standoff, detour, since),
             ShortGamePhase::Facing { since } => self.face(ctx, since),
             ShortGamePhase::Sweeping { next_grab_m, since } => self.sweep(ctx, next_grab_m, since),
+            ShortGamePhase::RelearningCompass { since } => {
+                if !ctx.heading_distrusted || now - since >= RELEARN_TIMEOUT_S {
+                    tracing::info!(target: "controller", trusted = !ctx.heading_distrusted, driven_s = now - since, "compass relearning drive ends");
+                    self.restart(ctx);
+                    return hold;
+                }
+                let turning = now - since < RELEARN_TURN_S;
+                BehaviorOutput::Direct(DriveCommand {
+                    speed: if turning { 0.0 } else { RELEARN_SPEED },
+                    turn: if turning { 1.0 } else { 0.0 },
+                })
+            }
         }
     }
 

@@ -201,6 +201,9 @@ impl Controller {
             ShortGamePhase::Sweeping { .. } => {
                 "short game: creeping toward the canopy, last grab at its edge".into()
             }
+            ShortGamePhase::RelearningCompass { .. } => {
+                "short game: the compass is distrusted, driving away straight to relearn it".into()
+            }
             ShortGamePhase::Dwelling { .. } => format!(
                 "short game: stopped at the blob, waiting {:.0} s before assuming it is acquired",
                 self.params.acquire_dwell_s

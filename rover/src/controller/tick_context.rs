@@ -25,6 +25,10 @@ pub(super) struct TickContext<'a> {
     pub now: f64,
     pub sensors: &'a Sensors,
     pub pose: Option<Pose>,
+    /// The compass is distrusted: the heading is the GPS course, carried
+    /// by the commanded turns between fixes (it drifts while the rover
+    /// creeps and turns in place).
+    pub heading_distrusted: bool,
     pub tasks: &'a Tasks,
     pub params: &'a ControllerParams,
     pub weights: &'a Weights,
