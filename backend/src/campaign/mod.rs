@@ -360,6 +360,48 @@ mod tests {
         }
     }
 
+    /// Field campaign seeds that once failed, each for a reason of its own
+    /// that the short game now handles.
+    #[test]
+    fn field_failures_once_found_now_succeed() {
+        let mut c = field_campaign(FaultSet::Thesis);
+        c.runs_dir =
+            std::env::temp_dir().join(format!("comeback-fixed-seeds-{}", std::process::id()));
+        let cases = [
+            // The canopy placed from 37 m (a blob at the frame's side has
+            // no range, and the place read before it was kept): three
+            // stand-off points 8 m beyond the canopy, facing nothing.
+            (189, "a canopy placed from afar"),
+            // The compass distrusted mid-sweep: every further line turned
+            // 26 deg off the wind with it, 68 grabs beside the can.
+            (56, "lines planned with a distrusted compass"),
+        ];
+        let campaign = &c;
+        let failures: Vec<String> = std::thread::scope(|scope| {
+            let runs: Vec<_> = cases
+                .iter()
+                .map(|&(seed, why)| (seed, why, scope.spawn(move || campaign.run_one(seed))))
+                .collect();
+            runs.into_iter()
+                .filter_map(|(seed, why, run)| {
+                    let r = run.join().expect("run thread").expect("run");
+                    let ok = r.record.success() && r.record.cansat_in_basket;
+                    (!ok).then(|| {
+                        format!(
+                            "seed {seed} ({why}): {} {:?} after {} grabs; {}",
+                            r.record.outcome,
+                            r.record.reason,
+                            r.record.pickup_attempts,
+                            r.record.reproduce
+                        )
+                    })
+                })
+                .collect()
+        });
+        let _ = std::fs::remove_dir_all(&c.runs_dir);
+        assert!(failures.is_empty(), "{failures:#?}");
+    }
+
     #[test]
     fn a_runs_scenario_written_out_loads_back_the_same() {
         let c = field_campaign(FaultSet::Thesis);
