@@ -47,7 +47,7 @@ describe("field console: status, positions, measuring, progress", () => {
     await server?.stop();
   });
 
-  test("the status line says it waits for the beacon once started", async () => {
+  test("the status line says it follows the descent once started", async () => {
     await page.goto(server.url);
     await until(async () => (await page.$eval("#status-line", (e) => e.dataset.code)) === "ready", { what: "status ready" });
     assert.match(await page.textContent("#status-line"), /waiting for Start/);
@@ -61,9 +61,11 @@ describe("field console: status, positions, measuring, progress", () => {
       }).observe(el, { attributes: true, childList: true, characterData: true, subtree: true });
     });
     await page.click("#btn-start");
-    const waiting = await until(() => page.evaluate(() => window.__status.find((s) => s.code === "waiting_for_beacon")),
-      { timeoutMs: mission(200), what: "status waiting_for_beacon" });
-    assert.match(waiting.text, /waiting for the beacon/);
+    // The beacon reports from the start: before it is GOOD the rover
+    // drives toward where the descent is forecast to land.
+    const waiting = await until(() => page.evaluate(() => window.__status.find((s) => s.code === "following_descent")),
+      { timeoutMs: mission(200), what: "status following_descent" });
+    assert.match(waiting.text, /^following the descent: the CanSat is forecast to land( \d+ m away)? in -?\d+ s \(beacon TENTATIVE until it is below \d+ m\)$/);
     await screenshot(page, "fieldconsole-waiting", { fullPage: false });
   });
 
@@ -138,7 +140,7 @@ describe("field console: status, positions, measuring, progress", () => {
     assert.match(await page.textContent("#eta"), /(\d+ min )?\d+ s at \d+\.\d m\/s|stopped/);
     assert.ok(await page.$('#phase-timeline li[data-behavior="1"]'), "behaviour 1 in the timeline");
     assert.match(await page.textContent('#phase-timeline li[data-behavior="1"]'), /1 · long game out from \d+ s/);
-    assert.match(await page.textContent("#status-line"), /path leg \d+ of \d+|straight|planning|waiting/);
+    assert.match(await page.textContent("#status-line"), /path leg \d+ of \d+|straight|planning|waiting|following the descent/);
   });
 
   test("log fields carry units and repeats fold into one line with a count", async () => {

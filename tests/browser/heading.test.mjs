@@ -19,7 +19,7 @@ describe("console heading source, compass 90 degrees off", () => {
     page = browser.page;
     server = await startServer({
       speed: 40,
-      args: ["--scenario", "scenarios/failure_compass_bias_start.toml", "--config", "configs/all.toml"],
+      args: ["--scenario", "scenarios/failure_compass_bias_start.toml", "--config", "configs/all.toml", "--wait-for-start"],
     });
   });
 
@@ -38,7 +38,9 @@ describe("console heading source, compass 90 degrees off", () => {
     assert.equal(first.source, "compass", `first shown: ${first.text}`);
     assert.match(first.text, /^compass, offset/);
     // Every change of the panel's heading line is kept in the page, so a
-    // short spell of distrust between two polls is not missed.
+    // short spell of distrust between two polls is not missed; the mission
+    // starts only once the page watches (the spell comes about 30 mission
+    // seconds in and lasts about 15: under a second here).
     await page.evaluate(() => {
       const e = document.getElementById("heading-source");
       window.headingSeen = [];
@@ -46,8 +48,9 @@ describe("console heading source, compass 90 degrees off", () => {
         window.headingSeen.push({ text: e.textContent, source: e.dataset.source });
       }).observe(e, { attributes: true, childList: true, characterData: true, subtree: true });
     });
-    // The long game drives straight out: the course disagrees within a
-    // few windows of 5 mission seconds (about 565 s in, 15 s here).
+    await page.click("#btn-start");
+    // The long game drives out toward the descent's forecast landing from
+    // the start: the course disagrees within a few windows of 5 s.
     const distrusted = await until(
       () => page.evaluate(() => window.headingSeen.find((s) => s.source === "gps_course") ?? null),
       { timeoutMs: 120000, what: "the GPS course as heading source" },
