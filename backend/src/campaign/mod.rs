@@ -375,6 +375,12 @@ mod tests {
             // The compass distrusted mid-sweep: every further line turned
             // 26 deg off the wind with it, 68 grabs beside the can.
             (56, "lines planned with a distrusted compass"),
+            // The canopy 51 deg off the wind seen in the descent: found
+            // on a line beyond the fan of side steps.
+            (14, "a canopy far off the wind"),
+            // Fallen out after the pickup: picked up again with every
+            // try, from the line that worked, not with the two left over.
+            (16, "a CanSat picked up again after falling out"),
         ];
         let campaign = &c;
         let failures: Vec<String> = std::thread::scope(|scope| {

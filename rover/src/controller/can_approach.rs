@@ -52,9 +52,16 @@ pub struct ApproachConfig {
     pub sweep_speed: f64,
     /// Each further sweep turns its line this much, alternately to each side...
     pub side_step_deg: f64,
-    /// ...up to this many steps each way; then the lines come round again
-    /// (a grab can slip off a can it reached).
+    /// ...up to this many steps each way...
     pub max_side_steps: u32,
+    /// ...then the downwind line once more (a grab can slip off a can it
+    /// reached), then lines turned beyond the fan by this much more each,
+    /// alternately to each side (a canopy lying 50-70 deg off the wind
+    /// seen in the descent)...
+    pub wide_step_deg: f64,
+    /// ...up to this many each way; then the lines come round again (a
+    /// grab can slip off a can it reached).
+    pub max_wide_steps: u32,
 }
 
 impl Default for ApproachConfig {
@@ -72,6 +79,8 @@ impl Default for ApproachConfig {
             sweep_speed: 0.08,
             side_step_deg: 8.0,
             max_side_steps: 5,
+            wide_step_deg: 15.0,
+            max_wide_steps: 2,
         }
     }
 }
@@ -90,6 +99,7 @@ impl ApproachConfig {
             ("sweep_end_m", self.sweep_end_m, 0.0, 50.0),
             ("sweep_speed", self.sweep_speed, 0.01, 1.0),
             ("side_step_deg", self.side_step_deg, 0.0, 90.0),
+            ("wide_step_deg", self.wide_step_deg, 0.0, 90.0),
         ];
         for (name, v, lo, hi) in ranges {
             if !(lo..=hi).contains(&v) {
@@ -100,6 +110,12 @@ impl ApproachConfig {
             return Err(format!(
                 "approach.max_side_steps: {} is outside 0..=18",
                 self.max_side_steps
+            ));
+        }
+        if self.max_wide_steps > 6 {
+            return Err(format!(
+                "approach.max_wide_steps: {} is outside 0..=6",
+                self.max_wide_steps
             ));
         }
         if self.sweep_end_m > self.sweep_start_m {
@@ -180,12 +196,30 @@ pub fn to_mission(pose: &Pose, odometry_point: Point) -> Point {
 
 /// The heading of the `n`th sweep's line (toward the canopy): downwind,
 /// then turned by one side step to the left, to the right, two steps to
-/// the left, ... up to `max_side_steps`, and round again.
+/// the left, ... up to `max_side_steps`; then downwind again; then beyond
+/// that fan by one wide step to the left, to the right, ... up to
+/// `max_wide_steps`; and round again. (Without wide steps there is no
+/// extra downwind line: the fan comes round again at once, as before.)
 pub fn sweep_heading(downwind: f64, n: u32, cfg: &ApproachConfig) -> f64 {
-    let n = n % (2 * cfg.max_side_steps + 1);
-    let steps = f64::from(n.div_ceil(2));
-    let side = if n % 2 == 1 { 1.0 } else { -1.0 };
-    wrap_angle(downwind + side * steps * cfg.side_step_deg.to_radians())
+    let narrow = 2 * cfg.max_side_steps + 1;
+    let wide = if cfg.max_wide_steps > 0 {
+        1 + 2 * cfg.max_wide_steps
+    } else {
+        0
+    };
+    let n = n % (narrow + wide);
+    let (side, turn_deg) = if n < narrow {
+        let side = if n % 2 == 1 { 1.0 } else { -1.0 };
+        (side, f64::from(n.div_ceil(2)) * cfg.side_step_deg)
+    } else if n == narrow {
+        (1.0, 0.0)
+    } else {
+        let k = n - narrow - 1;
+        let side = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let fan = f64::from(cfg.max_side_steps) * cfg.side_step_deg;
+        (side, fan + f64::from(k / 2 + 1) * cfg.wide_step_deg)
+    };
+    wrap_angle(downwind + side * turn_deg.to_radians())
 }
 
 /// The stand-off point of a sweep along `heading` toward `canopy`.
@@ -263,11 +297,19 @@ mod tests {
     fn sweeps_turn_to_alternate_sides_and_grabs_step_in_to_the_end() {
         let c = ApproachConfig::default();
         let deg = |n| sweep_heading(0.0, n, &c).to_degrees().round();
-        let lines: Vec<f64> = (0..13).map(deg).collect();
+        let lines: Vec<f64> = (0..18).map(deg).collect();
         assert_eq!(
             lines,
-            [0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, 0.0, 8.0]
+            [
+                0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, 0.0, 55.0,
+                -55.0, 70.0, -70.0, 0.0, 8.0
+            ]
         );
+        let narrow_only = ApproachConfig {
+            max_wide_steps: 0,
+            ..c.clone()
+        };
+        assert_eq!(sweep_heading(0.0, 11, &narrow_only), 0.0);
         let mut grabs = vec![c.sweep_start_m];
         while let Some(n) = c.next_grab(*grabs.last().unwrap()) {
             grabs.push(n);
@@ -285,6 +327,11 @@ mod tests {
             ..c
         };
         assert!(bad.check().unwrap_err().contains("standoff_m"));
+        let bad = ApproachConfig {
+            max_wide_steps: 7,
+            ..ApproachConfig::default()
+        };
+        assert!(bad.check().unwrap_err().contains("max_wide_steps"));
     }
 
     #[test]

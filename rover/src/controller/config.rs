@@ -161,7 +161,8 @@ pub struct ControllerParams {
     pub lost_after_s: f64,
     /// Pickup tries (each from another side) before giving up the CanSat
     /// and going home (`pickup_failed`): an arm cycle, or, coming from
-    /// upwind of the canopy, a whole sweep of them.
+    /// upwind of the canopy, a whole sweep of them. Counted afresh after
+    /// a confirmed pickup (a CanSat that falls out is a new pickup).
     pub max_pickup_attempts: u32,
     /// A camera or arm failed or silent this long while it is needed is
     /// lost: self-configuration runs again without it.

@@ -94,6 +94,8 @@ pub(super) struct ShortGame {
     attempts: u32,
     /// Tries that failed (an arm cycle, or a whole sweep of them).
     failures: u32,
+    /// The line the tries start from: the one that found the can last.
+    first_line: u32,
     /// The canopy's last measured place, odometry frame (`Pose::odometry`).
     canopy: Option<Point>,
     /// The range `canopy` was measured at, m: a place read off a few
@@ -131,6 +133,7 @@ impl ShortGame {
             phase: ShortGamePhase::Tracking { since: 0.0 },
             attempts: 0,
             failures: 0,
+            first_line: 0,
             canopy: None,
             canopy_range_m: f64::INFINITY,
             sweep_heading: 0.0,
@@ -468,6 +471,12 @@ impl ShortGame {
     /// the short game is ready for a CanSat that is lost again.
     fn believe_picked_up(&mut self, ctx: &mut TickContext, why: &'static str) {
         ctx.requests.acquired = Some(why);
+        // A CanSat that falls out later is a new pickup with every try
+        // (field seed 16 picked it up on its 12th line and had two tries
+        // left for the next); its canopy lies off it as before, in the
+        // same wind, so the first line is the one that worked.
+        self.first_line += self.failures;
+        self.failures = 0;
         self.restart(ctx);
     }
 }

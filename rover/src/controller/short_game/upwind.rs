@@ -108,8 +108,11 @@ impl ShortGame {
         let (Some(canopy), Some(wind), Some(pose)) = (self.canopy, ctx.wind, ctx.pose) else {
             return false;
         };
-        self.sweep_heading =
-            can_approach::sweep_heading(wind.downwind_heading(), self.failures, &self.approach);
+        self.sweep_heading = can_approach::sweep_heading(
+            wind.downwind_heading(),
+            self.first_line + self.failures,
+            &self.approach,
+        );
         self.realigns = 0;
         self.go_round(ctx, canopy, pose.odometry);
         let seen_at = can_approach::to_mission(&pose, canopy);
