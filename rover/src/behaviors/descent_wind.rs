@@ -151,14 +151,7 @@ impl DescentWind {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn report(t: f64, x: f64, y: f64, alt: f64) -> Option<BeaconEstimate> {
-        Some(BeaconEstimate {
-            position: Point::new(x, y),
-            alt_agl_m: alt,
-            stamp: t,
-        })
-    }
+    use crate::behaviors::waypoint_tracker::report;
 
     #[test]
     fn a_drift_to_the_north_east_is_found_through_noise() {

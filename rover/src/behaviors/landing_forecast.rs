@@ -110,14 +110,7 @@ impl LandingForecast {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn report(t: f64, x: f64, y: f64, alt: f64) -> Option<BeaconEstimate> {
-        Some(BeaconEstimate {
-            position: Point::new(x, y),
-            alt_agl_m: alt,
-            stamp: t,
-        })
-    }
+    use crate::behaviors::waypoint_tracker::report;
 
     #[test]
     fn a_steady_drift_is_carried_down_to_its_landing() {

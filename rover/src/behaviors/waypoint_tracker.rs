@@ -72,6 +72,17 @@ pub struct BeaconEstimate {
     pub stamp: f64,
 }
 
+/// A beacon report at mission time `t`, `alt` m above the ground at (`x`,
+/// `y`): what the tests of the behaviours that read the descent feed them.
+#[cfg(test)]
+pub(crate) fn report(t: f64, x: f64, y: f64, alt: f64) -> Option<BeaconEstimate> {
+    Some(BeaconEstimate {
+        position: Point::new(x, y),
+        alt_agl_m: alt,
+        stamp: t,
+    })
+}
+
 #[derive(Debug, Clone)]
 pub struct WaypointTracker {
     cfg: WaypointTrackerConfig,
