@@ -37,6 +37,14 @@ pub struct RunArgs {
         value_name = "M"
     )]
     pub ground_alt_m: f64,
+    /// The bearing the rover faces at the start, as the team surveyed it:
+    /// map degrees clockwise from north (a sighting compass corrected for
+    /// declination, a line to a landmark on the map). The rover leaves
+    /// only once its compass agrees within
+    /// `pose_estimator.heading.start_tolerance_deg`, or after
+    /// `start_hold_s` with the compass distrusted [default: not surveyed].
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG")]
+    pub start_bearing: Option<f64>,
     /// The mission ends (aborted) after this many seconds.
     #[arg(long, default_value_t = 7200.0, value_name = "S")]
     pub time_limit_s: f64,
@@ -80,11 +88,15 @@ pub fn run(args: RunArgs) -> Exit {
             args.ground_alt_m
         ));
     }
+    if let Some(b) = args.start_bearing.filter(|b| !(-360.0..=360.0).contains(b)) {
+        return Exit::BadInput(format!("--start-bearing {b}: outside -360..360"));
+    }
     let mission = HardwareMission {
         map: args.map.as_deref().map(shipped::resolve),
         flag,
         ground_alt_m: args.ground_alt_m,
         time_limit_s: args.time_limit_s,
+        start_bearing_deg: args.start_bearing,
     };
     let serve = ServeOptions {
         server: args.server,

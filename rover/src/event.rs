@@ -58,6 +58,8 @@ events! {
     CansatLost = "cansat_lost",
     /// The heading now comes from another source (`source`, `why`, `offset_deg`, `t`).
     HeadingSource = "heading_source",
+    /// At rest at the start, the compass disagrees with the surveyed start bearing (`by_deg`, `hold_s`, `t`): the rover holds.
+    StartBearingDisagrees = "start_bearing_disagrees",
     /// The fence guard overrode a command that would enter a no-go cell.
     FenceBreachAhead = "fence_breach_ahead",
     /// The rover is inside a no-go cell: the fence guard drives it out.

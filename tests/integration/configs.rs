@@ -124,6 +124,7 @@ fn devices_that_do_not_open_are_reported_and_left_out() {
         flag: rover::geo::LatLon::new(39.79055, -119.97285),
         ground_alt_m: 1230.0,
         time_limit_s: 60.0,
+        start_bearing_deg: None,
     };
     let setup = setup_hardware(&mission, &cfg).expect("sets up without devices");
     assert!(setup.robot.present().is_empty());

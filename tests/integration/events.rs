@@ -32,7 +32,8 @@ enum Run {
     /// `failure_drop_no_basket`, `all` without its basket sensor: the
     /// CanSat falls out on the way home.
     DropNoBasket,
-    /// `failure_compass_bias_start`, `all`: the compass 90 degrees off.
+    /// `failure_compass_bias_surveyed`, `all`: the compass 90 degrees off
+    /// the surveyed start bearing.
     CompassBias,
     /// `white_lake`, `all` with the planner off: the fence guard alone
     /// holds the rover back from the no-go line.
@@ -72,7 +73,7 @@ fn fires_in(event: Event) -> Run {
         Event::EstopLatched | Event::EstopCleared => Run::Estop,
         Event::DeviceLost | Event::CansatGivenUp => Run::ArmDead,
         Event::CansatLost => Run::DropNoBasket,
-        Event::HeadingSource => Run::CompassBias,
+        Event::HeadingSource | Event::StartBearingDisagrees => Run::CompassBias,
         Event::FenceBreachAhead => Run::NoPlanner,
         Event::FenceInside => Run::StartInZone,
         Event::FlagUnreachable => Run::FlagFenced,
@@ -96,6 +97,7 @@ fn fields(event: Event) -> (&'static [&'static str], &'static [&'static str]) {
         Event::DeviceLost => (&["device", "t"], &[]),
         Event::CansatLost => (&["distance_m"], &[]),
         Event::HeadingSource => (&["source", "offset_deg", "t"], &["why"]),
+        Event::StartBearingDisagrees => (&["by_deg", "hold_s", "t"], &[]),
         Event::FenceBreachAhead | Event::FenceInside => (&["x", "y"], &[]),
         Event::MissionEnded => (&["outcome", "reason", "t"], &[]),
         Event::MissionOutcome => (&["outcome", "reason"], &[]),
@@ -143,6 +145,10 @@ fn check(event: Event, records: &[&Value], s: &Summary) -> Option<String> {
         Event::HeadingSource => {
             first["source"] != "gps_course" || !all(&|r| r["offset_deg"].is_number())
         }
+        // The scenario's compass reads 90 degrees clockwise of the truth.
+        Event::StartBearingDisagrees => !first["by_deg"]
+            .as_f64()
+            .is_some_and(|d| (d - 90.0).abs() < 10.0),
         Event::FenceBreachAhead => !all(&|r| r["x"].is_number() && r["y"].is_number()),
         // Started inside: the summary says the rover was in a no-go cell.
         Event::FenceInside => {
@@ -205,7 +211,7 @@ fn mission(run: Run) -> (Scenario, RoverConfig, u64, Box<dyn MissionHooks>) {
             (scenario("failure_drop_no_basket"), c, 1, quiet)
         }
         Run::CompassBias => (
-            scenario("failure_compass_bias_start"),
+            scenario("failure_compass_bias_surveyed"),
             config("all"),
             1,
             quiet,

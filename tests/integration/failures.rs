@@ -86,6 +86,60 @@ fn compass_90_degrees_off_from_the_start_is_found_and_learned() {
 }
 
 #[test]
+fn compass_off_a_surveyed_start_bearing_holds_the_rover_then_it_sets_off_on_that_bearing() {
+    expect("failure_compass_bias_surveyed", &config("all"), success);
+    // What the team sees: the hold at the start, then the distrust, and no
+    // motion before it (seed 1).
+    let runs = TempRuns::new("surveyed-start");
+    let s = run(
+        &scenario("failure_compass_bias_surveyed"),
+        &config("all"),
+        1,
+        &runs,
+    );
+    let log = std::fs::read_to_string(runs.0.join(&s.run_id).join("log.jsonl")).expect("log");
+    let records: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a log line is JSON"))
+        .collect();
+    let event_at = |name: &str| {
+        records
+            .iter()
+            .find(|r| r["event"] == name)
+            .unwrap_or_else(|| panic!("seed 1: no {name} event"))
+    };
+    let held = event_at("start_bearing_disagrees");
+    let by = held["by_deg"].as_f64().expect("by_deg");
+    assert!(
+        (by - 90.0).abs() < 10.0,
+        "seed 1: compass {by} deg off, its bias is 90"
+    );
+    assert!(
+        held["t"].as_f64().expect("t") < 0.5,
+        "seed 1: held at once: {held}"
+    );
+    let distrusted = event_at("heading_source");
+    assert_eq!(
+        distrusted["why"],
+        "compass disagrees with the surveyed start bearing"
+    );
+    let t = distrusted["t"].as_f64().expect("t");
+    assert!(
+        (19.5..21.0).contains(&t),
+        "seed 1: set off after the 20 s hold, at {t}"
+    );
+    let moved_before = records.iter().any(|r| {
+        r["msg"] == "actuator command"
+            && r["t"].as_f64().is_some_and(|rt| rt < t)
+            && r["speed"].as_f64().is_some_and(|v| v != 0.0)
+    });
+    assert!(
+        !moved_before,
+        "seed 1: the rover moved before the hold ended"
+    );
+}
+
+#[test]
 fn compass_reset_mid_run_is_caught_and_never_drives_into_the_zone() {
     expect("failure_compass_reset_midrun", &config("all"), success);
 }

@@ -171,3 +171,31 @@ fn a_long_game_with_the_planner_replays_to_the_same_commands() {
         report.first_difference
     );
 }
+
+#[test]
+fn a_hold_for_the_surveyed_start_bearing_replays_from_the_record() {
+    // The surveyed bearing travels in the record's mission: without it the
+    // replayed rover would set off at once instead of holding 20 s.
+    let runs = TempRuns::new("record-start-bearing");
+    let seed = 1;
+    let cfg = config("gps_cmps_beacon");
+    let summary = run(
+        &scenario("failure_compass_bias_surveyed"),
+        &cfg,
+        seed,
+        &runs,
+    );
+    assert_eq!(
+        summary.phases.first().map(|p| p.start_s),
+        Some(20.0),
+        "seed {seed}: held 20 s"
+    );
+    let (_, record) = record_of(&runs, &summary.run_id);
+    let report = replay(&record, &cfg, "shipped", 0.0).expect("replays");
+    assert!(
+        report.identical(),
+        "seed {seed}: {} ticks differ, first {:?}",
+        report.differing_ticks,
+        report.first_difference
+    );
+}

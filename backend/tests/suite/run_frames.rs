@@ -40,6 +40,7 @@ fn mission() -> MissionRecord {
         devices: Vec::new(),
         tick_hz: 10.0,
         time_limit_s: None,
+        start_bearing_deg: None,
         start_unix_ns: START,
     }
 }

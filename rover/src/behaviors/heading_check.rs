@@ -57,6 +57,13 @@ pub struct HeadingCheckConfig {
     pub turn_rate_dps: f64,
     /// The turn command limit while the compass is distrusted.
     pub slow_turn: f64,
+    /// With a surveyed start bearing (`comeback run --start-bearing`, the
+    /// scenario's `start.bearing_surveyed`): the compass may read this far
+    /// off it at rest, degrees (`start_heading`)...
+    pub start_tolerance_deg: f64,
+    /// ...and the rover holds at the start at most this long while it is
+    /// further off, s, then sets off with the compass distrusted.
+    pub start_hold_s: f64,
 }
 
 impl Default for HeadingCheckConfig {
@@ -75,6 +82,8 @@ impl Default for HeadingCheckConfig {
             rest_jump_deg: 15.0,
             turn_rate_dps: 90.0,
             slow_turn: 0.2,
+            start_tolerance_deg: 30.0,
+            start_hold_s: 20.0,
         }
     }
 }
@@ -203,6 +212,13 @@ impl HeadingCheck {
         self.course = current;
         self.recent.clear();
         self.strikes = 0;
+    }
+
+    /// Distrusts the compass with the heading known otherwise (the surveyed
+    /// start bearing), math angle.
+    pub fn distrust_with(&mut self, now: f64, why: &str, heading: f64) {
+        self.distrust(now, why, Some(heading));
+        self.course = Some(wrap(heading));
     }
 
     fn trust(&mut self, now: f64, offset: f64) {

@@ -14,5 +14,6 @@ pub mod heading_check;
 pub mod landing_forecast;
 pub mod pose_estimator;
 pub mod sonar_wander;
+pub mod start_heading;
 pub mod waypoint_attract;
 pub mod waypoint_tracker;

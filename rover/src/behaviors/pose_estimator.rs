@@ -10,7 +10,8 @@
 //! or from the GPS course over ground while heading_check distrusts the
 //! compass (thesis 4.1: a compass that reset itself mid-run).
 
-use super::heading_check::{HeadingCheck, HeadingCheckConfig, HeadingSource};
+use super::heading_check::{wrap, HeadingCheck, HeadingCheckConfig, HeadingSource};
+use super::start_heading::{StartAction, StartHeading};
 use crate::devices::{DriveCommand, Sensors};
 use crate::geo::{bearing_deg_to_heading, Point, UtmZone};
 use serde::{Deserialize, Serialize};
@@ -80,6 +81,8 @@ pub struct PoseEstimator {
     speed_mps: f64,
     odometry: Point,
     heading_check: HeadingCheck,
+    /// The compass against the surveyed start bearing, when there is one.
+    start: Option<StartHeading>,
 }
 
 impl PoseEstimator {
@@ -99,7 +102,36 @@ impl PoseEstimator {
             last_update: None,
             speed_mps: 0.0,
             odometry: Point::new(0.0, 0.0),
+            start: None,
         }
+    }
+
+    /// The bearing the team surveyed the rover facing at the start (map
+    /// bearing, degrees clockwise from north): the rover leaves only once
+    /// the compass agrees with it, or after `start_hold_s` on it.
+    pub fn set_start_bearing(&mut self, bearing_deg: f64) {
+        let h = &self.cfg.heading;
+        self.start = Some(StartHeading::new(
+            bearing_deg_to_heading(bearing_deg),
+            h.start_tolerance_deg,
+            h.start_hold_s,
+        ));
+    }
+
+    /// The start bearing check, when there is a surveyed bearing.
+    pub fn start_check(&self) -> Option<&StartHeading> {
+        self.start.as_ref()
+    }
+
+    /// The longest hold at the start, s.
+    pub fn start_hold_s(&self) -> f64 {
+        self.cfg.heading.start_hold_s
+    }
+
+    /// Whether the rover must stay at the start (its compass not yet
+    /// checked against the surveyed bearing, or disagreeing with it).
+    pub fn holding_at_start(&self) -> bool {
+        self.start.as_ref().is_some_and(StartHeading::holds)
     }
 
     /// Updates from this tick's sensors and the drive command that was in
@@ -129,6 +161,24 @@ impl PoseEstimator {
             last_command.speed,
             last_command.turn,
         );
+        let heading = match self.start.as_mut() {
+            Some(check) => {
+                let offset = self.heading_check.offset_deg().to_radians();
+                let corrected = compass.map(|c| wrap(c.1 + offset));
+                match check.update(now, corrected, last_command != DriveCommand::STOP) {
+                    StartAction::DistrustWith(h) => {
+                        self.heading_check.distrust_with(
+                            now,
+                            "compass disagrees with the surveyed start bearing",
+                            h,
+                        );
+                        Some(h)
+                    }
+                    StartAction::None => heading,
+                }
+            }
+            None => heading,
+        };
         if let Some(h) = heading {
             self.heading = Some(h);
             self.last_compass = Some(match self.heading_check.source() {

@@ -18,4 +18,8 @@ pub struct MissionBrief {
     /// Mission time at which the run is stopped, if there is a limit: the
     /// rover heads home in time (`time_budget`).
     pub time_limit_s: Option<f64>,
+    /// The bearing the team surveyed the rover facing at the start, map
+    /// degrees clockwise from north: the compass is checked against it
+    /// before the rover leaves (`start_heading`).
+    pub start_bearing_deg: Option<f64>,
 }

@@ -203,7 +203,13 @@ impl Controller {
             params: cfg.controller.clone(),
             actuator: cfg.actuator.clone(),
             weights: cfg.weights.clone(),
-            pose_estimator: PoseEstimator::new(cfg.pose_estimator.clone(), mission.zone),
+            pose_estimator: {
+                let mut p = PoseEstimator::new(cfg.pose_estimator.clone(), mission.zone);
+                if let Some(bearing) = mission.start_bearing_deg {
+                    p.set_start_bearing(bearing);
+                }
+                p
+            },
             waypoint_attract: WaypointAttract::new(cfg.waypoint_attract.clone()),
             waypoint_tracker: WaypointTracker::new(
                 cfg.waypoint_tracker.clone(),
@@ -466,6 +472,12 @@ impl Controller {
             self.last_cmd = DriveCommand::STOP;
             return Chosen::Stop(TickOutput::stop(None));
         }
+        // Not off the start while the compass disagrees with the bearing
+        // the team surveyed (start_heading).
+        if self.pose_estimator.holding_at_start() {
+            self.last_cmd = DriveCommand::STOP;
+            return Chosen::Stop(TickOutput::stop(None));
+        }
 
         let selection = abstract_behaviors::select(&self.pre, &self.tasks);
         let behavior = match selection {
@@ -637,6 +649,7 @@ mod tests {
             map_name: None,
             seed: 1,
             time_limit_s: None,
+            start_bearing_deg: None,
         };
         Controller::new(&cfg, tasks, mission)
     }
@@ -966,6 +979,7 @@ mod tests {
                 map_name: None,
                 seed: 1,
                 time_limit_s: Some(1000.0),
+                start_bearing_deg: None,
             },
         );
         // 500 m from the flag at 2.5 m/s is 200 s, plus 40 s settling at

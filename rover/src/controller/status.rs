@@ -9,6 +9,7 @@ use super::short_game::ShortGamePhase;
 use super::telemetry::{LoopState, StatusTelemetry};
 use super::{Controller, EndReason, RouteSource};
 use crate::behaviors::astar_search_map::PlanStatus;
+use crate::behaviors::start_heading::StartVerdict;
 use crate::behaviors::waypoint_tracker::DataState;
 use crate::devices::{DeviceHealth, DeviceKind, DeviceStatus};
 
@@ -70,11 +71,31 @@ impl Controller {
             st.devices = missing;
             return st;
         }
+        if let Some(words) = self.start_bearing_words() {
+            return s("holding_start_bearing", words);
+        }
         match self.active {
             None => s("starting", "starting: waiting for the first tick".into()),
             Some(AbstractBehavior::LongGameOut) => self.long_game_status(true),
             Some(AbstractBehavior::LongGameHome) => self.long_game_status(false),
             Some(AbstractBehavior::ShortGame) => s("short_game", self.short_game_words()),
+        }
+    }
+
+    /// While the rover holds at the start for its compass (start_heading).
+    fn start_bearing_words(&self) -> Option<String> {
+        let check = self.pose_estimator.start_check()?;
+        let surveyed = crate::geo::heading_to_bearing_deg(check.surveyed());
+        match check.verdict() {
+            StartVerdict::Checking => Some(format!(
+                "holding at the start: waiting for a compass reading to check against the surveyed start bearing {surveyed:.0} deg"
+            )),
+            StartVerdict::Disagrees { since, by_rad } => Some(format!(
+                "holding at the start: the compass reads {:+.0} deg off the surveyed start bearing {surveyed:.0} deg; setting off on that bearing with the compass distrusted in {:.0} s unless it comes to agree",
+                -by_rad.to_degrees(),
+                (self.pose_estimator.start_hold_s() - (self.now - since)).max(0.0)
+            )),
+            _ => None,
         }
     }
 

@@ -121,6 +121,7 @@ pub(super) fn run_mission_with(
                 devices: setup.robot.present(),
                 tick_hz: config.controller.tick_hz,
                 time_limit_s: Some(setup.time_limit_s),
+                start_bearing_deg: setup.start_bearing_deg,
                 start_unix_ns,
             },
             config,

@@ -88,6 +88,8 @@ pub struct HardwareMission {
     pub flag: LatLon,
     pub ground_alt_m: f64,
     pub time_limit_s: f64,
+    /// The bearing the team surveyed the rover facing, map degrees.
+    pub start_bearing_deg: Option<f64>,
 }
 
 /// Opens the configured devices through their hardware drivers
@@ -160,6 +162,7 @@ pub fn setup_hardware(
         ground_alt_m: mission.ground_alt_m,
         time_limit_s: mission.time_limit_s,
         seed: 0,
+        start_bearing_deg: mission.start_bearing_deg,
     };
     Ok(assemble(config, field, open_hardware_robot(config), None))
 }
@@ -173,6 +176,7 @@ struct Field {
     ground_alt_m: f64,
     time_limit_s: f64,
     seed: u64,
+    start_bearing_deg: Option<f64>,
 }
 
 /// The map's API name: its file's stem.
@@ -212,6 +216,7 @@ fn assemble(
             map_name: field.map_name.clone(),
             seed: field.seed,
             time_limit_s: Some(field.time_limit_s),
+            start_bearing_deg: field.start_bearing_deg,
         },
     );
     MissionSetup {
@@ -227,6 +232,7 @@ fn assemble(
         open_problems,
         ground_alt_m: field.ground_alt_m,
         map_name: field.map_name,
+        start_bearing_deg: field.start_bearing_deg,
     }
 }
 
@@ -250,6 +256,9 @@ pub struct MissionSetup {
     /// The field's elevation and the map's API name, for the run record.
     pub ground_alt_m: f64,
     pub map_name: Option<String>,
+    /// The surveyed start bearing the controller checks the compass
+    /// against, for the run record.
+    pub start_bearing_deg: Option<f64>,
 }
 
 impl std::fmt::Debug for MissionSetup {
@@ -286,6 +295,10 @@ pub fn setup_sim(
         ground_alt_m: scenario.ground_alt_m,
         time_limit_s: scenario.time_limit_s,
         seed,
+        start_bearing_deg: scenario
+            .start
+            .bearing_surveyed
+            .then_some(scenario.start.bearing_deg),
     };
     Ok(assemble(config, field, opened, Some(world)))
 }

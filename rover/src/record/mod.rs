@@ -136,6 +136,10 @@ pub struct MissionRecord {
     /// The mission's time limit (s): the controller's time budget reads it.
     #[serde(default)]
     pub time_limit_s: Option<f64>,
+    /// The surveyed start bearing the compass was checked against, map
+    /// degrees (none: not surveyed; records before it have none).
+    #[serde(default)]
+    pub start_bearing_deg: Option<f64>,
     /// Wall clock at the run's mission time 0, ns since the Unix epoch:
     /// every message's log time is this plus its mission time.
     pub start_unix_ns: u64,

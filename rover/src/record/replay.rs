@@ -266,6 +266,7 @@ pub fn replay(
             map_name: mission.map_name.clone(),
             seed: mission.seed,
             time_limit_s: mission.time_limit_s,
+            start_bearing_deg: mission.start_bearing_deg,
         },
     );
     let mut replayed: Vec<TickDecision> = Vec::with_capacity(inputs.len());

@@ -46,6 +46,7 @@ pub enum FieldStream {
     CompassNoise = 113,
     Grasp = 114,
     Flag = 115,
+    Start = 116,
 }
 
 /// The field realism's generator for this seed.

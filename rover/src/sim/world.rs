@@ -145,6 +145,8 @@ impl WorldState {
             drops: 0,
         };
         state.flag = state.field.true_flag(state.flag);
+        state.rover.heading =
+            bearing_deg_to_heading(state.field.true_start_bearing_deg(s.start.bearing_deg));
         // Sensors have something to say from the first tick on.
         state.sample_sensors(0.0);
         state

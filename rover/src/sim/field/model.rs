@@ -96,6 +96,9 @@ pub struct FieldModel {
     first_fix_after_s: f64,
     /// The real flag minus the surveyed one, m.
     flag_error: (f64, f64),
+    /// The bearing the rover really faces at the start minus the surveyed
+    /// one, degrees.
+    start_bearing_error_deg: f64,
     gps_rng: ChaCha8Rng,
     compass_rng: ChaCha8Rng,
     grasp_rng: ChaCha8Rng,
@@ -214,6 +217,8 @@ impl FieldModel {
         let mut rng = field_stream(seed, FieldStream::Flag);
         let sigma = p.flag.survey_sigma_m;
         let flag_error = (normal(&mut rng, sigma), normal(&mut rng, sigma));
+        let mut rng = field_stream(seed, FieldStream::Start);
+        let start_bearing_error_deg = normal(&mut rng, p.start.bearing_sigma_deg);
         Self {
             p,
             rover: s.rover,
@@ -229,6 +234,7 @@ impl FieldModel {
             basket_fault,
             first_fix_after_s,
             flag_error,
+            start_bearing_error_deg,
             gps_rng: field_stream(seed, FieldStream::GpsNoise),
             compass_rng: field_stream(seed, FieldStream::CompassNoise),
             grasp_rng: field_stream(seed, FieldStream::Grasp),
@@ -455,6 +461,12 @@ impl FieldModel {
             surveyed.x + self.flag_error.0,
             surveyed.y + self.flag_error.1,
         )
+    }
+
+    /// The bearing the rover really faces at the start, given the one the
+    /// team surveyed, degrees.
+    pub fn true_start_bearing_deg(&self, surveyed: f64) -> f64 {
+        surveyed + self.start_bearing_error_deg
     }
 
     /// Whether the terrain moves the rover differently from its tracks.

@@ -16,6 +16,7 @@ pub struct FieldParams {
     pub compass: FieldCompass,
     pub gps: FieldGps,
     pub flag: FieldFlag,
+    pub start: FieldStart,
     pub terrain: FieldTerrain,
     pub weather: FieldWeather,
     pub light: FieldLight,
@@ -69,6 +70,14 @@ pub struct FieldFlag {
     /// The flag's position in the scenario is what the team surveyed with a
     /// handheld GPS; the real flag is off by this much per axis (1 sigma).
     pub survey_sigma_m: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FieldStart {
+    /// The start's `bearing_deg` is where the team sighted the rover
+    /// facing; it really faces off by this much, degrees (1 sigma).
+    pub bearing_sigma_deg: f64,
 }
 
 /// Gentle slopes and a loose surface.
@@ -214,6 +223,12 @@ impl FieldParams {
             ("gps.outages_per_hour", g.outages_per_hour, 0.0, 1000.0),
             ("gps.outage_s", g.outage_s, 0.0, 600.0),
             ("flag.survey_sigma_m", self.flag.survey_sigma_m, 0.0, 50.0),
+            (
+                "start.bearing_sigma_deg",
+                self.start.bearing_sigma_deg,
+                0.0,
+                45.0,
+            ),
             ("terrain.slope_deg", t.slope_deg, 0.0, 20.0),
             ("terrain.wavelength_m", t.wavelength_m, 0.0, 10_000.0),
             ("terrain.slip", t.slip, 0.0, 0.5),

@@ -95,9 +95,15 @@ fn default_time_limit() -> f64 {
 pub struct StartParams {
     pub lat: f64,
     pub lon: f64,
-    /// Compass bearing, degrees, 0 = North, clockwise.
+    /// Map bearing the rover faces, degrees, 0 = North, clockwise.
     #[serde(default)]
     pub bearing_deg: f64,
+    /// The team surveyed `bearing_deg` and tells the rover
+    /// (`comeback run --start-bearing`): the controller checks its compass
+    /// against it before leaving. In the field profile the rover really
+    /// faces off it by `field.start.bearing_sigma_deg`.
+    #[serde(default)]
+    pub bearing_surveyed: bool,
 }
 
 /// The flag the rover brings the CanSat back to.
