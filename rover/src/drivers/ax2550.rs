@@ -214,6 +214,13 @@ impl<T: Read + Write + Send + 'static> Ax2550<T> {
                     b'W' if seen.is_empty() => self.watchdog_stop(),
                     b'+' | b'-' if seen.ends_with(text.as_bytes()) => {
                         self.pending.drain(..i);
+                        // Noise skipped on the way counts even though the
+                        // command got through (a random burst whose last
+                        // '+' fell just before the echo left no stray
+                        // bytes, and the noise showed in no counter).
+                        if let Some((reason, detail)) = stray.take() {
+                            self.stats.refuse(reason, &detail);
+                        }
                         let stray = seen[..seen.len() - text.len()].to_vec();
                         self.drop_stray(&stray);
                         return Ok(if b == b'+' {
