@@ -381,6 +381,10 @@ mod tests {
             // Fallen out after the pickup: picked up again with every
             // try, from the line that worked, not with the two left over.
             (16, "a CanSat picked up again after falling out"),
+            // Fallen out after a pickup on the line 16 deg left of the
+            // wind: the next lines are that one's neighbours, not the rest
+            // of the fan (14 lines, 130 grabs, none on the line 8 deg left).
+            (186, "the lines round the one that found the can"),
         ];
         let campaign = &c;
         let failures: Vec<String> = std::thread::scope(|scope| {

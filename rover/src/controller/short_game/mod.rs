@@ -24,7 +24,7 @@ use super::BehaviorOutput;
 use crate::behaviors::arm_pickup::PickupState;
 use crate::behaviors::camera_attract::TrackingState;
 use crate::devices::DriveCommand;
-use crate::geo::{Point, Vector2};
+use crate::geo::{wrap_angle, Point, Vector2};
 use upwind::MAX_RELEARNS;
 
 mod upwind;
@@ -94,8 +94,9 @@ pub(super) struct ShortGame {
     attempts: u32,
     /// Tries that failed (an arm cycle, or a whole sweep of them).
     failures: u32,
-    /// The line the tries start from: the one that found the can last.
-    first_line: u32,
+    /// The turn off the downwind line of the line that found the can last,
+    /// radians: the fan of lines is centred on it.
+    line_turn: f64,
     /// The canopy's last measured place, odometry frame (`Pose::odometry`).
     canopy: Option<Point>,
     /// The range `canopy` was measured at, m: a place read off a few
@@ -133,7 +134,7 @@ impl ShortGame {
             phase: ShortGamePhase::Tracking { since: 0.0 },
             attempts: 0,
             failures: 0,
-            first_line: 0,
+            line_turn: 0.0,
             canopy: None,
             canopy_range_m: f64::INFINITY,
             sweep_heading: 0.0,
@@ -474,8 +475,14 @@ impl ShortGame {
         // A CanSat that falls out later is a new pickup with every try
         // (field seed 16 picked it up on its 12th line and had two tries
         // left for the next); its canopy lies off it as before, in the
-        // same wind, so the first line is the one that worked.
-        self.first_line += self.failures;
+        // same wind, so the first line is the one that worked, and the
+        // next ones its neighbours (field seed 186 picked it up on the
+        // line 16 deg left of the wind, the can 8.5 deg left; after it
+        // fell out the fan went on to +16, -24, +24 ... and never came
+        // back to -8 in 14 lines).
+        if let (Some(_), Some(wind)) = (self.sweep_grab, ctx.wind) {
+            self.line_turn = wrap_angle(self.sweep_heading - wind.downwind_heading());
+        }
         self.failures = 0;
         self.restart(ctx);
     }

@@ -102,15 +102,17 @@ impl ShortGame {
             .is_some_and(|at| self.far_from_beacon(ctx, &pose, at))
     }
 
-    /// Plans the next sweep (the `failures`th line) at the known canopy:
+    /// Plans the next sweep (the `failures`th line of the fan round the
+    /// line that found the can last, at first the downwind one) at the
+    /// known canopy:
     /// off to its stand-off point.
     pub(super) fn plan_sweep(&mut self, ctx: &mut TickContext) -> bool {
         let (Some(canopy), Some(wind), Some(pose)) = (self.canopy, ctx.wind, ctx.pose) else {
             return false;
         };
         self.sweep_heading = can_approach::sweep_heading(
-            wind.downwind_heading(),
-            self.first_line + self.failures,
+            wrap_angle(wind.downwind_heading() + self.line_turn),
+            self.failures,
             &self.approach,
         );
         self.realigns = 0;
