@@ -385,6 +385,10 @@ mod tests {
             // wind: the next lines are that one's neighbours, not the rest
             // of the fan (14 lines, 130 grabs, none on the line 8 deg left).
             (186, "the lines round the one that found the can"),
+            // The basket switch stuck closed at 219 s: it confirmed a grab
+            // 2.9 m short of the can. Now lost as a device; the camera
+            // checks the pickups.
+            (257, "a basket switch stuck closed"),
         ];
         let campaign = &c;
         let failures: Vec<String> = std::thread::scope(|scope| {

@@ -6,6 +6,10 @@
 
 use super::*;
 
+/// A basket reading full this long with nothing grabbed is stuck, s (a
+/// bouncing switch reads full for a tick now and then).
+const BASKET_STUCK_S: f64 = 3.0;
+
 impl Controller {
     /// The beliefs of this tick, then the preconditions from them.
     pub(super) fn update_preconditions(&mut self, sensors: &Sensors, now: f64) {
@@ -76,6 +80,7 @@ impl Controller {
     /// The belief follows the basket sensor where there is one: empty for
     /// longer than `lost_after_s` means the CanSat is lost (dropped).
     pub(super) fn check_basket(&mut self, sensors: &Sensors, now: f64) {
+        self.check_basket_stuck(sensors, now);
         if !self.cansat_acquired
             || self.tasks.verification != Verification::Basket
             || !self.tasks.pickup_with_arm
@@ -95,6 +100,29 @@ impl Controller {
             }
             Some(true) => self.basket_empty_since = None,
             None => {}
+        }
+    }
+
+    /// A basket switch that reads full with nothing grabbed is stuck
+    /// closed (field seed 257: it confirmed a grab 2.9 m short of the can,
+    /// and the rover brought an empty basket home). Full for
+    /// `BASKET_STUCK_S` outside an arm cycle, before any pickup, and the
+    /// basket is lost as a device: pickups are checked by the camera.
+    fn check_basket_stuck(&mut self, sensors: &Sensors, now: f64) {
+        let watching = self.tasks.verification == Verification::Basket
+            && !self.cansat_acquired
+            && self.given_up.is_none()
+            && !self.short_game.grabbing();
+        let full = sensors.basket.as_ref().is_some_and(|r| r.valid && r.value);
+        if !(watching && full) {
+            self.basket_full_unasked_since = None;
+            return;
+        }
+        let since = *self.basket_full_unasked_since.get_or_insert(now);
+        if now - since >= BASKET_STUCK_S {
+            tracing::warn!(target: "controller", full_s = now - since, "the basket reads full with nothing grabbed: its switch is stuck");
+            self.basket_full_unasked_since = None;
+            self.lose_basket(now);
         }
     }
 

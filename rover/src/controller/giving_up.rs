@@ -55,6 +55,9 @@ impl Controller {
         if self.tasks.pickup_with_arm {
             watched.push(DeviceKind::Arm);
         }
+        if self.tasks.verification == Verification::Basket {
+            watched.push(DeviceKind::Basket);
+        }
         for kind in watched {
             let down = health
                 .iter()
@@ -72,7 +75,42 @@ impl Controller {
         }
     }
 
+    /// The basket sensor dead or stuck: configured again without it, the
+    /// pickups are checked the way a rover without one checks them (the
+    /// camera); the CanSat is not given up.
+    pub(super) fn lose_basket(&mut self, now: f64) {
+        tracing::warn!(target: "self_config", event = crate::event::Event::DeviceLost.name(), device = DeviceKind::Basket.name(), t = now, "device lost mid-mission: configuring again without it");
+        // Self-configuration's rule for an arm without a basket sensor;
+        // nothing else it decides depends on the basket.
+        self.tasks.verification = if self.tasks.short_game {
+            Verification::Camera
+        } else {
+            Verification::TrustArm
+        };
+        let conclusion = format!(
+            "pickups confirmed by {} (the basket sensor lost)",
+            self.tasks.verification.name()
+        );
+        tracing::info!(target: "self_config", rule = "verification", conclusion = %conclusion, "decision");
+        match self
+            .tasks
+            .decisions
+            .iter_mut()
+            .find(|d| d.rule == "verification")
+        {
+            Some(d) => d.conclusion = conclusion,
+            None => self.tasks.decisions.push(self_config::Decision {
+                rule: "verification",
+                conclusion,
+            }),
+        }
+    }
+
     fn lose_device(&mut self, kind: DeviceKind, health: &[DeviceHealth], now: f64) {
+        if kind == DeviceKind::Basket {
+            self.lose_basket(now);
+            return;
+        }
         tracing::warn!(target: "self_config", event = crate::event::Event::DeviceLost.name(), device = kind.name(), t = now, "device lost mid-mission: configuring again without it");
         let devices = health
             .iter()

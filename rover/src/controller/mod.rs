@@ -138,6 +138,8 @@ pub struct Controller {
     short_game: ShortGame,
     long_game_home: LongGameHome,
     basket_empty_since: Option<f64>,
+    /// Since when the basket has read full with nothing grabbed.
+    basket_full_unasked_since: Option<f64>,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
@@ -226,6 +228,7 @@ impl Controller {
             short_game: ShortGame::new(cfg.approach.clone()),
             long_game_home: LongGameHome::new(),
             basket_empty_since: None,
+            basket_full_unasked_since: None,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
                 rng_for(mission.seed, "sonar_wander"),

@@ -169,6 +169,15 @@ impl ShortGame {
         )
     }
 
+    /// Whether an arm cycle or its check is under way: only then may the
+    /// basket read full before the CanSat is believed aboard.
+    pub fn grabbing(&self) -> bool {
+        matches!(
+            self.phase,
+            ShortGamePhase::Picking | ShortGamePhase::Verifying { .. }
+        )
+    }
+
     /// Arm cycles started so far (kept across entries).
     pub fn attempts(&self) -> u32 {
         self.attempts
