@@ -56,6 +56,8 @@ pub struct StartHeading {
     verdict: StartVerdict,
     /// (time, corrected compass heading) of the last second.
     recent: VecDeque<(f64, f64)>,
+    /// The first tick the check saw.
+    started: Option<f64>,
 }
 
 impl StartHeading {
@@ -68,6 +70,7 @@ impl StartHeading {
             hold_s,
             verdict: StartVerdict::Checking,
             recent: VecDeque::new(),
+            started: None,
         }
     }
 
@@ -99,7 +102,14 @@ impl StartHeading {
             self.verdict = StartVerdict::Left;
             return StartAction::None;
         }
+        let started = *self.started.get_or_insert(now);
         let Some(h) = compass else {
+            // A compass that never reads holds the rover no longer than
+            // one that disagrees; the pose has no heading without it.
+            if self.verdict == StartVerdict::Checking && now - started >= self.hold_s {
+                tracing::warn!(target: "heading", waited_s = now - started, "no compass reading to check against the surveyed start bearing: setting off");
+                self.verdict = StartVerdict::Left;
+            }
             return StartAction::None;
         };
         self.recent.push_back((now, h));
@@ -210,6 +220,18 @@ mod tests {
         assert!(c.holds(), "one bad second is still in the mean");
         feed(&mut c, 5.3, 1.2, 2.0);
         assert_eq!(c.verdict(), StartVerdict::Agrees);
+    }
+
+    #[test]
+    fn a_compass_that_never_reads_holds_the_rover_no_longer_than_the_hold() {
+        let mut c = StartHeading::new(0.0, 20.0, 20.0);
+        for k in 0..200 {
+            c.update(k as f64 * 0.1, None, false);
+        }
+        assert!(c.holds(), "19.9 s without a reading");
+        c.update(20.0, None, false);
+        assert_eq!(c.verdict(), StartVerdict::Left);
+        assert!(!c.holds());
     }
 
     #[test]

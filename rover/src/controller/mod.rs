@@ -207,7 +207,9 @@ impl Controller {
             weights: cfg.weights.clone(),
             pose_estimator: {
                 let mut p = PoseEstimator::new(cfg.pose_estimator.clone(), mission.zone);
-                if let Some(bearing) = mission.start_bearing_deg {
+                // Without a compass there is nothing to check (and no
+                // reading would ever end the hold).
+                if let Some(bearing) = mission.start_bearing_deg.filter(|_| tasks.localization) {
                     p.set_start_bearing(bearing);
                 }
                 p
