@@ -107,7 +107,8 @@ impl Controller {
     /// closed (field seed 257: it confirmed a grab 2.9 m short of the can,
     /// and the rover brought an empty basket home). Full for
     /// `BASKET_STUCK_S` outside an arm cycle, before any pickup, and the
-    /// basket is lost as a device: pickups are checked by the camera.
+    /// basket is stuck: `check_lost_devices` loses it as a device, and
+    /// pickups are checked by the camera.
     fn check_basket_stuck(&mut self, sensors: &Sensors, now: f64) {
         let watching = self.tasks.verification == Verification::Basket
             && !self.cansat_acquired
@@ -122,7 +123,7 @@ impl Controller {
         if now - since >= BASKET_STUCK_S {
             tracing::warn!(target: "controller", full_s = now - since, "the basket reads full with nothing grabbed: its switch is stuck");
             self.basket_full_unasked_since = None;
-            self.lose_basket(now);
+            self.basket_stuck = true;
         }
     }
 

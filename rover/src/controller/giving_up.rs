@@ -59,58 +59,26 @@ impl Controller {
             watched.push(DeviceKind::Basket);
         }
         for kind in watched {
-            let down = health
-                .iter()
-                .find(|h| h.kind == kind)
-                .is_some_and(|h| matches!(h.status, DeviceStatus::Failed | DeviceStatus::Stale));
+            // A basket switch stuck closed reads, but reads wrong
+            // (check_basket_stuck): lost at once.
+            let stuck = kind == DeviceKind::Basket && self.basket_stuck;
+            let down = stuck
+                || health.iter().find(|h| h.kind == kind).is_some_and(|h| {
+                    matches!(h.status, DeviceStatus::Failed | DeviceStatus::Stale)
+                });
             if !down {
                 self.lost_since.remove(&kind);
                 continue;
             }
             let since = *self.lost_since.entry(kind).or_insert(now);
-            if now - since >= self.params.device_lost_after_s {
+            if stuck || now - since >= self.params.device_lost_after_s {
                 self.lose_device(kind, health, now);
                 self.lost_since.remove(&kind);
             }
         }
     }
 
-    /// The basket sensor dead or stuck: configured again without it, the
-    /// pickups are checked the way a rover without one checks them (the
-    /// camera); the CanSat is not given up.
-    pub(super) fn lose_basket(&mut self, now: f64) {
-        tracing::warn!(target: "self_config", event = crate::event::Event::DeviceLost.name(), device = DeviceKind::Basket.name(), t = now, "device lost mid-mission: configuring again without it");
-        // Self-configuration's rule for an arm without a basket sensor;
-        // nothing else it decides depends on the basket.
-        self.tasks.verification = if self.tasks.short_game {
-            Verification::Camera
-        } else {
-            Verification::TrustArm
-        };
-        let conclusion = format!(
-            "pickups confirmed by {} (the basket sensor lost)",
-            self.tasks.verification.name()
-        );
-        tracing::info!(target: "self_config", rule = "verification", conclusion = %conclusion, "decision");
-        match self
-            .tasks
-            .decisions
-            .iter_mut()
-            .find(|d| d.rule == "verification")
-        {
-            Some(d) => d.conclusion = conclusion,
-            None => self.tasks.decisions.push(self_config::Decision {
-                rule: "verification",
-                conclusion,
-            }),
-        }
-    }
-
     fn lose_device(&mut self, kind: DeviceKind, health: &[DeviceHealth], now: f64) {
-        if kind == DeviceKind::Basket {
-            self.lose_basket(now);
-            return;
-        }
         tracing::warn!(target: "self_config", event = crate::event::Event::DeviceLost.name(), device = kind.name(), t = now, "device lost mid-mission: configuring again without it");
         let devices = health
             .iter()
@@ -123,6 +91,12 @@ impl Controller {
             map_loaded: self.mission.map.is_some(),
             flag_known: self.mission.flag.is_some(),
         });
+        // Without its basket sensor the rover checks pickups as one that
+        // never had one (the camera); the CanSat is not given up.
+        if kind == DeviceKind::Basket {
+            self.tasks = tasks;
+            return;
+        }
         let reason = match kind {
             DeviceKind::Arm => Reason::ArmLost,
             _ => Reason::CameraLost,

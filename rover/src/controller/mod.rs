@@ -140,6 +140,8 @@ pub struct Controller {
     basket_empty_since: Option<f64>,
     /// Since when the basket has read full with nothing grabbed.
     basket_full_unasked_since: Option<f64>,
+    /// The basket switch reads full with nothing grabbed: stuck closed.
+    basket_stuck: bool,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
@@ -231,6 +233,7 @@ impl Controller {
             long_game_home: LongGameHome::new(),
             basket_empty_since: None,
             basket_full_unasked_since: None,
+            basket_stuck: false,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
                 rng_for(mission.seed, "sonar_wander"),
@@ -473,13 +476,9 @@ impl Controller {
             };
             return Chosen::Stop(self.finish(reason, now));
         }
-        if self.holding() {
-            self.last_cmd = DriveCommand::STOP;
-            return Chosen::Stop(TickOutput::stop(None));
-        }
-        // Not off the start while the compass disagrees with the bearing
-        // the team surveyed (start_heading).
-        if self.pose_estimator.holding_at_start() {
+        // Held by the operator, or not off the start while the compass
+        // disagrees with the bearing the team surveyed (start_heading).
+        if self.holding() || self.pose_estimator.holding_at_start() {
             self.last_cmd = DriveCommand::STOP;
             return Chosen::Stop(TickOutput::stop(None));
         }
