@@ -439,7 +439,7 @@ mod tests {
     }
 
     // The sample measures 1.0 and 1.0 (25 of 25 found) since a drifted
-    // patch is judged by the scene; the full set 0.998 and 0.94.
+    // patch is judged by the scene; the full set 0.998 and 0.959.
     const PRECISION_FLOOR: f64 = 0.95;
     const RECALL_FLOOR: f64 = 0.9;
 }

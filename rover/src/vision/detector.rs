@@ -463,7 +463,7 @@ mod tests {
         let cfg = calibrated();
         let reference = cfg.reference.unwrap();
         let mut det = Detector::new(cfg.clone()).unwrap();
-        for gains in [[0.8, 1.0, 1.3], [1.1, 0.9, 0.7], [0.7, 0.85, 1.2]] {
+        for gains in [[0.8, 1.0, 1.3], [1.1, 0.85, 0.6], [0.7, 0.85, 1.2]] {
             let f = render(&Scene {
                 gains,
                 ..Scene::default()

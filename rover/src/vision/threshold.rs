@@ -106,9 +106,9 @@ mod tests {
         let s = sample(&f, &cfg);
         let t = Thresholds::from_stats(&s, &cfg);
         let r = 230.0 / 380.0;
-        // ±0.04, rounded outward to the 1/1024 grid.
-        assert!(t.r_min <= r - 0.04 && t.r_min > r - 0.04 - 1.0 / 1024.0);
-        assert!(t.r_max >= r + 0.04 && t.r_max < r + 0.04 + 1.0 / 1024.0);
+        // ±0.06, rounded outward to the 1/1024 grid.
+        assert!(t.r_min <= r - 0.06 && t.r_min > r - 0.06 - 1.0 / 1024.0);
+        assert!(t.r_max >= r + 0.06 && t.r_max < r + 0.06 + 1.0 / 1024.0);
         assert_eq!((t.r_min * 1024.0).fract(), 0.0);
         assert_eq!(t.sum_min, 95); // 380 / 4
         assert_eq!(t.sum_max, 765); // 380 · 4, clamped
@@ -136,6 +136,6 @@ mod tests {
         s.std_r = 0.05;
         let t = Thresholds::from_stats(&s, &cfg);
         assert!((t.r_max - t.r_min - 0.3).abs() < 2.0 / 1024.0);
-        assert!((t.g_max - t.g_min - 0.08).abs() < 2.0 / 1024.0);
+        assert!((t.g_max - t.g_min - 0.12).abs() < 2.0 / 1024.0);
     }
 }
