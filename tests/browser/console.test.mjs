@@ -137,8 +137,9 @@ describe("mission console, default long-game mission", () => {
     await browser.expecting(/ERR_FAILED/, async () => {
       await page.keyboard.press("Escape");
       await until(async () => (await telemetry(page)).estop, { timeoutMs: 10000, everyMs: 250, what: "estop latched over the WebSocket alone" });
-      await until(async () => (await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link; HTTP failed"),
-        { what: "the note says the live link carried it" });
+      let note = "";
+      await until(async () => (note = await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link; HTTP failed"),
+        { what: () => `the note to say the live link carried it and HTTP failed; it said "${note}"` });
     }, { count: 1, what: "the refused POST logged by the browser" });
     await page.unroute("**/api/estop");
     await page.evaluate(async () => {
@@ -150,6 +151,28 @@ describe("mission console, default long-game mission", () => {
       const t = await telemetry(page);
       return !t.estop && t.mission_state !== "paused";
     }, { timeoutMs: 10000, everyMs: 250, what: "cleared and resumed after the WebSocket E-STOP" });
+
+    // With its POST stuck unanswered (a server too busy to reply), the note
+    // does not wait on it: the live link's E-STOP is named at once, and the
+    // POST gives up within seconds, saying so.
+    await page.route("**/api/estop", () => {});
+    await page.keyboard.press("Escape");
+    await until(async () => (await telemetry(page)).estop, { timeoutMs: 10000, everyMs: 250, what: "estop latched while the POST hangs" });
+    let note = "";
+    await until(async () => (note = await page.textContent("#estop-note")).startsWith("E-STOP sent over the live link"),
+      { timeoutMs: 2000, what: () => `the note to name the live link before HTTP answers; it said "${note}"` });
+    await until(async () => (note = await page.textContent("#estop-note")) === "E-STOP sent over the live link; HTTP failed: no answer from the ground station in 3 s",
+      { what: () => `the note to say the POST got no answer; it said "${note}"` });
+    await page.unroute("**/api/estop");
+    await page.evaluate(async () => {
+      const post = (p) => fetch(p, { method: "POST", headers: { "Content-Type": "application/json" }, body: "{}" });
+      await post("api/estop/clear");
+      await post("api/mission/resume");
+    });
+    await until(async () => {
+      const t = await telemetry(page);
+      return !t.estop && t.mission_state !== "paused";
+    }, { timeoutMs: 10000, everyMs: 250, what: "cleared and resumed after the unanswered POST" });
   });
 
   test("the log view shows subscribed records and pauses", async () => {

@@ -38,11 +38,14 @@ export function apiUrl(path) {
  * a `body` JSON-encoded, or `text` sent as is (already JSON, e.g. an
  * imported file), or `file` (a File or Blob, sent as its bytes). `headers`
  * adds request headers (e.g. Range). `read` says what a 2xx answer is:
- * "json" (default), "text" or "blob". Resolves to {status, headers, json}
- * (or `text`, or `blob`); a non-2xx answer throws an ApiError with the
- * server's message and code.
+ * "json" (default), "text" or "blob". `timeoutMs` gives up on a call the
+ * server has not answered by then (an ApiError with code "timeout"): a
+ * page that must tell its user at once whether a request got through
+ * (the E-STOP) cannot wait out the browser's own minutes-long limit.
+ * Resolves to {status, headers, json} (or `text`, or `blob`); a non-2xx
+ * answer throws an ApiError with the server's message and code.
  */
-export async function call(method, path, { body, text, file, headers = {}, read = "json" } = {}) {
+export async function call(method, path, { body, text, file, headers = {}, read = "json", timeoutMs } = {}) {
   const change = method !== "GET" && method !== "HEAD";
   const json = text ?? (body === undefined ? undefined : JSON.stringify(body));
   let res;
@@ -59,8 +62,12 @@ export async function call(method, path, { body, text, file, headers = {}, read 
         ...headers,
       },
       body: json ?? file,
+      signal: timeoutMs === undefined ? undefined : AbortSignal.timeout(timeoutMs),
     });
   } catch (e) {
+    if (e.name === "TimeoutError") {
+      throw new ApiError(0, "timeout", `no answer from the ground station in ${timeoutMs / 1000} s`);
+    }
     throw new ApiError(0, "network", `cannot reach the ground station (${e.message})`);
   }
   const answer = { status: res.status, headers: res.headers };
@@ -86,5 +93,5 @@ export async function call(method, path, { body, text, file, headers = {}, read 
 /** GET `path`: its JSON. */
 export const get = async (path) => (await call("GET", path)).json;
 
-/** POST `body` (default `{}`) to `path`: the reply's JSON. */
-export const post = async (path, body) => (await call("POST", path, { body: body ?? {} })).json;
+/** POST `body` (default `{}`) to `path`: the reply's JSON. `options` as `call`'s. */
+export const post = async (path, body, options = {}) => (await call("POST", path, { ...options, body: body ?? {} })).json;

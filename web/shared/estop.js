@@ -73,10 +73,16 @@ export function useLiveLink(sendEstop) {
 // The E-STOP goes both ways at once: over the page's open WebSocket, which
 // is past the server's connection caps (no crowd of connections can keep a
 // new one out), and by POST, which every page has. The latch is the same.
+// The note says at once what the live link carried, and then what HTTP did:
+// a POST stuck behind a crowd gives up after HTTP_DEADLINE_MS rather than
+// leave the operator without an answer.
+const HTTP_DEADLINE_MS = 3000;
+
 export async function trigger() {
   const overLink = liveLink?.() === true;
+  if (overLink) say("E-STOP sent over the live link; HTTP pending");
   try {
-    await post("estop");
+    await post("estop", undefined, { timeoutMs: HTTP_DEADLINE_MS });
     say(overLink ? "E-STOP: sent (live link and HTTP)" : "E-STOP: sent");
     return true;
   } catch (e) {

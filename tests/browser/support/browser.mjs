@@ -72,14 +72,21 @@ export async function screenshot(page, name, { fullPage = true } = {}) {
   return file;
 }
 
-/** Polls fn() until it returns a truthy value; throws with what() after timeoutMs. */
+/**
+ * Polls fn() until it returns a truthy value; throws naming `what` after
+ * timeoutMs. `what` may be a function, called then, so the message can say
+ * what was seen instead (the last text of an element, say).
+ */
 export async function until(fn, { timeoutMs = 10000, everyMs = 100, what = "condition" } = {}) {
   const end = Date.now() + timeoutMs;
   let last;
   for (;;) {
     last = await fn();
     if (last) return last;
-    if (Date.now() > end) throw new Error(`timed out waiting for ${what} (${timeoutMs} ms)`);
+    if (Date.now() > end) {
+      const named = typeof what === "function" ? what() : what;
+      throw new Error(`timed out waiting for ${named} (${timeoutMs} ms)`);
+    }
     await new Promise((r) => setTimeout(r, everyMs));
   }
 }
