@@ -32,12 +32,13 @@ function make(tag, id, cls, text) {
   return e;
 }
 
-function say(text, bad = false) {
+/** Shows `text` in the note; it fades after a while unless `stays`. */
+function say(text, bad = false, stays = false) {
   const el = document.getElementById("estop-note");
   el.textContent = text;
   el.classList.toggle("bad", bad);
   clearTimeout(say.timer);
-  say.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
+  if (!stays) say.timer = setTimeout(() => { el.textContent = ""; }, bad ? 8000 : 3000);
 }
 
 /** Clearing never restarts motion: the mission stays paused until Resume. */
@@ -80,7 +81,8 @@ const HTTP_DEADLINE_MS = 3000;
 
 export async function trigger() {
   const overLink = liveLink?.() === true;
-  if (overLink) say("E-STOP sent over the live link; HTTP pending");
+  // Shown until HTTP answers or gives up, however long that takes.
+  if (overLink) say("E-STOP sent over the live link; HTTP pending", false, true);
   try {
     await post("estop", undefined, { timeoutMs: HTTP_DEADLINE_MS });
     say(overLink ? "E-STOP: sent (live link and HTTP)" : "E-STOP: sent");

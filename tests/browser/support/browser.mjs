@@ -84,7 +84,7 @@ export async function until(fn, { timeoutMs = 10000, everyMs = 100, what = "cond
     last = await fn();
     if (last) return last;
     if (Date.now() > end) {
-      const named = typeof what === "function" ? what() : what;
+      const named = typeof what === "function" ? await what() : what;
       throw new Error(`timed out waiting for ${named} (${timeoutMs} ms)`);
     }
     await new Promise((r) => setTimeout(r, everyMs));
