@@ -54,13 +54,17 @@ pub struct ApproachConfig {
     pub side_step_deg: f64,
     /// ...up to this many steps each way...
     pub max_side_steps: u32,
-    /// ...then the downwind line once more (a grab can slip off a can it
-    /// reached), then lines turned beyond the fan by this much more each,
+    /// ...but after the first this-many steps each way, the lines halfway
+    /// between them come before the rest of the fan: a grab slips off a
+    /// can it reached often enough (field seeds 6 and 234 slipped on the
+    /// first lines, then spent every try on lines farther out) that a line
+    /// beside one tried is likelier than one 30 deg out...
+    pub refine_steps: u32,
+    /// ...then lines turned beyond the fan by this much more each,
     /// alternately to each side (a canopy lying 50-70 deg off the wind
     /// seen in the descent)...
     pub wide_step_deg: f64,
-    /// ...up to this many each way; then the lines come round again (a
-    /// grab can slip off a can it reached).
+    /// ...up to this many each way; then the lines come round again.
     pub max_wide_steps: u32,
 }
 
@@ -79,6 +83,7 @@ impl Default for ApproachConfig {
             sweep_speed: 0.08,
             side_step_deg: 8.0,
             max_side_steps: 5,
+            refine_steps: 3,
             wide_step_deg: 15.0,
             max_wide_steps: 2,
         }
@@ -116,6 +121,12 @@ impl ApproachConfig {
             return Err(format!(
                 "approach.max_wide_steps: {} is outside 0..=6",
                 self.max_wide_steps
+            ));
+        }
+        if self.refine_steps > self.max_side_steps {
+            return Err(format!(
+                "approach.refine_steps: {} is beyond max_side_steps {}",
+                self.refine_steps, self.max_side_steps
             ));
         }
         if self.sweep_end_m > self.sweep_start_m {
@@ -194,30 +205,46 @@ pub fn to_mission(pose: &Pose, odometry_point: Point) -> Point {
     )
 }
 
-/// The heading of the `n`th sweep's line (toward the canopy): downwind,
-/// then turned by one side step to the left, to the right, two steps to
-/// the left, ... up to `max_side_steps`; then downwind again; then beyond
-/// that fan by one wide step to the left, to the right, ... up to
-/// `max_wide_steps`; and round again. (Without wide steps there is no
-/// extra downwind line: the fan comes round again at once, as before.)
+/// The heading of the `n`th sweep's line (toward the canopy), in four
+/// passes that come round again when done:
+///
+/// 1. downwind, then turned by one side step to the left, to the right,
+///    two steps to the left, ... up to `refine_steps`;
+/// 2. the lines halfway between those: half a step to the left, to the
+///    right, one and a half, ... (a line beside one that reached the can
+///    and slipped off it reaches it again);
+/// 3. the rest of the fan, up to `max_side_steps`;
+/// 4. beyond the fan by one wide step to the left, to the right, ... up to
+///    `max_wide_steps`.
 pub fn sweep_heading(downwind: f64, n: u32, cfg: &ApproachConfig) -> f64 {
-    let narrow = 2 * cfg.max_side_steps + 1;
-    let wide = if cfg.max_wide_steps > 0 {
-        1 + 2 * cfg.max_wide_steps
-    } else {
-        0
-    };
-    let n = n % (narrow + wide);
-    let (side, turn_deg) = if n < narrow {
-        let side = if n % 2 == 1 { 1.0 } else { -1.0 };
-        (side, f64::from(n.div_ceil(2)) * cfg.side_step_deg)
-    } else if n == narrow {
-        (1.0, 0.0)
-    } else {
-        let k = n - narrow - 1;
+    let refine = cfg.refine_steps.min(cfg.max_side_steps);
+    let first = 1 + 2 * refine;
+    let halves = 2 * refine;
+    let rest = 2 * (cfg.max_side_steps - refine);
+    let wide = 2 * cfg.max_wide_steps;
+    let n = n % (first + halves + rest + wide);
+    // (k, base): the kth line of a pass that alternates left and right,
+    // turned (k / 2 + 1) steps beyond `base` steps.
+    let alternate = |k: u32| {
         let side = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
-        let fan = f64::from(cfg.max_side_steps) * cfg.side_step_deg;
-        (side, fan + f64::from(k / 2 + 1) * cfg.wide_step_deg)
+        (side, f64::from(k / 2 + 1))
+    };
+    let step = cfg.side_step_deg;
+    let (side, turn_deg) = if n == 0 {
+        (1.0, 0.0)
+    } else if n < first {
+        let (side, k) = alternate(n - 1);
+        (side, k * step)
+    } else if n < first + halves {
+        let (side, k) = alternate(n - first);
+        (side, (k - 0.5) * step)
+    } else if n < first + halves + rest {
+        let (side, k) = alternate(n - first - halves);
+        (side, (f64::from(refine) + k) * step)
+    } else {
+        let (side, k) = alternate(n - first - halves - rest);
+        let fan = f64::from(cfg.max_side_steps) * step;
+        (side, fan + k * cfg.wide_step_deg)
     };
     wrap_angle(downwind + side * turn_deg.to_radians())
 }
@@ -297,19 +324,30 @@ mod tests {
     fn sweeps_turn_to_alternate_sides_and_grabs_step_in_to_the_end() {
         let c = ApproachConfig::default();
         let deg = |n| sweep_heading(0.0, n, &c).to_degrees().round();
-        let lines: Vec<f64> = (0..18).map(deg).collect();
+        let lines: Vec<f64> = (0..23).map(deg).collect();
         assert_eq!(
             lines,
             [
-                0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, 0.0, 55.0,
-                -55.0, 70.0, -70.0, 0.0, 8.0
+                0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, // the inner fan
+                4.0, -4.0, 12.0, -12.0, 20.0, -20.0, // halfway between its lines
+                32.0, -32.0, 40.0, -40.0, // the rest of the fan
+                55.0, -55.0, 70.0, -70.0, // beyond it
+                0.0, 8.0 // and round again
             ]
         );
-        let narrow_only = ApproachConfig {
+        // Without refining or wide lines: the plain fan, round and round.
+        let plain = ApproachConfig {
+            refine_steps: 0,
             max_wide_steps: 0,
             ..c.clone()
         };
-        assert_eq!(sweep_heading(0.0, 11, &narrow_only), 0.0);
+        let plain: Vec<f64> = (0..12)
+            .map(|n| sweep_heading(0.0, n, &plain).to_degrees().round())
+            .collect();
+        assert_eq!(
+            plain,
+            [0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, 0.0]
+        );
         let mut grabs = vec![c.sweep_start_m];
         while let Some(n) = c.next_grab(*grabs.last().unwrap()) {
             grabs.push(n);
@@ -332,6 +370,11 @@ mod tests {
             ..ApproachConfig::default()
         };
         assert!(bad.check().unwrap_err().contains("max_wide_steps"));
+        let bad = ApproachConfig {
+            refine_steps: 6,
+            ..ApproachConfig::default()
+        };
+        assert!(bad.check().unwrap_err().contains("refine_steps"));
     }
 
     #[test]

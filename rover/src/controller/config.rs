@@ -205,7 +205,7 @@ impl Default for ControllerParams {
             backoff_s: 3.0,
             short_game_timeout_s: 60.0,
             lost_after_s: 1.0,
-            max_pickup_attempts: 14,
+            max_pickup_attempts: 21,
             device_lost_after_s: 5.0,
             no_path_hold_s: 30.0,
             home_speed_mps: 2.5,
