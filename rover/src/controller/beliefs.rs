@@ -9,6 +9,14 @@ use super::*;
 /// A basket reading full this long with nothing grabbed is stuck, s (a
 /// bouncing switch reads full for a tick now and then).
 const BASKET_STUCK_S: f64 = 3.0;
+/// After the basket read the CanSat lost: a beacon seen this far from where
+/// it was then...
+const CARRIED_MOVED_M: f64 = 15.0;
+/// ...and this near the rover, in a report this fresh, is aboard: it was
+/// carried there. A CanSat that fell out lies still (a canopy drags it a
+/// few metres at most), so its beacon does not follow the rover.
+const CARRIED_BESIDE_M: f64 = 8.0;
+const CARRIED_REPORT_AGE_S: f64 = 5.0;
 
 impl Controller {
     /// The beliefs of this tick, then the preconditions from them.
@@ -81,7 +89,9 @@ impl Controller {
     /// longer than `lost_after_s` means the CanSat is lost (dropped).
     pub(super) fn check_basket(&mut self, sensors: &Sensors, now: f64) {
         self.check_basket_stuck(sensors, now);
+        self.check_carried_after_loss(now);
         if !self.cansat_acquired
+            || self.basket_stuck_open
             || self.tasks.verification != Verification::Basket
             || !self.tasks.pickup_with_arm
             || self.tasks.acquisition == Acquisition::DwellAtEstimate
@@ -96,10 +106,41 @@ impl Controller {
                     tracing::warn!(target: "controller", "the basket is empty: the CanSat is lost");
                     self.cansat_acquired = false;
                     self.basket_empty_since = None;
+                    self.basket_lost_beacon = self.waypoint_tracker.goal().map(|e| e.position);
                 }
             }
             Some(true) => self.basket_empty_since = None,
             None => {}
+        }
+    }
+
+    /// A basket switch stuck open reads empty with the CanSat aboard (field
+    /// seed 304: lost on the way home, it was searched for, in the rover's
+    /// own basket, for 1900 s until the time budget sent the rover home).
+    /// The CanSat's beacon tells: after the loss it moves on with the rover.
+    /// Seen so, the CanSat is believed aboard again and the switch is not
+    /// listened to for the rest of the mission.
+    fn check_carried_after_loss(&mut self, now: f64) {
+        let Some(lost_at) = self.basket_lost_beacon else {
+            return;
+        };
+        if self.cansat_acquired || self.given_up.is_some() {
+            self.basket_lost_beacon = None;
+            return;
+        }
+        let (Some(beacon), Some(pose)) = (self.waypoint_tracker.goal(), self.pose) else {
+            return;
+        };
+        let moved = beacon.position.distance(lost_at);
+        let beside = beacon.position.distance(pose.position);
+        if now - beacon.stamp <= CARRIED_REPORT_AGE_S
+            && moved >= CARRIED_MOVED_M
+            && beside <= CARRIED_BESIDE_M
+        {
+            tracing::warn!(target: "controller", beacon_moved_m = moved, beacon_from_rover_m = beside, "the CanSat's beacon moves with the rover: it is aboard, and the basket switch is stuck open");
+            self.basket_lost_beacon = None;
+            self.basket_stuck_open = true;
+            self.believe_acquired(now, "the beacon moves with the rover");
         }
     }
 

@@ -142,6 +142,11 @@ pub struct Controller {
     basket_full_unasked_since: Option<f64>,
     /// The basket switch reads full with nothing grabbed: stuck closed.
     basket_stuck: bool,
+    /// Where the beacon was when the basket last read the CanSat lost.
+    basket_lost_beacon: Option<Point>,
+    /// The beacon was carried on with the rover after the basket read
+    /// empty: the switch is stuck open, and its "empty" means nothing.
+    basket_stuck_open: bool,
     pose: Option<Pose>,
     pre: Preconditions,
     cansat_acquired: bool,
@@ -234,6 +239,8 @@ impl Controller {
             basket_empty_since: None,
             basket_full_unasked_since: None,
             basket_stuck: false,
+            basket_lost_beacon: None,
+            basket_stuck_open: false,
             sonar_wander: SonarWander::new(
                 cfg.sonar_wander.clone(),
                 rng_for(mission.seed, "sonar_wander"),
@@ -1126,5 +1133,78 @@ mod tests {
             c.tick(&sensors(t, o, 90.0, None), &[]).output.end,
             Some(EndReason::Aborted)
         );
+    }
+
+    /// The complete rover (`configs/all.toml`, every device), carrying the
+    /// CanSat from the start.
+    fn carrying_rover(flag: Point) -> Controller {
+        let text = include_str!("../../../configs/all.toml");
+        let cfg = RoverConfig::from_toml(text, "all.toml").expect("shipped config");
+        let tasks = infer(&Resources {
+            devices: [
+                DeviceKind::Drive,
+                DeviceKind::Gps,
+                DeviceKind::Compass,
+                DeviceKind::Beacon,
+                DeviceKind::Blobfinder,
+                DeviceKind::Arm,
+                DeviceKind::Basket,
+            ]
+            .into_iter()
+            .collect(),
+            requested: cfg.tasks.clone(),
+            map_loaded: false,
+            flag_known: true,
+        });
+        assert_eq!(tasks.verification, Verification::Basket);
+        let mut c = Controller::new(
+            &cfg,
+            tasks,
+            MissionBrief {
+                zone: ZONE,
+                flag: Some(flag),
+                ground_alt_m: GROUND,
+                map: None,
+                map_name: None,
+                seed: 1,
+                time_limit_s: None,
+                start_bearing_deg: None,
+            },
+        );
+        c.believe_acquired(0.0, "carried from the start");
+        c
+    }
+
+    /// The basket reads empty from 1 s on while the rover drives 30 m east
+    /// at 2 m/s; the beacon reports `beacon(t, rover)` each second.
+    fn basket_reads_empty_on_the_way(beacon: impl Fn(f64, Point) -> Point) -> Controller {
+        let o = origin();
+        let mut c = carrying_rover(Point::new(o.x + 500.0, o.y));
+        let mut lost_seen = false;
+        for i in 0..=160 {
+            let t = f64::from(i) * 0.1;
+            let at = Point::new(o.x + 2.0 * t, o.y);
+            let report = (i % 10 == 0).then(|| (beacon(t, at), 0.0));
+            let mut s = sensors(t, at, 90.0, report);
+            s.basket = Some(Reading::valid(t < 1.0, t));
+            c.tick(&s, &[]);
+            lost_seen |= !c.cansat_acquired();
+        }
+        assert!(lost_seen, "the empty basket was believed at first");
+        c
+    }
+
+    #[test]
+    fn a_basket_switch_stuck_open_is_found_out_by_the_beacon_moving_with_the_rover() {
+        // The CanSat is aboard: its beacon follows the rover.
+        let c = basket_reads_empty_on_the_way(|_, rover| Point::new(rover.x, rover.y + 1.0));
+        assert!(c.cansat_acquired(), "believed aboard again");
+        assert!(c.basket_stuck_open);
+        // It fell out where the basket first read empty: its beacon stays.
+        let o = origin();
+        let fell_at = Point::new(o.x + 2.0, o.y);
+        let c = basket_reads_empty_on_the_way(|_, _| fell_at);
+        assert!(!c.cansat_acquired(), "a CanSat lying still is still lost");
+        assert!(!c.basket_stuck_open);
     }
 }
