@@ -93,6 +93,9 @@ impl Campaign {
     /// The scenario seed `seed` runs in, and what was injected.
     pub fn scenario_for(&self, seed: u64) -> (Scenario, Injected) {
         let mut s = field::drawn_for_seed(&self.scenario, seed, self.zone);
+        // The run is given its seed anyway; the scenario says it too, so a
+        // failing run's written-out world reproduces it on its own.
+        s.seed = seed;
         let injected = match self.faults {
             FaultSet::None => Injected::none(),
             FaultSet::Thesis => thesis::inject(&mut s, seed, self.map.as_deref(), self.zone),
@@ -423,6 +426,7 @@ mod tests {
             let (mut s, injected) = c.scenario_for(seed);
             let text = scenario_toml(&s).expect("serialises");
             let back = Scenario::from_toml(&text, "/elsewhere/seed.toml").expect("loads back");
+            assert_eq!(back.seed, seed, "the written-out world names its seed");
             s.map = s
                 .map
                 .as_ref()
