@@ -54,18 +54,18 @@ pub struct ApproachConfig {
     pub side_step_deg: f64,
     /// ...up to this many steps each way...
     pub max_side_steps: u32,
-    /// ...but after the first this-many steps each way, the lines halfway
-    /// between them come before the rest of the fan: a grab slips off a
-    /// can it reached often enough (field seeds 6 and 234 slipped on the
-    /// first lines, then spent every try on lines farther out) that a line
-    /// beside one tried is likelier than one 30 deg out...
-    pub refine_steps: u32,
     /// ...then lines turned beyond the fan by this much more each,
     /// alternately to each side (a canopy lying 50-70 deg off the wind
     /// seen in the descent)...
     pub wide_step_deg: f64,
-    /// ...up to this many each way; then the lines come round again.
+    /// ...up to this many each way...
     pub max_wide_steps: u32,
+    /// ...then the lines halfway between those of the first this-many side
+    /// steps each way; then the lines come round again. A grab slips off a
+    /// can it reached often enough (field seeds 6, 10, 234: the slip came
+    /// on one of the fan's lines, and no try was left for one beside it)
+    /// that a line beside one tried is worth a try of its own.
+    pub refine_steps: u32,
 }
 
 impl Default for ApproachConfig {
@@ -83,9 +83,9 @@ impl Default for ApproachConfig {
             sweep_speed: 0.08,
             side_step_deg: 8.0,
             max_side_steps: 5,
-            refine_steps: 3,
             wide_step_deg: 15.0,
             max_wide_steps: 2,
+            refine_steps: 3,
         }
     }
 }
@@ -205,26 +205,24 @@ pub fn to_mission(pose: &Pose, odometry_point: Point) -> Point {
     )
 }
 
-/// The heading of the `n`th sweep's line (toward the canopy), in four
+/// The heading of the `n`th sweep's line (toward the canopy), in three
 /// passes that come round again when done:
 ///
 /// 1. downwind, then turned by one side step to the left, to the right,
-///    two steps to the left, ... up to `refine_steps`;
-/// 2. the lines halfway between those: half a step to the left, to the
-///    right, one and a half, ... (a line beside one that reached the can
-///    and slipped off it reaches it again);
-/// 3. the rest of the fan, up to `max_side_steps`;
-/// 4. beyond the fan by one wide step to the left, to the right, ... up to
-///    `max_wide_steps`.
+///    two steps to the left, ... up to `max_side_steps`;
+/// 2. beyond that fan by one wide step to the left, to the right, ... up
+///    to `max_wide_steps`;
+/// 3. the lines halfway between those of the first `refine_steps` side
+///    steps: half a step to the left, to the right, one and a half, ...
+///    (a line beside one that reached the can and slipped off it reaches
+///    it again).
 pub fn sweep_heading(downwind: f64, n: u32, cfg: &ApproachConfig) -> f64 {
-    let refine = cfg.refine_steps.min(cfg.max_side_steps);
-    let first = 1 + 2 * refine;
-    let halves = 2 * refine;
-    let rest = 2 * (cfg.max_side_steps - refine);
+    let fan = 1 + 2 * cfg.max_side_steps;
     let wide = 2 * cfg.max_wide_steps;
-    let n = n % (first + halves + rest + wide);
-    // (k, base): the kth line of a pass that alternates left and right,
-    // turned (k / 2 + 1) steps beyond `base` steps.
+    let halves = 2 * cfg.refine_steps.min(cfg.max_side_steps);
+    let n = n % (fan + wide + halves);
+    // The kth line of a pass that alternates left and right: its side, and
+    // how many steps it is turned (1, 1, 2, 2, ...).
     let alternate = |k: u32| {
         let side = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         (side, f64::from(k / 2 + 1))
@@ -232,19 +230,16 @@ pub fn sweep_heading(downwind: f64, n: u32, cfg: &ApproachConfig) -> f64 {
     let step = cfg.side_step_deg;
     let (side, turn_deg) = if n == 0 {
         (1.0, 0.0)
-    } else if n < first {
+    } else if n < fan {
         let (side, k) = alternate(n - 1);
         (side, k * step)
-    } else if n < first + halves {
-        let (side, k) = alternate(n - first);
-        (side, (k - 0.5) * step)
-    } else if n < first + halves + rest {
-        let (side, k) = alternate(n - first - halves);
-        (side, (f64::from(refine) + k) * step)
+    } else if n < fan + wide {
+        let (side, k) = alternate(n - fan);
+        let edge = f64::from(cfg.max_side_steps) * step;
+        (side, edge + k * cfg.wide_step_deg)
     } else {
-        let (side, k) = alternate(n - first - halves - rest);
-        let fan = f64::from(cfg.max_side_steps) * step;
-        (side, fan + k * cfg.wide_step_deg)
+        let (side, k) = alternate(n - fan - wide);
+        (side, (k - 0.5) * step)
     };
     wrap_angle(downwind + side * turn_deg.to_radians())
 }
@@ -328,10 +323,9 @@ mod tests {
         assert_eq!(
             lines,
             [
-                0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, // the inner fan
-                4.0, -4.0, 12.0, -12.0, 20.0, -20.0, // halfway between its lines
-                32.0, -32.0, 40.0, -40.0, // the rest of the fan
+                0.0, 8.0, -8.0, 16.0, -16.0, 24.0, -24.0, 32.0, -32.0, 40.0, -40.0, // the fan
                 55.0, -55.0, 70.0, -70.0, // beyond it
+                4.0, -4.0, 12.0, -12.0, 20.0, -20.0, // halfway between its inner lines
                 0.0, 8.0 // and round again
             ]
         );
