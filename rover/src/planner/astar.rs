@@ -29,9 +29,9 @@ use super::grid::{Cell, Grid};
 /// convergent of sqrt(2): the best rational approximation of its size, off
 /// by 9e-12 relative, so integer-optimal paths are also real-optimal to far
 /// better than the 1e-4 the benchmarks publish.
-const STRAIGHT: u64 = 195_025;
+pub(super) const STRAIGHT: u64 = 195_025;
 /// Fixed-point cost of a diagonal move (≈ sqrt(2) × [`STRAIGHT`]).
-const DIAGONAL: u64 = 275_807;
+pub(super) const DIAGONAL: u64 = 275_807;
 /// Low bits of the heap priority that hold the tie-break.
 const TIE_BITS: u32 = 20;
 const TIE_MAX: u64 = (1 << TIE_BITS) - 1;
@@ -44,8 +44,8 @@ const F_MAX: u64 = (1 << (64 - TIE_BITS)) - 1;
 
 /// Side of a node tile is `1 << TILE_SHIFT` cells: 16×16 nodes of 16 bytes
 /// are exactly one 4 KiB page.
-const TILE_SHIFT: usize = 4;
-const TILE_MASK: usize = (1 << TILE_SHIFT) - 1;
+pub(super) const TILE_SHIFT: usize = 4;
+pub(super) const TILE_MASK: usize = (1 << TILE_SHIFT) - 1;
 
 /// Tiles the pool has room for after a reset (4 MiB of nodes).
 const RESERVED_TILES: usize = 1024;
@@ -54,7 +54,7 @@ const RESERVED_TILES: usize = 1024;
 /// integer comparison orders by smaller `f`, then larger `g`. The tie-break
 /// may saturate on very long paths; any tie order is still optimal.
 #[inline(always)]
-fn priority(f: u64, g: u64) -> u64 {
+pub(super) fn priority(f: u64, g: u64) -> u64 {
     (f.min(F_MAX) << TIE_BITS) | (TIE_MAX - (g >> TIE_SHIFT).min(TIE_MAX))
 }
 
@@ -83,7 +83,10 @@ pub struct GridPath {
     pub cells: Vec<Cell>,
     /// Path cost in cells (straight 1, diagonal sqrt(2)).
     pub cost: f64,
-    /// Nodes expanded (popped and closed) by the search.
+    /// The work the search did, in the units its budget counts: nodes
+    /// expanded (popped and closed) by plain A*; for the jump-point search
+    /// the product runs, expanded jump points plus 64-cell words its line
+    /// scans read (see `jps.rs`).
     pub expanded: usize,
 }
 
@@ -93,10 +96,10 @@ pub struct GridPath {
 /// left by 3 above the index into [`OFFSETS`] of the move that reached the
 /// cell, and in its high 32 bits the cell's heap slot while it is open.
 /// An array of `u64` pairs so that `vec![…; n]` allocates zeroed memory.
-type Node = [u64; 2];
+pub(super) type Node = [u64; 2];
 
 #[inline(always)]
-fn stamp_of(n: &Node) -> u32 {
+pub(super) fn stamp_of(n: &Node) -> u32 {
     (n[1] as u32) >> 3
 }
 
@@ -113,10 +116,10 @@ fn pos_of(n: &Node) -> usize {
 /// Open-list entry: the smaller [`priority`] pops first. `cell` is the
 /// grid's padded index, `node` the tiled index of the cell's [`Node`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Entry {
-    priority: u64,
-    cell: u32,
-    node: u32,
+pub(super) struct Entry {
+    pub(super) priority: u64,
+    pub(super) cell: u32,
+    pub(super) node: u32,
 }
 
 /// An indexed 4-ary min-heap of [`Entry`]. Profiling showed the open list is
@@ -126,15 +129,15 @@ struct Entry {
 /// decrease-key, so a cell whose cost improves is moved up instead of pushed
 /// again — on the wall benchmark that removes more than half of all pops.
 #[derive(Debug, Default)]
-struct OpenList {
-    v: Vec<Entry>,
+pub(super) struct OpenList {
+    pub(super) v: Vec<Entry>,
 }
 
 impl OpenList {
     /// Inserts a new entry (`open == false`) or lowers the priority of the
     /// cell's existing entry (`open == true`).
     #[inline(always)]
-    fn push_or_decrease(&mut self, nodes: &mut [Node], e: Entry, open: bool) {
+    pub(super) fn push_or_decrease(&mut self, nodes: &mut [Node], e: Entry, open: bool) {
         let v = &mut self.v;
         let mut hole = if open {
             pos_of(&nodes[e.node as usize])
@@ -157,7 +160,7 @@ impl OpenList {
     }
 
     #[inline(always)]
-    fn pop(&mut self, nodes: &mut [Node]) -> Option<Entry> {
+    pub(super) fn pop(&mut self, nodes: &mut [Node]) -> Option<Entry> {
         let v = &mut self.v;
         let last = v.pop()?;
         if v.is_empty() {
@@ -202,20 +205,20 @@ impl OpenList {
 /// its tiles where they were. `dir` holds, per tile of the grid, 1 + its
 /// slot (0: not reached since the layout was last reset).
 #[derive(Debug, Default)]
-struct Tiles {
+pub(super) struct Tiles {
     dir: Vec<u32>,
     /// Tiles per row of the layout `dir` is for.
     across: usize,
     /// Padded coordinates of each slot's top-left cell.
     origin: Vec<(u32, u32)>,
-    pool: Vec<Node>,
+    pub(super) pool: Vec<Node>,
 }
 
 impl Tiles {
     /// Makes `dir` fit `grid`'s padded size. Returns true when the layout
     /// was reset (every tile forgotten, the pool emptied), which the caller
     /// must treat as fresh, zeroed node state.
-    fn fit(&mut self, grid: &Grid) -> bool {
+    fn fit(&mut self, grid: &Grid, reserve_tiles: usize) -> bool {
         let pw = grid.padded_width();
         let ph = grid.padded_cells().len() / pw;
         let across = pw.div_ceil(1 << TILE_SHIFT);
@@ -223,26 +226,32 @@ impl Tiles {
         if across == self.across && n == self.dir.len() {
             return false;
         }
-        self.reset(across, n);
+        self.reset(across, n, reserve_tiles);
         true
     }
 
-    fn reset(&mut self, across: usize, n: usize) {
-        self.dir.clear();
-        self.dir.resize(n, 0);
+    fn reset(&mut self, across: usize, n: usize, reserve_tiles: usize) {
+        if self.dir.capacity() < n {
+            // Fresh zeroed memory: the system maps it lazily, so a search
+            // pays only for the directory pages it touches.
+            self.dir = vec![0; n];
+        } else {
+            self.dir.clear();
+            self.dir.resize(n, 0);
+        }
         self.across = across;
         self.origin.clear();
         self.pool.clear();
         // Room for the first tiles without copying the pool as it grows
         // (reserved, not touched: a search still pays only for what it
         // reaches).
-        self.pool.reserve(n.min(RESERVED_TILES) << (2 * TILE_SHIFT));
+        self.pool.reserve(n.min(reserve_tiles) << (2 * TILE_SHIFT));
     }
 
     /// Node index of padded cell `(px, py)`, giving its tile a zeroed slot
     /// if the search has not reached the tile yet.
     #[inline(always)]
-    fn node(&mut self, px: usize, py: usize) -> usize {
+    pub(super) fn node(&mut self, px: usize, py: usize) -> usize {
         let t = (py >> TILE_SHIFT) * self.across + (px >> TILE_SHIFT);
         let mut slot = self.dir[t];
         if slot == 0 {
@@ -268,7 +277,7 @@ impl Tiles {
     }
 
     /// Node index of a cell whose tile the search has reached.
-    fn reached(&self, px: usize, py: usize) -> usize {
+    pub(super) fn reached(&self, px: usize, py: usize) -> usize {
         let slot = self.dir[(py >> TILE_SHIFT) * self.across + (px >> TILE_SHIFT)] as usize;
         debug_assert!(slot > 0, "tile of ({px}, {py}) not reached");
         ((slot - 1) << (2 * TILE_SHIFT)) | ((py & TILE_MASK) << TILE_SHIFT) | (px & TILE_MASK)
@@ -276,7 +285,7 @@ impl Tiles {
 
     /// Padded coordinates of node `n`.
     #[inline(always)]
-    fn coords(&self, n: usize) -> (usize, usize) {
+    pub(super) fn coords(&self, n: usize) -> (usize, usize) {
         let (ox, oy) = self.origin[n >> (2 * TILE_SHIFT)];
         (
             ox as usize | (n & TILE_MASK),
@@ -290,14 +299,14 @@ impl Tiles {
 /// the returned path (and the tiles of cells no earlier search reached).
 #[derive(Debug, Default)]
 pub struct SearchWorkspace {
-    tiles: Tiles,
-    heap: OpenList,
+    pub(super) tiles: Tiles,
+    pub(super) heap: OpenList,
     search: u32,
 }
 
 /// Move order: 4 straight (E, W, N, S), then 4 diagonal (NE, NW, SE, SW).
 /// `dx, dy` per move; the padded index offset is `dx + dy × padded_width`.
-const OFFSETS: [(i64, i64); 8] = [
+pub(super) const OFFSETS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),
@@ -327,41 +336,20 @@ impl SearchWorkspace {
         Self::default()
     }
 
-    /// Finds an optimal path from `start` to `goal`, expanding at most
-    /// `budget` nodes (popping the goal counts as one).
-    pub fn search(
+    /// Plain A*: finds an optimal path from `start` to `goal`, expanding at
+    /// most `budget` nodes (popping the goal counts as one). The product
+    /// plans with [`SearchWorkspace::search`] (jump-point search, `jps.rs`);
+    /// this is the reference it is tested against, and `expanded` here
+    /// counts cells.
+    pub fn search_astar(
         &mut self,
         grid: &Grid,
         start: Cell,
         goal: Cell,
         budget: usize,
     ) -> Result<GridPath, PlanError> {
-        let (width, height) = (grid.width(), grid.height());
-        if !grid.in_bounds(start) {
-            return Err(PlanError::StartOffMap {
-                cell: start,
-                width,
-                height,
-            });
-        }
-        if !grid.in_bounds(goal) {
-            return Err(PlanError::GoalOffMap {
-                cell: goal,
-                width,
-                height,
-            });
-        }
-        if grid.is_blocked(start) {
-            return Err(PlanError::StartBlocked(start));
-        }
-        if grid.is_blocked(goal) {
-            return Err(PlanError::GoalBlocked(goal));
-        }
-        if budget == 0 {
-            return Err(PlanError::BudgetExhausted { expanded: 0 });
-        }
-
-        let (open, closed) = self.begin(grid);
+        check_endpoints(grid, start, goal, budget)?;
+        let (open, closed) = self.begin(grid, RESERVED_TILES);
         let cells = grid.padded_cells();
         let pw = grid.padded_width();
         let off: [isize; 8] = OFFSETS.map(|(dx, dy)| (dx + dy * pw as i64) as isize);
@@ -496,13 +484,13 @@ impl SearchWorkspace {
 
     /// Fits the tile layout to `grid` and starts a new generation; returns
     /// its open and closed stamps.
-    fn begin(&mut self, grid: &Grid) -> (u32, u32) {
-        if self.tiles.fit(grid) || self.search >= STAMP_LIMIT / 2 - 1 {
+    pub(super) fn begin(&mut self, grid: &Grid, reserve_tiles: usize) -> (u32, u32) {
+        if self.tiles.fit(grid, reserve_tiles) || self.search >= STAMP_LIMIT / 2 - 1 {
             // Fresh node state; stamps restart with it (every 2^27 searches
             // they would wrap).
             if self.search >= STAMP_LIMIT / 2 - 1 {
                 let (across, n) = (self.tiles.across, self.tiles.dir.len());
-                self.tiles.reset(across, n);
+                self.tiles.reset(across, n, reserve_tiles);
             }
             self.search = 0;
         }
@@ -510,6 +498,42 @@ impl SearchWorkspace {
         self.search += 1;
         (2 * self.search, 2 * self.search + 1)
     }
+}
+
+/// The errors every search reports before searching: an end off the map or
+/// blocked (in that order: start off, goal off, start blocked, goal
+/// blocked), then a zero budget.
+pub(super) fn check_endpoints(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    budget: usize,
+) -> Result<(), PlanError> {
+    let (width, height) = (grid.width(), grid.height());
+    if !grid.in_bounds(start) {
+        return Err(PlanError::StartOffMap {
+            cell: start,
+            width,
+            height,
+        });
+    }
+    if !grid.in_bounds(goal) {
+        return Err(PlanError::GoalOffMap {
+            cell: goal,
+            width,
+            height,
+        });
+    }
+    if grid.is_blocked(start) {
+        return Err(PlanError::StartBlocked(start));
+    }
+    if grid.is_blocked(goal) {
+        return Err(PlanError::GoalBlocked(goal));
+    }
+    if budget == 0 {
+        return Err(PlanError::BudgetExhausted { expanded: 0 });
+    }
+    Ok(())
 }
 
 /// Walks the parent moves back from the goal and counts straight and diagonal
@@ -542,10 +566,11 @@ fn reconstruct(grid: &Grid, tiles: &Tiles, s: usize, t: usize, expanded: usize) 
     }
 }
 
-/// One-off search with a fresh workspace. Prefer [`SearchWorkspace::search`]
-/// when planning repeatedly.
+/// One-off plain A* with a fresh workspace (the reference; the product
+/// plans with [`SearchWorkspace::search`], see [`crate::planner::jps`]).
+/// Prefer [`SearchWorkspace::search_astar`] when searching repeatedly.
 pub fn astar(grid: &Grid, start: Cell, goal: Cell, budget: usize) -> Result<GridPath, PlanError> {
-    SearchWorkspace::new().search(grid, start, goal, budget)
+    SearchWorkspace::new().search_astar(grid, start, goal, budget)
 }
 
 /// Cost of a cell path (straight 1, diagonal sqrt(2)); `None` if two
@@ -734,7 +759,7 @@ mod tests {
                 g.set_blocked(s, false);
                 g.set_blocked(t, false);
                 let want = reference_cost(&g, s, t);
-                let got = ws.search(&g, s, t, usize::MAX);
+                let got = ws.search_astar(&g, s, t, usize::MAX);
                 match (&got, want) {
                     (Ok(p), Some(c)) => {
                         assert!((p.cost - c).abs() < 1e-9, "{w}x{h}: {} vs {c}", p.cost);
@@ -752,14 +777,14 @@ mod tests {
     fn workspace_reuse_gives_identical_results() {
         let g = walled(30, 30, 15, Some(2));
         let mut ws = SearchWorkspace::new();
-        let a = ws.search(&g, Cell::new(0, 29), Cell::new(29, 29), usize::MAX);
-        let _ = ws.search(&g, Cell::new(29, 0), Cell::new(0, 0), usize::MAX);
-        let b = ws.search(&g, Cell::new(0, 29), Cell::new(29, 29), usize::MAX);
+        let a = ws.search_astar(&g, Cell::new(0, 29), Cell::new(29, 29), usize::MAX);
+        let _ = ws.search_astar(&g, Cell::new(29, 0), Cell::new(0, 0), usize::MAX);
+        let b = ws.search_astar(&g, Cell::new(0, 29), Cell::new(29, 29), usize::MAX);
         assert_eq!(a, b);
         // A bigger grid after a smaller one grows the arrays.
         let big = Grid::new(60, 60);
         let c = ws
-            .search(&big, Cell::new(0, 0), Cell::new(59, 59), usize::MAX)
+            .search_astar(&big, Cell::new(0, 0), Cell::new(59, 59), usize::MAX)
             .expect("path");
         assert!((c.cost - 59.0 * std::f64::consts::SQRT_2).abs() < 1e-9);
     }

@@ -11,6 +11,14 @@
 //! The border lets the search look at all eight neighbours of any in-map cell
 //! without a bounds check, which is a large part of what makes it fast. Files
 //! use the packed bitset of [`Grid::to_bytes`] instead.
+//!
+//! The same padded map is also kept as bits, twice: once row by row and once
+//! column by column ([`BitLines`]), each with summary bits per 64 cells.
+//! Jump-point search (`jps`) scans straight lines for the next blocked cell
+//! or the next place a wall beside the line ends; on bits it reads 64 cells
+//! per word, and the summaries let it skip 4096 open cells per word. They
+//! are kept up to date by every change of a cell, so a search on a grid
+//! never pays for building them (about 1/4 more memory than the byte map).
 
 use std::collections::VecDeque;
 
@@ -46,6 +54,102 @@ pub enum GridError {
     TooLarge { width: u32, height: u32 },
 }
 
+/// Lines of bits, one bit per padded cell (1 = blocked), `lines` lines of
+/// `len` bits each, with two summary bits per 64-bit word. Line `l`'s bit
+/// `i` is bit `i % 64` of word `l × wpl + i / 64`; the bits past `len` in a
+/// line's last word are set (as if blocked). Summary bit `j` of line `l`
+/// (bit `j % 64` of word `l × spl + j / 64` of a summary) is set in `any`
+/// when word `j` of the line holds a blocked cell, and in `full` when every
+/// cell of it is blocked — where, for the summaries, an inner line's own
+/// border cells (its first and last) and padding count as free, and the two
+/// border lines as wholly blocked. So the summaries describe the map's
+/// inside, and a scan that finds nothing in them has reached the border.
+#[derive(Clone, PartialEq, Eq)]
+pub(crate) struct BitLines {
+    lines: usize,
+    /// Bits per line.
+    pub(crate) len: usize,
+    /// Words per line.
+    pub(crate) wpl: usize,
+    /// Summary words per line.
+    pub(crate) spl: usize,
+    pub(crate) words: Vec<u64>,
+    pub(crate) any: Vec<u64>,
+    pub(crate) full: Vec<u64>,
+}
+
+impl BitLines {
+    /// `lines` lines of `len` free cells (only the padding bits past `len` set).
+    fn new(lines: usize, len: usize) -> Self {
+        let wpl = len.div_ceil(64);
+        let spl = wpl.div_ceil(64);
+        let mut b = Self {
+            lines,
+            len,
+            wpl,
+            spl,
+            words: vec![0u64; lines * wpl],
+            any: vec![0u64; lines * spl],
+            full: vec![0u64; lines * spl],
+        };
+        if !len.is_multiple_of(64) {
+            let pad = !0u64 << (len % 64);
+            for l in 0..lines {
+                b.words[l * wpl + wpl - 1] = pad;
+                b.summarise(l, wpl - 1);
+            }
+        }
+        b
+    }
+
+    /// Brings the summary bits of word `j` of `line` up to date.
+    #[inline]
+    fn summarise(&mut self, line: usize, j: usize) {
+        let mut word = self.words[line * self.wpl + j];
+        if line == 0 || line + 1 == self.lines {
+            word = !0;
+        } else {
+            if j == 0 {
+                word &= !1;
+            }
+            if j + 1 == self.wpl {
+                // Keep only the bits before the last cell.
+                word &= (1u64 << ((self.len - 1) % 64)) - 1;
+            }
+        }
+        let (s, bit) = (line * self.spl + j / 64, 1u64 << (j % 64));
+        if word != 0 {
+            self.any[s] |= bit;
+        } else {
+            self.any[s] &= !bit;
+        }
+        if word == !0 {
+            self.full[s] |= bit;
+        } else {
+            self.full[s] &= !bit;
+        }
+    }
+
+    #[inline]
+    fn set(&mut self, line: usize, i: usize, blocked: bool) {
+        let w = line * self.wpl + i / 64;
+        if blocked {
+            self.words[w] |= 1 << (i % 64);
+        } else {
+            self.words[w] &= !(1 << (i % 64));
+        }
+        self.summarise(line, i / 64);
+    }
+
+    /// Sets every bit of `line` (a border line).
+    fn fill(&mut self, line: usize) {
+        self.words[line * self.wpl..(line + 1) * self.wpl].fill(!0);
+        for j in 0..self.wpl {
+            self.summarise(line, j);
+        }
+    }
+}
+
 /// An occupancy grid. See the module docs for the layout.
 #[derive(Clone, PartialEq, Eq)]
 pub struct Grid {
@@ -54,6 +158,10 @@ pub struct Grid {
     /// `(width + 2) × (height + 2)` bytes, row-major, border rows/columns blocked.
     cells: Vec<u8>,
     blocked: usize,
+    /// The same cells as bits: line `py` holds padded row `py`, bit `px`.
+    rows: BitLines,
+    /// The same cells as bits: line `px` holds padded column `px`, bit `py`.
+    cols: BitLines,
 }
 
 impl std::fmt::Debug for Grid {
@@ -95,11 +203,27 @@ impl Grid {
             cells[row * pw] = BLOCKED;
             cells[row * pw + pw - 1] = BLOCKED;
         }
+        let mut rows = BitLines::new(ph, pw);
+        let mut cols = BitLines::new(pw, ph);
+        rows.fill(0);
+        rows.fill(ph - 1);
+        for py in 1..ph - 1 {
+            rows.set(py, 0, true);
+            rows.set(py, pw - 1, true);
+        }
+        cols.fill(0);
+        cols.fill(pw - 1);
+        for px in 1..pw - 1 {
+            cols.set(px, 0, true);
+            cols.set(px, ph - 1, true);
+        }
         Ok(Self {
             width,
             height,
             cells,
             blocked: 0,
+            rows,
+            cols,
         })
     }
 
@@ -152,6 +276,9 @@ impl Grid {
         let was = self.cells[i] != 0;
         if was != blocked {
             self.cells[i] = if blocked { BLOCKED } else { 0 };
+            let (px, py) = (c.x as usize + 1, c.y as usize + 1);
+            self.rows.set(py, px, blocked);
+            self.cols.set(px, py, blocked);
             if blocked {
                 self.blocked += 1;
             } else {
@@ -215,6 +342,8 @@ impl Grid {
                 let i = y * w + x;
                 if bytes[i / 8] >> (i % 8) & 1 != 0 {
                     g.cells[(y + 1) * pw + x + 1] = BLOCKED;
+                    g.rows.set(y + 1, x + 1, true);
+                    g.cols.set(x + 1, y + 1, true);
                     blocked += 1;
                 }
             }
@@ -317,6 +446,16 @@ impl Grid {
     pub(crate) fn padded_index(&self, c: Cell) -> usize {
         (c.y as usize + 1) * self.padded_width() + c.x as usize + 1
     }
+
+    /// The padded map as bit rows (line = padded row, bit = padded column).
+    pub(crate) fn row_bits(&self) -> &BitLines {
+        &self.rows
+    }
+
+    /// The padded map as bit columns (line = padded column, bit = padded row).
+    pub(crate) fn col_bits(&self) -> &BitLines {
+        &self.cols
+    }
 }
 
 /// The 8 neighbour offsets (dx, dy): 4 straight then 4 diagonal.
@@ -373,6 +512,69 @@ mod tests {
             Grid::from_bytes(5, 3, &[0, 0b1000_0000]),
             Err(GridError::PaddingBits { byte: 1 })
         ));
+    }
+
+    /// Every view of the grid says the same: the bit rows, the bit columns
+    /// and their summaries agree with the byte map after any changes, and a
+    /// grid read back from bytes equals the one built cell by cell.
+    fn assert_views_agree(g: &Grid) {
+        let (pw, ph) = (g.padded_width(), g.cells.len() / g.padded_width());
+        for (b, lines, len) in [(&g.rows, ph, pw), (&g.cols, pw, ph)] {
+            for l in 0..lines {
+                for i in 0..b.wpl * 64 {
+                    let bit = b.words[l * b.wpl + i / 64] >> (i % 64) & 1 == 1;
+                    let want = if i >= len {
+                        true
+                    } else if std::ptr::eq(b, &g.rows) {
+                        g.cells[l * pw + i] != 0
+                    } else {
+                        g.cells[i * pw + l] != 0
+                    };
+                    assert_eq!(bit, want, "line {l} bit {i}");
+                }
+                for j in 0..b.wpl {
+                    let mut w = b.words[l * b.wpl + j];
+                    // The summaries see the border as described on BitLines.
+                    for i in j * 64..(j + 1) * 64 {
+                        let bit = 1u64 << (i % 64);
+                        if l == 0 || l + 1 == lines {
+                            w |= bit;
+                        } else if i == 0 || i + 1 >= len {
+                            w &= !bit;
+                        }
+                    }
+                    let s = l * b.spl + j / 64;
+                    assert_eq!(b.any[s] >> (j % 64) & 1 == 1, w != 0, "any {l} {j}");
+                    assert_eq!(b.full[s] >> (j % 64) & 1 == 1, w == !0, "full {l} {j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bit_rows_and_columns_follow_every_change() {
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for (w, h) in [(1, 1), (62, 3), (63, 64), (64, 65), (130, 7), (5000, 2)] {
+            let mut g = Grid::new(w, h);
+            assert_views_agree(&g);
+            for _ in 0..(w * h * 2).min(20_000) {
+                let c = Cell::new((rnd() % u64::from(w)) as u32, (rnd() % u64::from(h)) as u32);
+                g.set_blocked(c, rnd() % 3 != 0);
+            }
+            // Whole words of blocked cells (the `full` summary).
+            for x in 0..w.min(200) {
+                g.set_blocked(Cell::new(x, 0), true);
+            }
+            assert_views_agree(&g);
+            let back = Grid::from_bytes(w, h, &g.to_bytes()).expect("round trip");
+            assert_eq!(back, g);
+        }
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! The path planner (thesis 3.2.2.3, `aStarSearchMap`): a grid map of no-go
 //! cells rasterised from the zones drawn in the Map Tool, searched with an
-//! optimal 8-connected A*, then smoothed into the few waypoints that
+//! optimal 8-connected A* (jump-point search, which gives plain A*'s costs
+//! on this uniform-cost grid), then smoothed into the few waypoints that
 //! `waypoint_attract` steers to.
 //!
-//! - [`grid`]: the occupancy grid and its packed bitset
-//! - [`astar`]: the search
+//! - [`grid`]: the occupancy grid, its bit rows/columns and packed bitset
+//! - [`jps`]: the search the product runs ([`SearchWorkspace::search`])
+//! - [`astar`]: plain A*, the reference it is tested against, and the
+//!   node pool, open list and errors both share
 //! - [`smooth`]: line-of-sight smoothing and the segment/cell test
 //! - [`map_file`]: the map file format v1 and the validated [`Map`]
 //! - [`rasterize`]: zones -> blocked cells, [`Map::build`]
@@ -17,6 +20,7 @@
 pub mod astar;
 pub mod grid;
 pub mod interchange;
+pub mod jps;
 pub mod limits;
 pub mod map_file;
 pub mod movingai;
@@ -27,6 +31,7 @@ pub mod zone_check;
 
 pub use astar::{astar, path_cost, GridPath, PlanError, SearchWorkspace};
 pub use grid::{Cell, Grid, GridError};
+pub use jps::jps;
 pub use map_file::{Bounds, Map, MapError, MapFile, Origin, Zone, ZoneShape};
 pub use movingai::{MovingAiError, MovingAiScenario};
 pub use rasterize::rasterize_zone;

@@ -178,11 +178,19 @@ mod tests {
         let scens = load_scenarios(SCEN).expect("yard.map.scen");
         assert_eq!(scens.len(), 130);
         let mut ws = SearchWorkspace::new();
-        for (i, s) in scens.iter().enumerate() {
+        // The product's jump-point search and plain A*, in one workspace.
+        for (plain, (i, s)) in scens
+            .iter()
+            .enumerate()
+            .flat_map(|c| [(false, c), (true, c)])
+        {
             assert_eq!((s.map_width, s.map_height), (grid.width(), grid.height()));
-            let p = ws
-                .search(&grid, s.start, s.goal, usize::MAX)
-                .unwrap_or_else(|e| panic!("scenario {i}: {e}"));
+            let p = if plain {
+                ws.search_astar(&grid, s.start, s.goal, usize::MAX)
+            } else {
+                ws.search(&grid, s.start, s.goal, usize::MAX)
+            }
+            .unwrap_or_else(|e| panic!("scenario {i} (plain A*: {plain}): {e}"));
             assert!(
                 (p.cost - s.optimal_length).abs() < 1e-4,
                 "scenario {i} {:?}->{:?}: got {}, Dijkstra (make_yard.py) {}",

@@ -28,7 +28,7 @@ pub struct Route {
     pub start_moved: Option<Cell>,
     /// Set when the goal was in a blocked cell: the free cell planned to.
     pub goal_moved: Option<Cell>,
-    /// Nodes the search expanded.
+    /// Work units the search spent (what the budget counts).
     pub expanded: usize,
 }
 
@@ -65,8 +65,10 @@ pub fn plan(map: &Map, from: Point, to: Point, budget_nodes: usize) -> Result<Ro
     )
 }
 
-/// Plans from `from` to `to` (UTM metres, the map's zone), expanding at most
-/// `budget_nodes` cells, reusing `ws` between calls. Smoothing takes a
+/// Plans from `from` to `to` (UTM metres, the map's zone) with the jump-point
+/// search ([`SearchWorkspace::search`]), spending at most `budget_nodes` of
+/// its work units (expanded jump points plus 64-cell words scanned, see
+/// `jps.rs`; `Route::expanded` reports them), reusing `ws` between calls. Smoothing takes a
 /// shortcut only when a corridor `clearance_m` either side of it touches no
 /// blocked cell.
 pub fn plan_with(
@@ -228,10 +230,13 @@ mod tests {
         let off = Point::new(m.origin.x - 10.0, m.origin.y);
         assert_eq!(plan(&m, off, b, 1000), Err(RouteError::StartOffMap(off)));
         assert_eq!(plan(&m, a, off, 1000), Err(RouteError::GoalOffMap(off)));
-        assert!(matches!(
-            plan(&m, a, b, 10),
-            Err(RouteError::BudgetExhausted { expanded: 10 })
-        ));
+        // The budget is in the search's work units; it stops within one
+        // line scan of spending them.
+        let r = plan(&m, a, b, 10);
+        assert!(
+            matches!(r, Err(RouteError::BudgetExhausted { expanded }) if (10..20).contains(&expanded)),
+            "{r:?}"
+        );
         let x = m.grid.width() / 2;
         for y in 0..m.grid.height() {
             m.grid.set_blocked(Cell::new(x, y), true);
