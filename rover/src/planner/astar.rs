@@ -204,6 +204,13 @@ impl OpenList {
 /// one path sit next to each other in memory, and a reused workspace keeps
 /// its tiles where they were. `dir` holds, per tile of the grid, 1 + its
 /// slot (0: not reached since the layout was last reset).
+///
+/// A reused tile is cleared, whole, the first time a search reaches it
+/// (`renew`): 4 KiB written in one sweep instead of its stale node lines
+/// read one cache miss at a time. Measured on the 1000×1000 random grid,
+/// the jump-point search spent a third of its time on those misses: its
+/// jump points are scattered, so nearly every node it first touches in a
+/// search sat in a line last used by the search before.
 #[derive(Debug, Default)]
 pub(super) struct Tiles {
     dir: Vec<u32>,
@@ -211,6 +218,10 @@ pub(super) struct Tiles {
     across: usize,
     /// Padded coordinates of each slot's top-left cell.
     origin: Vec<(u32, u32)>,
+    /// Per slot, the search that last cleared it.
+    cleared: Vec<u32>,
+    /// The search running now (set by [`SearchWorkspace::begin`]).
+    current: u32,
     pub(super) pool: Vec<Node>,
 }
 
@@ -241,6 +252,7 @@ impl Tiles {
         }
         self.across = across;
         self.origin.clear();
+        self.cleared.clear();
         self.pool.clear();
         // Room for the first tiles without copying the pool as it grows
         // (reserved, not touched: a search still pays only for what it
@@ -249,13 +261,16 @@ impl Tiles {
     }
 
     /// Node index of padded cell `(px, py)`, giving its tile a zeroed slot
-    /// if the search has not reached the tile yet.
+    /// if no search has reached the tile yet, and clearing it if this
+    /// search has not.
     #[inline(always)]
     pub(super) fn node(&mut self, px: usize, py: usize) -> usize {
         let t = (py >> TILE_SHIFT) * self.across + (px >> TILE_SHIFT);
         let mut slot = self.dir[t];
         if slot == 0 {
             slot = self.add_tile(t, px, py);
+        } else if self.cleared[slot as usize - 1] != self.current {
+            self.renew(slot as usize - 1);
         }
         (((slot - 1) as usize) << (2 * TILE_SHIFT))
             | ((py & TILE_MASK) << TILE_SHIFT)
@@ -271,9 +286,20 @@ impl Tiles {
             .resize(self.pool.len() + (1 << (2 * TILE_SHIFT)), [0, 0]);
         self.origin
             .push(((px & !TILE_MASK) as u32, (py & !TILE_MASK) as u32));
+        self.cleared.push(self.current);
         let slot = self.origin.len() as u32;
         self.dir[t] = slot;
         slot
+    }
+
+    /// Zeroes slot `slot` for the current search (its nodes then read as
+    /// not seen, as a stale stamp would).
+    #[cold]
+    #[inline(never)]
+    fn renew(&mut self, slot: usize) {
+        let n = 1 << (2 * TILE_SHIFT);
+        self.pool[slot * n..(slot + 1) * n].fill([0, 0]);
+        self.cleared[slot] = self.current;
     }
 
     /// Node index of a cell whose tile the search has reached.
@@ -496,6 +522,7 @@ impl SearchWorkspace {
         }
         self.heap.v.clear();
         self.search += 1;
+        self.tiles.current = self.search;
         (2 * self.search, 2 * self.search + 1)
     }
 }
