@@ -1,7 +1,10 @@
-//! Planner benchmark: our A* against the `pathfinding` crate's A* on the same
-//! grids, in the same run, with the same moves (8-connected, no corner
-//! cutting) and the same octile heuristic. Both planners are timed under the
-//! same two conditions with the same repetitions:
+//! Planner benchmark: the product's planner — [`SearchWorkspace::search`],
+//! jump-point search (`rover/src/planner/jps.rs`), what the route and the
+//! controller call — against the `pathfinding` crate's A* on the same grids,
+//! in the same run, with the same moves (8-connected, no corner cutting) and
+//! the same optimal costs (the peer with the octile heuristic). Both
+//! planners are timed under the same two conditions with the same
+//! repetitions:
 //!
 //! - cold: each repetition starts from nothing — ours with a new
 //!   [`SearchWorkspace`] (created and dropped inside the timing), the peer as
@@ -9,10 +12,12 @@
 //! - warm: after one untimed warm-up search, repeated searches — ours reusing
 //!   its workspace, the peer with its allocator and caches just as warm.
 //!
-//! One JSON object per line on stdout: `grid, case, ours_ms, peer_ms, ratio`
-//! (warm), `ours_cold_ms, peer_cold_ms, ratio_cold`, `goal` (the ratio both
-//! must stay at or under), `meets_goal`, `same_cost`, `cost`,
-//! `ours_expanded`. Times are the best of the repetitions. The last case,
+//! One JSON object per line on stdout: `grid, case, planner` (ours: `jps`),
+//! `ours_ms, peer_ms, ratio` (warm), `ours_cold_ms, peer_cold_ms,
+//! ratio_cold`, `goal` (the ratio both must stay at or under), `meets_goal`,
+//! `same_cost`, `cost`, `ours_expanded` (the work units the budget counts:
+//! expanded jump points plus 64-cell words scanned). Times are the best of
+//! the repetitions. The last case,
 //! `map16m`, is a 4 km × 4 km map of 1 m cells (16 million cells) built from
 //! no-go zones through the Map Tool's rasteriser ([`Map::build`]) and then
 //! planned corner to corner; it adds `build_ms` and `end_to_end_ms` (build +
@@ -312,6 +317,7 @@ fn main() {
         let mut line = serde_json::json!({
             "grid": grid,
             "case": case.name,
+            "planner": "jps",
             "ours_ms": round3(ours_warm),
             "peer_ms": round3(peer_warm),
             "ratio": round3(ratio_warm),
