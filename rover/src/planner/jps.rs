@@ -649,7 +649,7 @@ mod tests {
         let densities = [0.0, 0.02, 0.1, 0.2, 0.3, 0.4, 0.5];
         let mut ws = SearchWorkspace::new();
         let mut queries = 0;
-        for seed in 1..=12u64 {
+        for seed in 1..=30u64 {
             for &(w, h) in &sizes {
                 for &d in &densities {
                     let mut rng = Rng(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) | 1);
@@ -665,7 +665,44 @@ mod tests {
                 }
             }
         }
-        assert_eq!(queries, 12 * 13 * 7 * 4);
+        assert_eq!(queries, 30 * 13 * 7 * 4);
+    }
+
+    /// Rooms (walls every few cells with random doors) and larger random
+    /// grids: long scans broken by many wall ends, and lines of more than
+    /// one bit word with obstacles in both.
+    #[test]
+    fn rooms_and_larger_random_grids_match_plain_astar() {
+        let mut ws = SearchWorkspace::new();
+        for seed in 1..=10u64 {
+            let mut rng = Rng(seed * 0x9E37_79B9_7F4A_7C15);
+            let (w, h) = (60 + rng.below(200), 60 + rng.below(200));
+            let room = 4 + rng.below(12);
+            let mut g = random_grid(w, h, 0.02 * (seed % 4) as f64, &mut rng);
+            for y in 0..h {
+                for x in 0..w {
+                    if (x % room == 0 || y % room == 0) && rng.below(5) != 0 {
+                        g.set_blocked(Cell::new(x, y), true);
+                    }
+                }
+            }
+            for q in 0..8 {
+                let s = Cell::new(rng.below(w), rng.below(h));
+                let t = Cell::new(rng.below(w), rng.below(h));
+                let what =
+                    format!("rooms seed {seed} {w}x{h} room {room} query {q}: {s:?} -> {t:?}");
+                agree(&mut ws, &g, s, t, &what);
+            }
+            let d = [0.05, 0.15, 0.25, 0.35][seed as usize % 4];
+            let g = random_grid(300, 280, d, &mut rng);
+            for q in 0..4 {
+                let s = Cell::new(rng.below(300), rng.below(280));
+                let t = Cell::new(rng.below(300), rng.below(280));
+                let what =
+                    format!("random seed {seed} 300x280 density {d} query {q}: {s:?} -> {t:?}");
+                agree(&mut ws, &g, s, t, &what);
+            }
+        }
     }
 
     /// Lines longer than 4096 cells: scans that cross summary words, in
