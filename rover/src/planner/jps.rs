@@ -7,10 +7,11 @@
 //! ordering of the same moves. Jump-point search (Harabor and Grastien) keeps
 //! A*'s open list only for *jump points* — the cells where an optimal path
 //! may have to turn — and crosses the ground between them with line scans.
-//! It returns the same optimal cost as plain A* (the tests check that
-//! against plain A* and an independent Dijkstra on many grids), with far
-//! fewer open-list operations: on the wall and open benchmark grids it
-//! touches a few hundred nodes where A* expands up to millions.
+//! It returns the same optimal cost as plain A* (the tests check it against
+//! plain A* on thousands of seeded grids and against the Moving AI arena's
+//! independently computed lengths), with far fewer open-list operations: on
+//! the wall and open benchmark grids it expands a few hundred jump points
+//! where A* expands up to millions of cells.
 //!
 //! The rules, for the no-corner-cutting moves (a diagonal needs both
 //! orthogonal cells beside it free; then a diagonal move never has forced
@@ -31,9 +32,10 @@
 //! Straight scans read the grid's bit rows and bit columns
 //! ([`super::grid::BitLines`]): one 64-bit word tells, for 64 cells at once,
 //! which are blocked or have a wall ending beside them, and the per-word
-//! summary bits skip 4096 cells at a time where nothing can stop a scan. The node state, open list,
-//! tiles, fixed-point costs and tie-break are plain A*'s (`astar.rs`), shared
-//! through the same [`SearchWorkspace`]; a node's parent is the jump point
+//! summary bits skip 4096 cells at a time where nothing can stop a scan.
+//! The node state, open list, tiles, fixed-point costs and tie-break are
+//! plain A*'s (`astar.rs`), shared through the same [`SearchWorkspace`]
+//! (the entry's `cell` carries the parent); a node's parent is the jump point
 //! it was reached from, and the returned path fills in every cell between
 //! jump points, so [`GridPath::cells`] is the full 8-connected cell path
 //! exactly as plain A* returns it (possibly a different path of the same
@@ -46,9 +48,14 @@
 //! budget is checked before every expansion, after every scan from a jump
 //! point and after every diagonal step, so a search stops within one
 //! straight scan of spending it
-//! ([`PlanError::BudgetExhausted`] reports the units spent). A unit is
-//! cheaper than an A* expansion; on the benchmark grids JPS spends fewer
-//! units than A* expands nodes.
+//! ([`PlanError::BudgetExhausted`] reports the units spent). A unit takes
+//! less time than an A* expansion (about 35 ns against 110 ns on the
+//! 1000×1000 random grid), but the counts are not A*'s: on open ground and
+//! walls JPS spends thousands of units where A* expands millions of cells
+//! (4000×4000 wall: 18 000 against 8 million), on the zone map of
+//! `bench_planner` a quarter (2.0 million against 8.6 million), and on a
+//! 20 % random grid about twice as many (1000×1000: 580 000 against
+//! 290 000). The controller's `budget_nodes` are these units.
 
 use super::astar::{
     check_endpoints, priority, stamp_of, Entry, GridPath, PlanError, SearchWorkspace, Tiles,
