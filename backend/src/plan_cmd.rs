@@ -8,7 +8,8 @@ use rover::planner::{self, movingai, Cell, Map, PlanError, RouteError};
 use serde_json::json;
 use std::path::PathBuf;
 
-/// Search budget for command-line planning, in expanded nodes.
+/// Search budget for command-line planning, in the search's work units
+/// (jump points expanded plus 64-cell words scanned, `planner::jps`).
 const CLI_BUDGET_NODES: usize = 50_000_000;
 
 #[derive(Debug, Args)]
@@ -104,7 +105,7 @@ fn plan_on_grid(path: &std::path::Path, from: &str, to: &str) -> Exit {
         (Ok(a), Ok(b)) => (a, b),
         (Err(e), _) | (_, Err(e)) => return Exit::BadInput(e),
     };
-    match planner::astar(&grid, a, b, CLI_BUDGET_NODES) {
+    match planner::jps(&grid, a, b, CLI_BUDGET_NODES) {
         Ok(path) => {
             let cells: Vec<[u32; 2]> = path.cells.iter().map(|c| [c.x, c.y]).collect();
             println!(

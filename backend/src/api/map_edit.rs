@@ -265,7 +265,8 @@ struct PlanBody {
     to: [f64; 2],
 }
 
-/// Budget for planning from the Map Tool, in expanded nodes.
+/// Budget for planning from the Map Tool, in the search's work units (jump
+/// points expanded plus 64-cell words scanned, `planner::jps`).
 const TOOL_BUDGET_NODES: usize = 4_000_000;
 
 pub async fn plan(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {

@@ -25,7 +25,8 @@ pub struct AStarSearchMapConfig {
     pub replan_interval_s: f64,
     /// A goal that moved farther than this since the last plan is new.
     pub goal_change_m: f64,
-    /// Search budget in expanded nodes (deterministic, unlike wall time).
+    /// Search budget in work units: jump points expanded plus 64-cell words
+    /// scanned (`planner::jps`; deterministic, unlike wall time).
     pub budget_nodes: usize,
     /// Smoothed legs keep this far from blocked cells, metres.
     pub clearance_m: f64,
