@@ -682,7 +682,7 @@ mod tests {
     fn rooms_and_larger_random_grids_match_plain_astar() {
         let mut ws = SearchWorkspace::new();
         for seed in 1..=10u64 {
-            let mut rng = Rng(seed * 0x9E37_79B9_7F4A_7C15);
+            let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let (w, h) = (60 + rng.below(200), 60 + rng.below(200));
             let room = 4 + rng.below(12);
             let mut g = random_grid(w, h, 0.02 * (seed % 4) as f64, &mut rng);
