@@ -651,18 +651,21 @@ mod tests {
             map_loaded: map.is_some(),
             flag_known: true,
         });
-        let zone = map.as_ref().map_or(ZONE, |m| m.zone);
-        let mission = MissionBrief {
-            zone,
+        Controller::new(&cfg, tasks, brief(flag, map, None))
+    }
+
+    /// The mission of the tests: seed 1, in the map's zone (else `ZONE`).
+    fn brief(flag: Point, map: Option<Arc<Map>>, time_limit_s: Option<f64>) -> MissionBrief {
+        MissionBrief {
+            zone: map.as_ref().map_or(ZONE, |m| m.zone),
             flag: Some(flag),
             ground_alt_m: GROUND,
             map,
             map_name: None,
             seed: 1,
-            time_limit_s: None,
+            time_limit_s,
             start_bearing_deg: None,
-        };
-        Controller::new(&cfg, tasks, mission)
+        }
     }
 
     fn c_tasks(cfg: &RoverConfig) -> Tasks {
@@ -979,20 +982,7 @@ mod tests {
         let flag = Point::new(o.x - 500.0, o.y);
         let cfg = config();
         let tasks = c_tasks(&cfg);
-        let mut c = Controller::new(
-            &cfg,
-            tasks,
-            MissionBrief {
-                zone: ZONE,
-                flag: Some(flag),
-                ground_alt_m: GROUND,
-                map: None,
-                map_name: None,
-                seed: 1,
-                time_limit_s: Some(1000.0),
-                start_bearing_deg: None,
-            },
-        );
+        let mut c = Controller::new(&cfg, tasks, brief(flag, None, Some(1000.0)));
         // 500 m from the flag at 2.5 m/s is 200 s, plus 40 s settling at
         // the flag and 30 s of margin.
         let need = 500.0 / cfg.controller.home_speed_mps
@@ -1157,20 +1147,7 @@ mod tests {
             flag_known: true,
         });
         assert_eq!(tasks.verification, Verification::Basket);
-        let mut c = Controller::new(
-            &cfg,
-            tasks,
-            MissionBrief {
-                zone: ZONE,
-                flag: Some(flag),
-                ground_alt_m: GROUND,
-                map: None,
-                map_name: None,
-                seed: 1,
-                time_limit_s: None,
-                start_bearing_deg: None,
-            },
-        );
+        let mut c = Controller::new(&cfg, tasks, brief(flag, None, None));
         c.believe_acquired(0.0, "carried from the start");
         c
     }
